@@ -1,0 +1,1056 @@
+//! The scale map S and the line-width map L, computed exactly on a sparse grid
+//! and expanded to full resolution in fixed point.
+//!
+//! - `S(u, v) = sqrt(|det J|)`, pixels per metre, where `J` is the Jacobian of
+//!   the ground → pixel mapping at the ground point pixel `(u, v)` sees
+//!   ([`crate::CameraGeometry::local_scale`]).
+//! - `L(u, v) = w · σmax(J)`: the widest a field line of width `w` (default
+//!   0.05 m) can appear at that pixel, in pixels.
+//!
+//! ## Algorithm
+//! 1. [`ScaleGrid::compute`] evaluates S and L exactly (f32) at grid nodes every
+//!    [`GRID_STRIDE_PX`] pixels, the last row and column included, and marks
+//!    each 32×32 cell as *plain* (all four corners see the ground and the
+//!    bilinear prediction at the cell centre is within `refine_tolerance` of
+//!    the exact value), *sky* (no corner sees the ground) or *refined*.
+//! 2. [`ScaleGrid::fill_scale`] / [`ScaleGrid::fill_line_width`] expand plain
+//!    cells by bilinear interpolation in integer arithmetic only: per row a
+//!    fixed-point start value and step, per pixel one add, shift and store.
+//!    Refined cells (those that straddle the horizon or where distortion bends
+//!    the map too much) are split in four, recursively, with the same test,
+//!    down to single pixels, which are then exact. Sky cells get the sentinel.
+//!
+//! ## Fixed-point formats
+//! - S: `u32`, Q16.16 pixels per metre (resolution 1/65536 px/m, at most
+//!   [`MAX_SCALE_PX_PER_M`]); [`NO_GROUND_SCALE`] (`u32::MAX`) above the horizon.
+//! - L: `u16`, Q10.6 pixels (resolution 1/64 px, at most
+//!   [`MAX_LINE_WIDTH_PX`]); [`NO_GROUND_LINE_WIDTH`] (`u16::MAX`) above the horizon.
+//!
+//! A node value beyond its format is an error ([`ScaleMapError::ScaleOutOfRange`],
+//! [`ScaleMapError::LineWidthOutOfRange`]), never a silent clamp. Interpolated
+//! values are convex combinations of node values and so stay in range. Worst
+//! case error of a plain cell: the refinement tolerance at the cell centre
+//! (measured over the image in the README's accuracy table) plus half a unit
+//! of the output format from rounding.
+//!
+//! A map can be produced at another resolution than the camera's (a network
+//! input, say) through a [`MapTransform`]; its values are then in map pixels.
+
+use crate::frame::Point2;
+use crate::image::Image;
+use crate::projection::CameraGeometry;
+
+/// Distance between grid nodes, pixels.
+pub const GRID_STRIDE_PX: u32 = 32;
+/// Fractional bits of the S map (`u32`, Q16.16 px/m).
+pub const SCALE_FRAC_BITS: u32 = 16;
+/// Fractional bits of the L map (`u16`, Q10.6 px).
+pub const LINE_WIDTH_FRAC_BITS: u32 = 6;
+/// S map value of a pixel that sees no ground.
+pub const NO_GROUND_SCALE: u32 = u32::MAX;
+/// L map value of a pixel that sees no ground.
+pub const NO_GROUND_LINE_WIDTH: u16 = u16::MAX;
+/// Largest S the Q16.16 format holds, px/m.
+pub const MAX_SCALE_PX_PER_M: f32 = (NO_GROUND_SCALE - 1) as f32 / (1u32 << SCALE_FRAC_BITS) as f32;
+/// Largest L the Q10.6 format holds, px.
+pub const MAX_LINE_WIDTH_PX: f32 =
+    (NO_GROUND_LINE_WIDTH - 1) as f32 / (1u32 << LINE_WIDTH_FRAC_BITS) as f32;
+
+/// Version tag of [`s_channel_value`], written into network metadata.
+pub const S_CHANNEL_VERSION: &str = "s-linear-512-v1";
+/// S value (px/m, in network-input pixels) that maps to 1.0 in the S channel.
+pub const S_CHANNEL_PX_PER_M: f32 = 512.0;
+
+/// The one normalisation of S into a network input channel, used by training
+/// and inference alike: `S / 512 px/m`, and `0.0` where the pixel sees no
+/// ground. Version [`S_CHANNEL_VERSION`].
+///
+/// ```
+/// use pitchvision_core::scale_map::{s_channel_value, NO_GROUND_SCALE};
+/// assert_eq!(s_channel_value(256 << 16), 0.5);
+/// assert_eq!(s_channel_value(NO_GROUND_SCALE), 0.0);
+/// ```
+pub fn s_channel_value(scale_q16: u32) -> f32 {
+    if scale_q16 == NO_GROUND_SCALE {
+        0.0
+    } else {
+        scale_q16 as f32 * (1.0 / ((1u32 << SCALE_FRAC_BITS) as f32 * S_CHANNEL_PX_PER_M))
+    }
+}
+
+/// An S map value in px/m, or `None` for the no-ground sentinel.
+pub fn scale_px_per_m(scale_q16: u32) -> Option<f32> {
+    (scale_q16 != NO_GROUND_SCALE).then(|| scale_q16 as f32 / (1u32 << SCALE_FRAC_BITS) as f32)
+}
+
+/// An L map value in pixels, or `None` for the no-ground sentinel.
+pub fn line_width_px(line_width_q6: u16) -> Option<f32> {
+    (line_width_q6 != NO_GROUND_LINE_WIDTH)
+        .then(|| line_width_q6 as f32 / (1u32 << LINE_WIDTH_FRAC_BITS) as f32)
+}
+
+/// Why a scale map could not be produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScaleMapError {
+    /// The map's width or height is zero.
+    ZeroSize,
+    /// The grid storage holds fewer nodes than this map size needs.
+    GridTooSmall {
+        /// Nodes needed ([`ScaleGrid::nodes_needed`]).
+        needed: usize,
+    },
+    /// The line width or refinement tolerance is not a positive finite number.
+    InvalidConfig,
+    /// The map transform's scale is not positive or a value is not finite.
+    InvalidTransform,
+    /// S at a grid node exceeds [`MAX_SCALE_PX_PER_M`].
+    ScaleOutOfRange {
+        /// Node column, map pixels.
+        x: u32,
+        /// Node row, map pixels.
+        y: u32,
+        /// The exact value, px/m.
+        px_per_m: f32,
+    },
+    /// L at a grid node exceeds [`MAX_LINE_WIDTH_PX`].
+    LineWidthOutOfRange {
+        /// Node column, map pixels.
+        x: u32,
+        /// Node row, map pixels.
+        y: u32,
+        /// The exact value, px.
+        px: f32,
+    },
+    /// The output image is not the grid's size, or has more than one channel.
+    SizeMismatch {
+        /// The grid's width.
+        width: u32,
+        /// The grid's height.
+        height: u32,
+    },
+    /// [`ScaleGrid::compute`] has not succeeded yet.
+    NotComputed,
+}
+
+impl core::fmt::Display for ScaleMapError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::ZeroSize => write!(f, "scale map width and height must be non-zero"),
+            Self::GridTooSmall { needed } => write!(f, "scale grid storage too small: {needed} nodes needed"),
+            Self::InvalidConfig => write!(f, "line width and refinement tolerance must be positive and finite"),
+            Self::InvalidTransform => write!(f, "map transform scale must be positive and finite"),
+            Self::ScaleOutOfRange { x, y, px_per_m } => write!(
+                f,
+                "scale {px_per_m} px/m at ({x}, {y}) exceeds the Q16.16 range ({MAX_SCALE_PX_PER_M})"
+            ),
+            Self::LineWidthOutOfRange { x, y, px } => write!(
+                f,
+                "line width {px} px at ({x}, {y}) exceeds the Q10.6 range ({MAX_LINE_WIDTH_PX})"
+            ),
+            Self::SizeMismatch { width, height } => {
+                write!(f, "output must be a single-channel {width}×{height} image")
+            }
+            Self::NotComputed => write!(f, "the scale grid has not been computed"),
+        }
+    }
+}
+
+impl core::error::Error for ScaleMapError {}
+
+/// Maps pixels of the output map to camera pixels:
+/// `camera = map · scale + offset`, per axis. Map values are in map pixels,
+/// so S and L are divided by `scale`. Use it to build S directly at a network
+/// input resolution (resize or letterbox) instead of resizing a full map.
+/// Map pixels whose camera pixel lies outside the camera image see no ground.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapTransform {
+    scale: f32,
+    offset_x: f32,
+    offset_y: f32,
+}
+
+impl MapTransform {
+    /// The map is the camera image.
+    pub const IDENTITY: Self = Self {
+        scale: 1.0,
+        offset_x: 0.0,
+        offset_y: 0.0,
+    };
+
+    /// A transform with `scale` camera pixels per map pixel.
+    pub fn new(scale: f32, offset_x: f32, offset_y: f32) -> Result<Self, ScaleMapError> {
+        if !(scale.is_finite() && scale > 0.0 && offset_x.is_finite() && offset_y.is_finite()) {
+            return Err(ScaleMapError::InvalidTransform);
+        }
+        Ok(Self {
+            scale,
+            offset_x,
+            offset_y,
+        })
+    }
+
+    /// Camera pixels per map pixel.
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+}
+
+/// Settings of the scale grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScaleGridConfig {
+    /// Field line width `w`, metres.
+    pub line_width_m: f32,
+    /// Largest relative error of the bilinear prediction at a cell centre
+    /// before the cell is refined.
+    pub refine_tolerance: f32,
+}
+
+impl Default for ScaleGridConfig {
+    fn default() -> Self {
+        Self {
+            line_width_m: 0.05,
+            refine_tolerance: 2e-3,
+        }
+    }
+}
+
+/// Exact S and L at one sample point, in map units; `scale < 0` marks a
+/// point that sees no ground.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sample {
+    scale: f32,
+    line_width: f32,
+}
+
+impl Sample {
+    const NO_GROUND: Self = Self {
+        scale: -1.0,
+        line_width: -1.0,
+    };
+
+    fn sees_ground(&self) -> bool {
+        self.scale >= 0.0
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CellKind {
+    Plain,
+    Sky,
+    Refined,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    sample: Sample,
+    /// Kind of the cell whose top-left corner this node is.
+    cell: CellKind,
+}
+
+/// Number of grid nodes along an axis of `size` pixels.
+const fn node_count(size: u32) -> u32 {
+    if size <= 1 {
+        1
+    } else {
+        (size - 1).div_ceil(GRID_STRIDE_PX) + 1
+    }
+}
+
+/// Pixel position of node `index` along an axis of `size` pixels.
+fn node_position(index: u32, size: u32) -> u32 {
+    (index * GRID_STRIDE_PX).min(size - 1)
+}
+
+/// The exact-grid workspace for maps of up to `NODES` grid nodes, in static
+/// storage: `ScaleGrid::<1610>` covers 1440×1088, `ScaleGrid::<80>` 320×240
+/// (see [`ScaleGrid::nodes_needed`]). It holds no heap memory; on a
+/// microcontroller put it in a `static`.
+pub struct ScaleGrid<const NODES: usize> {
+    nodes: [Node; NODES],
+    geometry: Option<CameraGeometry>,
+    transform: MapTransform,
+    config: ScaleGridConfig,
+    width: u32,
+    height: u32,
+    columns: u32,
+    rows: u32,
+}
+
+/// One fixed-point output map: how node samples become stored values.
+trait MapFormat {
+    type Value: Copy;
+    const FRAC_BITS: u32;
+    const NO_GROUND: Self::Value;
+    fn sample_value(sample: &Sample) -> f32;
+    /// From a raw fixed-point number with `FRAC_BITS` fractional bits, below
+    /// the sentinel.
+    fn from_raw(raw: i64) -> Self::Value;
+}
+
+struct ScaleFormat;
+struct LineWidthFormat;
+
+impl MapFormat for ScaleFormat {
+    type Value = u32;
+    const FRAC_BITS: u32 = SCALE_FRAC_BITS;
+    const NO_GROUND: u32 = NO_GROUND_SCALE;
+    fn sample_value(sample: &Sample) -> f32 {
+        sample.scale
+    }
+    fn from_raw(raw: i64) -> u32 {
+        raw.clamp(0, (NO_GROUND_SCALE - 1) as i64) as u32
+    }
+}
+
+impl MapFormat for LineWidthFormat {
+    type Value = u16;
+    const FRAC_BITS: u32 = LINE_WIDTH_FRAC_BITS;
+    const NO_GROUND: u16 = NO_GROUND_LINE_WIDTH;
+    fn sample_value(sample: &Sample) -> f32 {
+        sample.line_width
+    }
+    fn from_raw(raw: i64) -> u16 {
+        raw.clamp(0, (NO_GROUND_LINE_WIDTH - 1) as i64) as u16
+    }
+}
+
+/// Extra fractional bits carried through interpolation, dropped (rounded) on store.
+const EXTRA_BITS: u32 = 16;
+
+fn to_fixed<F: MapFormat>(sample: &Sample) -> i64 {
+    (F::sample_value(sample) * (1u64 << (F::FRAC_BITS + EXTRA_BITS)) as f32) as i64
+}
+
+/// A rectangle of pixels `x0 ..= x1`, `y0 ..= y1` with its corner samples
+/// (top-left, top-right, bottom-left, bottom-right).
+#[derive(Clone, Copy)]
+struct Cell {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+    corners: [Sample; 4],
+}
+
+impl Cell {
+    fn all_ground(&self) -> bool {
+        self.corners.iter().all(Sample::sees_ground)
+    }
+
+    fn any_ground(&self) -> bool {
+        self.corners.iter().any(Sample::sees_ground)
+    }
+
+    /// The split point: the middle, rounded down.
+    fn middle(&self) -> (u32, u32) {
+        (
+            self.x0 + (self.x1 - self.x0) / 2,
+            self.y0 + (self.y1 - self.y0) / 2,
+        )
+    }
+
+    /// Bilinear prediction of both values at `(x, y)` inside the cell.
+    fn predict(&self, x: u32, y: u32) -> Sample {
+        let tx = fraction(x - self.x0, self.x1 - self.x0);
+        let ty = fraction(y - self.y0, self.y1 - self.y0);
+        let lerp2 = |value: fn(&Sample) -> f32| {
+            let [a, b, c, d] = self.corners.map(|s| value(&s));
+            let top = a + (b - a) * tx;
+            let bottom = c + (d - c) * tx;
+            top + (bottom - top) * ty
+        };
+        Sample {
+            scale: lerp2(|s| s.scale),
+            line_width: lerp2(|s| s.line_width),
+        }
+    }
+}
+
+fn fraction(offset: u32, span: u32) -> f32 {
+    if span == 0 {
+        0.0
+    } else {
+        offset as f32 / span as f32
+    }
+}
+
+/// `|predicted - exact| ≤ relative · |exact| + floor`.
+fn within_tolerance(predicted: f32, exact: f32, relative: f32, floor: f32) -> bool {
+    libm::fabsf(predicted - exact) <= relative * libm::fabsf(exact) + floor
+}
+
+impl<const NODES: usize> Default for ScaleGrid<NODES> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const NODES: usize> ScaleGrid<NODES> {
+    /// An empty grid (usable as a `static` initialiser).
+    pub const fn new() -> Self {
+        Self {
+            nodes: [Node {
+                sample: Sample::NO_GROUND,
+                cell: CellKind::Sky,
+            }; NODES],
+            geometry: None,
+            transform: MapTransform::IDENTITY,
+            config: ScaleGridConfig {
+                line_width_m: 0.05,
+                refine_tolerance: 2e-3,
+            },
+            width: 0,
+            height: 0,
+            columns: 0,
+            rows: 0,
+        }
+    }
+
+    /// Grid nodes needed for a `width × height` map.
+    pub const fn nodes_needed(width: u32, height: u32) -> usize {
+        node_count(width) as usize * node_count(height) as usize
+    }
+
+    /// Evaluates the grid for a camera geometry and a `width × height` map
+    /// (the camera image itself with [`MapTransform::IDENTITY`]).
+    pub fn compute(
+        &mut self,
+        geometry: &CameraGeometry,
+        width: u32,
+        height: u32,
+        transform: MapTransform,
+        config: ScaleGridConfig,
+    ) -> Result<(), ScaleMapError> {
+        self.geometry = None;
+        if width == 0 || height == 0 {
+            return Err(ScaleMapError::ZeroSize);
+        }
+        let valid = |v: f32| v.is_finite() && v > 0.0;
+        if !valid(config.line_width_m) || !valid(config.refine_tolerance) {
+            return Err(ScaleMapError::InvalidConfig);
+        }
+        let needed = Self::nodes_needed(width, height);
+        if needed > NODES {
+            return Err(ScaleMapError::GridTooSmall { needed });
+        }
+        let (columns, rows) = (node_count(width), node_count(height));
+        *self = Self {
+            geometry: Some(*geometry),
+            transform,
+            config,
+            width,
+            height,
+            columns,
+            rows,
+            ..*self
+        };
+        for row in 0..rows {
+            for column in 0..columns {
+                let (x, y) = (node_position(column, width), node_position(row, height));
+                let sample = self.sample(x, y);
+                if sample.scale > MAX_SCALE_PX_PER_M {
+                    return Err(ScaleMapError::ScaleOutOfRange {
+                        x,
+                        y,
+                        px_per_m: sample.scale,
+                    });
+                }
+                if sample.line_width > MAX_LINE_WIDTH_PX {
+                    return Err(ScaleMapError::LineWidthOutOfRange {
+                        x,
+                        y,
+                        px: sample.line_width,
+                    });
+                }
+                self.nodes[(row * columns + column) as usize].sample = sample;
+            }
+        }
+        let (mut plain, mut refined) = (0u32, 0u32);
+        for row in 0..rows.saturating_sub(1).max(1) {
+            for column in 0..columns.saturating_sub(1).max(1) {
+                let cell = self.cell(column, row);
+                let kind = if !cell.any_ground() {
+                    CellKind::Sky
+                } else if self.is_accurate(&cell) {
+                    plain += 1;
+                    CellKind::Plain
+                } else {
+                    refined += 1;
+                    CellKind::Refined
+                };
+                self.nodes[(row * columns + column) as usize].cell = kind;
+            }
+        }
+        log::debug!("scale grid {width}x{height}: {plain} plain cells, {refined} refined");
+        Ok(())
+    }
+
+    /// Exact S and L at map pixel `(x, y)`, in map units.
+    fn sample(&self, x: u32, y: u32) -> Sample {
+        let Some(geometry) = &self.geometry else {
+            return Sample::NO_GROUND;
+        };
+        let t = &self.transform;
+        let pixel = Point2::new(
+            x as f32 * t.scale + t.offset_x,
+            y as f32 * t.scale + t.offset_y,
+        );
+        if !geometry.model().contains(pixel) {
+            return Sample::NO_GROUND;
+        }
+        match geometry.local_scale(pixel) {
+            Ok(local) => Sample {
+                scale: local.scale_px_per_m / t.scale,
+                line_width: self.config.line_width_m * local.max_stretch_px_per_m / t.scale,
+            },
+            Err(_) => Sample::NO_GROUND,
+        }
+    }
+
+    /// The grid cell whose top-left node is `(column, row)`.
+    fn cell(&self, column: u32, row: u32) -> Cell {
+        let next_column = (column + 1).min(self.columns - 1);
+        let next_row = (row + 1).min(self.rows - 1);
+        let node = |c: u32, r: u32| self.nodes[(r * self.columns + c) as usize].sample;
+        Cell {
+            x0: node_position(column, self.width),
+            y0: node_position(row, self.height),
+            x1: node_position(next_column, self.width),
+            y1: node_position(next_row, self.height),
+            corners: [
+                node(column, row),
+                node(next_column, row),
+                node(column, next_row),
+                node(next_column, next_row),
+            ],
+        }
+    }
+
+    /// Whether bilinear interpolation of the cell is within tolerance at its
+    /// centre (all corners must see the ground).
+    fn is_accurate(&self, cell: &Cell) -> bool {
+        if !cell.all_ground() {
+            return false;
+        }
+        if cell.x1 - cell.x0 <= 1 && cell.y1 - cell.y0 <= 1 {
+            return true;
+        }
+        let (x, y) = cell.middle();
+        let exact = self.sample(x, y);
+        if !exact.sees_ground() {
+            return false;
+        }
+        let predicted = cell.predict(x, y);
+        let tolerance = self.config.refine_tolerance;
+        // Floors: a quarter unit of each output format.
+        within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0)
+            && within_tolerance(
+                predicted.line_width,
+                exact.line_width,
+                tolerance,
+                0.25 / 64.0,
+            )
+    }
+
+    fn check_output<C: AsRef<[T]>, T>(&self, out: &Image<C, T>) -> Result<(), ScaleMapError> {
+        if self.geometry.is_none() {
+            return Err(ScaleMapError::NotComputed);
+        }
+        if out.width() != self.width || out.height() != self.height || out.channels() != 1 {
+            return Err(ScaleMapError::SizeMismatch {
+                width: self.width,
+                height: self.height,
+            });
+        }
+        Ok(())
+    }
+
+    /// Expands the S map (Q16.16 px/m) into `out`, which must be the grid's size.
+    pub fn fill_scale<C: AsRef<[u32]> + AsMut<[u32]>>(
+        &self,
+        out: &mut Image<C, u32>,
+    ) -> Result<(), ScaleMapError> {
+        self.fill::<ScaleFormat, C>(out)
+    }
+
+    /// Expands the L map (Q10.6 px) into `out`, which must be the grid's size.
+    pub fn fill_line_width<C: AsRef<[u16]> + AsMut<[u16]>>(
+        &self,
+        out: &mut Image<C, u16>,
+    ) -> Result<(), ScaleMapError> {
+        self.fill::<LineWidthFormat, C>(out)
+    }
+
+    /// The exact per-pixel S map (f32 evaluation at every pixel), in the same
+    /// format as [`ScaleGrid::fill_scale`]: the reference that measures the
+    /// interpolation, and the baseline of the benchmarks.
+    pub fn fill_scale_exact<C: AsRef<[u32]> + AsMut<[u32]>>(
+        &self,
+        out: &mut Image<C, u32>,
+    ) -> Result<(), ScaleMapError> {
+        self.fill_exact::<ScaleFormat, C>(out)
+    }
+
+    /// The exact per-pixel L map, in the format of [`ScaleGrid::fill_line_width`].
+    pub fn fill_line_width_exact<C: AsRef<[u16]> + AsMut<[u16]>>(
+        &self,
+        out: &mut Image<C, u16>,
+    ) -> Result<(), ScaleMapError> {
+        self.fill_exact::<LineWidthFormat, C>(out)
+    }
+
+    /// Exact S (px/m) and L (px) at one map pixel, or `None` if it sees no ground.
+    pub fn exact_at(&self, x: u32, y: u32) -> Option<(f32, f32)> {
+        let sample = self.sample(x, y);
+        sample
+            .sees_ground()
+            .then_some((sample.scale, sample.line_width))
+    }
+
+    /// Number of grid nodes that see the ground.
+    pub fn ground_nodes(&self) -> usize {
+        let used = (self.columns * self.rows) as usize;
+        self.nodes[..used.min(NODES)]
+            .iter()
+            .filter(|node| node.sample.sees_ground())
+            .count()
+    }
+
+    fn fill_exact<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+        &self,
+        out: &mut Image<C, F::Value>,
+    ) -> Result<(), ScaleMapError> {
+        self.check_output(out)?;
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let sample = self.sample(x, y);
+                write_pixel::<F, C>(out, x, y, &sample);
+            }
+        }
+        Ok(())
+    }
+
+    fn fill<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+        &self,
+        out: &mut Image<C, F::Value>,
+    ) -> Result<(), ScaleMapError> {
+        self.check_output(out)?;
+        for row in 0..self.rows.saturating_sub(1).max(1) {
+            for column in 0..self.columns.saturating_sub(1).max(1) {
+                let cell = self.cell(column, row);
+                match self.nodes[(row * self.columns + column) as usize].cell {
+                    CellKind::Plain => fill_bilinear::<F, C>(out, &cell),
+                    CellKind::Sky => fill_constant::<F, C>(out, &cell, F::NO_GROUND),
+                    CellKind::Refined => self.fill_refined::<F, C>(out, &cell),
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Splits a cell until each part is accurate, sky, or a single pixel.
+    /// Depth is bounded by log2(32) + 1 levels.
+    fn fill_refined<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+        &self,
+        out: &mut Image<C, F::Value>,
+        cell: &Cell,
+    ) {
+        let (w, h) = (cell.x1 - cell.x0, cell.y1 - cell.y0);
+        if w <= 1 && h <= 1 {
+            // Every pixel of the cell is a corner, so exact.
+            let [tl, tr, bl, br] = cell.corners;
+            write_pixel::<F, C>(out, cell.x0, cell.y0, &tl);
+            write_pixel::<F, C>(out, cell.x1, cell.y0, &tr);
+            write_pixel::<F, C>(out, cell.x0, cell.y1, &bl);
+            write_pixel::<F, C>(out, cell.x1, cell.y1, &br);
+            return;
+        }
+        if !cell.any_ground() {
+            fill_constant::<F, C>(out, cell, F::NO_GROUND);
+            return;
+        }
+        if self.is_accurate(cell) {
+            fill_bilinear::<F, C>(out, cell);
+            return;
+        }
+        let (xm, ym) = cell.middle();
+        let [tl, tr, bl, br] = cell.corners;
+        let top = self.sample(xm, cell.y0);
+        let left = self.sample(cell.x0, ym);
+        let centre = self.sample(xm, ym);
+        let right = self.sample(cell.x1, ym);
+        let bottom = self.sample(xm, cell.y1);
+        let part = |x0, y0, x1, y1, corners| Cell {
+            x0,
+            y0,
+            x1,
+            y1,
+            corners,
+        };
+        let (x0, y0, x1, y1) = (cell.x0, cell.y0, cell.x1, cell.y1);
+        // A span of one pixel is not split further along that axis.
+        match (w >= 2, h >= 2) {
+            (true, true) => {
+                self.fill_refined::<F, C>(out, &part(x0, y0, xm, ym, [tl, top, left, centre]));
+                self.fill_refined::<F, C>(out, &part(xm, y0, x1, ym, [top, tr, centre, right]));
+                self.fill_refined::<F, C>(out, &part(x0, ym, xm, y1, [left, centre, bl, bottom]));
+                self.fill_refined::<F, C>(out, &part(xm, ym, x1, y1, [centre, right, bottom, br]));
+            }
+            (true, false) => {
+                self.fill_refined::<F, C>(out, &part(x0, y0, xm, y1, [tl, top, bl, bottom]));
+                self.fill_refined::<F, C>(out, &part(xm, y0, x1, y1, [top, tr, bottom, br]));
+            }
+            (false, _) => {
+                self.fill_refined::<F, C>(out, &part(x0, y0, x1, ym, [tl, tr, left, right]));
+                self.fill_refined::<F, C>(out, &part(x0, ym, x1, y1, [left, right, bl, br]));
+            }
+        }
+    }
+}
+
+fn write_pixel<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+    out: &mut Image<C, F::Value>,
+    x: u32,
+    y: u32,
+    sample: &Sample,
+) {
+    let value = if sample.sees_ground() {
+        F::from_raw((to_fixed::<F>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
+    } else {
+        F::NO_GROUND
+    };
+    if let Some(pixel) = out.row_mut(y).get_mut(x as usize) {
+        *pixel = value;
+    }
+}
+
+fn fill_constant<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+    out: &mut Image<C, F::Value>,
+    cell: &Cell,
+    value: F::Value,
+) {
+    for y in cell.y0..=cell.y1 {
+        if let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) {
+            span.fill(value);
+        }
+    }
+}
+
+/// Bilinear expansion of a cell whose corners all see the ground, in integer
+/// arithmetic: per row one division for the step, per pixel an add and a shift.
+fn fill_bilinear<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
+    out: &mut Image<C, F::Value>,
+    cell: &Cell,
+) {
+    let [a, b, c, d] = cell.corners.map(|s| to_fixed::<F>(&s));
+    let height = (cell.y1 - cell.y0) as i64;
+    let width = (cell.x1 - cell.x0) as i64;
+    let half = 1i64 << (EXTRA_BITS - 1);
+    for (k, y) in (cell.y0..=cell.y1).enumerate() {
+        let k = k as i64;
+        let (left, right) = if height == 0 {
+            (a, b)
+        } else {
+            (a + (c - a) * k / height, b + (d - b) * k / height)
+        };
+        let step = if width == 0 {
+            0
+        } else {
+            (right - left) / width
+        };
+        let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) else {
+            continue;
+        };
+        let mut accumulator = left + half;
+        for pixel in span {
+            *pixel = F::from_raw(accumulator >> EXTRA_BITS);
+            accumulator += step;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::vec;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::camera::tests::{blackfly_intrinsics, fisheye, wide_plumb_bob};
+    use crate::camera::{CameraModel, Distortion, Intrinsics};
+    use crate::pose::CameraPose;
+
+    type Grid = ScaleGrid<2048>;
+
+    fn pose(height_m: f32, pitch_deg: f32, roll_deg: f32) -> CameraPose {
+        CameraPose::from_height_and_angles(
+            height_m,
+            0.1,
+            pitch_deg.to_radians(),
+            roll_deg.to_radians(),
+        )
+        .unwrap()
+    }
+
+    fn small_wide_camera() -> CameraModel {
+        let intrinsics = Intrinsics {
+            fx: 311.0,
+            fy: 311.0,
+            cx: 319.5,
+            cy: 239.5,
+            width: 640,
+            height: 480,
+        };
+        CameraModel::new(intrinsics, *wide_plumb_bob().distortion()).unwrap()
+    }
+
+    fn maps(grid: &Grid, exact: bool) -> (Vec<u32>, Vec<u16>) {
+        let (w, h) = (grid.width, grid.height);
+        let mut scale = vec![0u32; (w * h) as usize];
+        let mut line = vec![0u16; (w * h) as usize];
+        let mut scale_image = Image::new(&mut scale[..], w, h).unwrap();
+        let mut line_image = Image::new(&mut line[..], w, h).unwrap();
+        if exact {
+            grid.fill_scale_exact(&mut scale_image).unwrap();
+            grid.fill_line_width_exact(&mut line_image).unwrap();
+        } else {
+            grid.fill_scale(&mut scale_image).unwrap();
+            grid.fill_line_width(&mut line_image).unwrap();
+        }
+        (scale, line)
+    }
+
+    /// Relative errors of the interpolated maps against the exact ones, and the
+    /// number of pixels where they disagree on seeing the ground.
+    fn errors(grid: &Grid) -> (Vec<f32>, Vec<f32>, usize) {
+        let (scale, line) = maps(grid, false);
+        let (exact_scale, exact_line) = maps(grid, true);
+        let mut mismatches = 0;
+        let (mut scale_errors, mut line_errors) = (Vec::new(), Vec::new());
+        for i in 0..scale.len() {
+            match (scale_px_per_m(scale[i]), scale_px_per_m(exact_scale[i])) {
+                (Some(a), Some(b)) => scale_errors.push((a - b).abs() / b),
+                (None, None) => {}
+                _ => mismatches += 1,
+            }
+            match (line_width_px(line[i]), line_width_px(exact_line[i])) {
+                (Some(a), Some(b)) if b > 0.5 => line_errors.push((a - b).abs() / b),
+                (Some(_), Some(_)) | (None, None) => {}
+                _ => mismatches += 1,
+            }
+        }
+        (scale_errors, line_errors, mismatches)
+    }
+
+    fn percentile(mut values: Vec<f32>, fraction: f32) -> f32 {
+        values.sort_by(f32::total_cmp);
+        values[((values.len() - 1) as f32 * fraction) as usize]
+    }
+
+    #[test]
+    fn straight_down_pinhole_is_f_over_h_everywhere() {
+        let camera = CameraModel::new(blackfly_intrinsics(), Distortion::None).unwrap();
+        let geometry = CameraGeometry::new(camera, pose(0.5, 90.0, 0.0));
+        let mut grid = Grid::new();
+        grid.compute(
+            &geometry,
+            1440,
+            1088,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        let (scale, line) = maps(&grid, false);
+        let expected_scale = (1400.0 * 65536.0) as u32;
+        let expected_line = (0.05 * 1400.0 * 64.0f32).round() as u16;
+        // f32 carries 24 bits: at 1400 px/m that is 8 units of Q16.16.
+        assert!(
+            scale.iter().all(|s| s.abs_diff(expected_scale) <= 16),
+            "{}",
+            scale[0]
+        );
+        assert!(line.iter().all(|l| *l == expected_line));
+        assert_eq!(grid.ground_nodes(), Grid::nodes_needed(1440, 1088));
+    }
+
+    #[test]
+    fn interpolation_tracks_the_exact_map_across_poses_and_lenses() {
+        let cameras = [
+            small_wide_camera(),
+            CameraModel::new(*small_wide_camera().intrinsics(), Distortion::None).unwrap(),
+        ];
+        for camera in cameras {
+            for (height, pitch, roll) in [(0.35, 5.0, 8.0), (0.55, 35.0, -10.0), (0.9, 70.0, 3.0)] {
+                let geometry = CameraGeometry::new(camera, pose(height, pitch, roll));
+                let mut grid = Grid::new();
+                grid.compute(
+                    &geometry,
+                    640,
+                    480,
+                    MapTransform::IDENTITY,
+                    ScaleGridConfig::default(),
+                )
+                .unwrap();
+                let (scale_errors, line_errors, mismatches) = errors(&grid);
+                assert_eq!(
+                    mismatches, 0,
+                    "ground/sky disagreement at pose {height} {pitch} {roll}"
+                );
+                assert!(scale_errors.len() > 1000);
+                let p99 = percentile(scale_errors.clone(), 0.99);
+                let max = percentile(scale_errors, 1.0);
+                assert!(
+                    p99 < 3e-3 && max < 0.05,
+                    "S p99 {p99} max {max} at {pitch}°"
+                );
+                let line_p99 = percentile(line_errors, 0.99);
+                assert!(line_p99 < 0.02, "L p99 {line_p99} at {pitch}°");
+            }
+        }
+    }
+
+    #[test]
+    fn maps_at_another_resolution_are_in_map_pixels() {
+        let geometry = CameraGeometry::new(wide_plumb_bob(), pose(0.6, 40.0, 0.0));
+        let mut full = Grid::new();
+        full.compute(
+            &geometry,
+            1440,
+            1088,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        // A quarter-resolution map whose pixel (x, y) is camera pixel (4x + 1.5, 4y + 1.5).
+        let mut quarter = ScaleGrid::<256>::new();
+        let transform = MapTransform::new(4.0, 1.5, 1.5).unwrap();
+        quarter
+            .compute(&geometry, 360, 272, transform, ScaleGridConfig::default())
+            .unwrap();
+        let (s_camera, l_camera) = full.exact_at(4 * 100 + 1, 4 * 200 + 1).unwrap();
+        let (s_map, l_map) = quarter.exact_at(100, 200).unwrap();
+        // Camera pixel 401.5 vs 401: the maps vary slowly, 0.2 % is ample.
+        assert!((s_map * 4.0 - s_camera).abs() < s_camera * 2e-3);
+        assert!((l_map * 4.0 - l_camera).abs() < l_camera * 2e-3);
+    }
+
+    #[test]
+    fn fisheye_maps_are_refined_where_needed() {
+        let geometry = CameraGeometry::new(fisheye(), pose(0.5, 20.0, 5.0));
+        let mut grid = Grid::new();
+        grid.compute(
+            &geometry,
+            1440,
+            1088,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        let (scale_errors, _, mismatches) = errors(&grid);
+        assert!(mismatches < 50, "{mismatches}");
+        assert!(percentile(scale_errors, 0.99) < 3e-3);
+    }
+
+    #[test]
+    fn bad_requests_are_errors() {
+        let geometry = CameraGeometry::new(wide_plumb_bob(), pose(0.5, 30.0, 0.0));
+        let mut tiny = ScaleGrid::<10>::new();
+        let config = ScaleGridConfig::default();
+        assert_eq!(
+            tiny.compute(&geometry, 1440, 1088, MapTransform::IDENTITY, config),
+            Err(ScaleMapError::GridTooSmall { needed: 46 * 35 })
+        );
+        let mut out = [0u32; 4];
+        let mut image = Image::new(&mut out[..], 2, 2).unwrap();
+        assert_eq!(tiny.fill_scale(&mut image), Err(ScaleMapError::NotComputed));
+        let mut grid = Grid::new();
+        assert_eq!(
+            grid.compute(&geometry, 0, 10, MapTransform::IDENTITY, config),
+            Err(ScaleMapError::ZeroSize)
+        );
+        let bad = ScaleGridConfig {
+            line_width_m: f32::NAN,
+            ..config
+        };
+        assert_eq!(
+            grid.compute(&geometry, 64, 64, MapTransform::IDENTITY, bad),
+            Err(ScaleMapError::InvalidConfig)
+        );
+        grid.compute(&geometry, 64, 64, MapTransform::IDENTITY, config)
+            .unwrap();
+        assert_eq!(
+            grid.fill_scale(&mut image),
+            Err(ScaleMapError::SizeMismatch {
+                width: 64,
+                height: 64
+            })
+        );
+        assert_eq!(
+            MapTransform::new(0.0, 0.0, 0.0),
+            Err(ScaleMapError::InvalidTransform)
+        );
+        // A long lens 2 cm above the field: 250 px/m line width overflows nothing,
+        // but S = 10⁶ px/m is beyond Q16.16.
+        let long_lens = CameraModel::new(
+            Intrinsics {
+                fx: 20_000.0,
+                fy: 20_000.0,
+                ..blackfly_intrinsics()
+            },
+            Distortion::None,
+        )
+        .unwrap();
+        let close = CameraGeometry::new(long_lens, pose(0.02, 90.0, 0.0));
+        assert!(matches!(
+            grid.compute(&close, 64, 64, MapTransform::IDENTITY, config),
+            Err(ScaleMapError::ScaleOutOfRange { .. })
+                | Err(ScaleMapError::LineWidthOutOfRange { .. })
+        ));
+    }
+
+    #[test]
+    fn sky_only_camera_fills_the_sentinel() {
+        let geometry = CameraGeometry::new(wide_plumb_bob(), pose(0.5, -80.0, 0.0));
+        let mut grid = ScaleGrid::<64>::new();
+        grid.compute(
+            &geometry,
+            100,
+            80,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(grid.ground_nodes(), 0);
+        let mut out = vec![0u16; 8000];
+        grid.fill_line_width(&mut Image::new(&mut out[..], 100, 80).unwrap())
+            .unwrap();
+        assert!(out.iter().all(|v| *v == NO_GROUND_LINE_WIDTH));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Any pose and map size: compute either succeeds or returns an error,
+        /// and fill never panics or leaves a pixel unwritten.
+        #[test]
+        fn any_pose_fills_without_panicking(
+            height in 0.01f32..5.0,
+            yaw in -4.0f32..4.0,
+            pitch in -4.0f32..4.0,
+            roll in -4.0f32..4.0,
+            width in 1u32..200,
+            map_height in 1u32..150,
+            fisheye_lens in proptest::bool::ANY,
+        ) {
+            let camera = if fisheye_lens { fisheye() } else { wide_plumb_bob() };
+            let pose = CameraPose::from_height_and_angles(height, yaw, pitch, roll).unwrap();
+            let geometry = CameraGeometry::new(camera, pose);
+            let mut grid = ScaleGrid::<64>::new();
+            let transform = MapTransform::new(1440.0 / width as f32, 0.0, 0.0).unwrap();
+            if grid.compute(&geometry, width, map_height, transform, ScaleGridConfig::default()).is_ok() {
+                const UNWRITTEN: u16 = 0xABCD;
+                let mut out = vec![UNWRITTEN; (width * map_height) as usize];
+                grid.fill_line_width(&mut Image::new(&mut out[..], width, map_height).unwrap()).unwrap();
+                proptest::prop_assert!(out.iter().all(|v| *v != UNWRITTEN));
+            }
+        }
+    }
+}
