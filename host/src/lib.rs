@@ -1,1 +1,17 @@
-//! placeholder
+//! # pitchvision-host
+//!
+//! The thin host shell around [`pitchvision_core`]: it parses files, talks to
+//! cameras and the robot, calls the core and serialises the results. Nothing
+//! here computes anything about pixels or geometry.
+//!
+//! - [`camera_info`]: ROS `camera_info` YAML → [`pitchvision_core::CameraModel`];
+//! - [`pose_file`]: `POSE.json` → [`pitchvision_core::CameraPose`];
+//! - [`npy`]: NumPy `.npy` output;
+//! - [`maps`]: full-resolution S and L maps through the core scale grid;
+//! - [`cli`]: the `pitchvision` command line.
+
+pub mod camera_info;
+pub mod cli;
+pub mod maps;
+pub mod npy;
+pub mod pose_file;

@@ -1,0 +1,66 @@
+//! Full-resolution S and L maps of a camera pose, through the core's
+//! [`ScaleGrid`], for the CLI and the file writers.
+
+use anyhow::Context;
+use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
+use pitchvision_core::{CameraGeometry, Image, MapTransform, ScaleGrid, ScaleGridConfig};
+
+/// Grid capacity of the host: 16384 nodes cover 4096×4096 maps.
+pub const HOST_GRID_NODES: usize = 16384;
+
+/// The grid workspace on the heap (it is too large for small thread stacks).
+pub type HostScaleGrid = ScaleGrid<HOST_GRID_NODES>;
+
+/// The fixed-point maps of one camera image.
+pub struct ScaleMaps {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// S, Q16.16 px/m, row-major.
+    pub scale_q16: Vec<u32>,
+    /// L, Q10.6 px, row-major.
+    pub line_width_q6: Vec<u16>,
+}
+
+impl ScaleMaps {
+    /// Computes both maps at the camera's resolution.
+    pub fn compute(geometry: &CameraGeometry, config: ScaleGridConfig) -> anyhow::Result<Self> {
+        let intrinsics = geometry.model().intrinsics();
+        let (width, height) = (intrinsics.width, intrinsics.height);
+        let mut grid: Box<HostScaleGrid> = Box::default();
+        grid.compute(geometry, width, height, MapTransform::IDENTITY, config)
+            .context("scale grid")?;
+        anyhow::ensure!(
+            grid.ground_nodes() > 0,
+            "the camera sees no ground in this pose (every grid node is at or above the horizon)"
+        );
+        let pixels = width as usize * height as usize;
+        let mut scale_q16 = vec![0u32; pixels];
+        let mut line_width_q6 = vec![0u16; pixels];
+        grid.fill_scale(&mut Image::new(&mut scale_q16[..], width, height)?)?;
+        grid.fill_line_width(&mut Image::new(&mut line_width_q6[..], width, height)?)?;
+        Ok(Self {
+            width,
+            height,
+            scale_q16,
+            line_width_q6,
+        })
+    }
+
+    /// S in px/m as f32, NaN where the pixel sees no ground.
+    pub fn scale_f32(&self) -> Vec<f32> {
+        self.scale_q16
+            .iter()
+            .map(|v| scale_px_per_m(*v).unwrap_or(f32::NAN))
+            .collect()
+    }
+
+    /// L in pixels as f32, NaN where the pixel sees no ground.
+    pub fn line_width_f32(&self) -> Vec<f32> {
+        self.line_width_q6
+            .iter()
+            .map(|v| line_width_px(*v).unwrap_or(f32::NAN))
+            .collect()
+    }
+}
