@@ -274,15 +274,32 @@ impl CameraModel {
     /// assert!(((d.x * 700.0 + 719.5) - 1400.0).abs() < 1e-2);
     /// ```
     pub fn undistort(&self, pixel: Point2<Pixel>) -> Result<Vec2, ProjectionError> {
+        self.undistort_near(pixel, None)
+    }
+
+    /// [`CameraModel::undistort`] starting from a guess of the answer (the
+    /// undistorted neighbour of a nearby pixel, say): same result, fewer
+    /// iterations.
+    pub fn undistort_near(
+        &self,
+        pixel: Point2<Pixel>,
+        guess: Option<Vec2>,
+    ) -> Result<Vec2, ProjectionError> {
         if !pixel.is_finite() {
             return Err(ProjectionError::NonFinite);
         }
         let Intrinsics { fx, fy, cx, cy, .. } = self.intrinsics;
         let distorted = Vec2::new((pixel.x() - cx) / fx, (pixel.y() - cy) / fy);
+        let guess = guess.filter(|g| g.is_finite());
         match self.distortion {
             Distortion::None => Ok(distorted),
-            Distortion::PlumbBob { .. } => self.undistort_newton(distorted),
-            Distortion::Equidistant { .. } => self.undistort_fisheye(distorted),
+            Distortion::PlumbBob { .. } => {
+                self.undistort_newton(distorted, guess.unwrap_or(distorted))
+            }
+            Distortion::Equidistant { .. } => {
+                let theta_guess = guess.map(|g| libm::atanf(g.length()));
+                self.undistort_fisheye(distorted, theta_guess)
+            }
         }
     }
 
@@ -292,10 +309,13 @@ impl CameraModel {
         libm::fabsf(residual.x * fx).max(libm::fabsf(residual.y * fy))
     }
 
-    /// Damped 2D Newton iteration on `distort(n) = target`, from `n = target`.
-    fn undistort_newton(&self, target: Vec2) -> Result<Vec2, ProjectionError> {
-        let mut estimate = target;
-        let (mut value, mut jacobian) = self.distort(estimate)?;
+    /// Damped 2D Newton iteration on `distort(n) = target`, from `start`
+    /// (`target` itself when nothing better is known).
+    fn undistort_newton(&self, target: Vec2, start: Vec2) -> Result<Vec2, ProjectionError> {
+        let (mut estimate, (mut value, mut jacobian)) = match self.distort(start) {
+            Ok(first) => (start, first),
+            Err(_) => (target, self.distort(target)?),
+        };
         let mut residual = value - target;
         for _ in 0..UNDISTORT_MAX_ITERATIONS {
             if self.residual_px(residual) < UNDISTORT_TOLERANCE_PX {
@@ -334,13 +354,17 @@ impl CameraModel {
     }
 
     /// 1D Newton on `θ_d(θ) = |target|`, as OpenCV's `fisheye::undistortPoints`.
-    fn undistort_fisheye(&self, target: Vec2) -> Result<Vec2, ProjectionError> {
+    fn undistort_fisheye(
+        &self,
+        target: Vec2,
+        theta_guess: Option<f32>,
+    ) -> Result<Vec2, ProjectionError> {
         let theta_d = target.length();
         if theta_d < 1e-7 {
             return Ok(target);
         }
         let focal = self.intrinsics.fx.max(self.intrinsics.fy);
-        let mut theta = theta_d.min(MAX_FISHEYE_THETA_RAD);
+        let mut theta = theta_guess.unwrap_or(theta_d).min(MAX_FISHEYE_THETA_RAD);
         for _ in 0..UNDISTORT_MAX_ITERATIONS {
             let (value, slope) = self.fisheye_polynomial(theta);
             if slope <= 0.0 {

@@ -66,6 +66,8 @@ pub struct LocalScale {
     pub max_stretch_px_per_m: f32,
     /// The ground point the pixel sees.
     pub ground: Point3<Ground>,
+    /// The pixel's undistorted normalised coordinates `(X/Z, Y/Z)`.
+    pub normalised: Vec2,
 }
 
 /// Where the horizon crosses one image column.
@@ -220,7 +222,18 @@ impl CameraGeometry {
     /// The local scale at a pixel: the Jacobian of ground → pixel at the ground
     /// point the pixel sees, and the derived `S` and `σmax`.
     pub fn local_scale(&self, pixel: Point2<Pixel>) -> Result<LocalScale, ProjectionError> {
-        let normalised = self.model.undistort(pixel)?;
+        self.local_scale_near(pixel, None)
+    }
+
+    /// [`CameraGeometry::local_scale`] with a guess of the pixel's normalised
+    /// coordinates, which speeds up undistortion (see
+    /// [`CameraModel::undistort_near`]).
+    pub fn local_scale_near(
+        &self,
+        pixel: Point2<Pixel>,
+        guess: Option<Vec2>,
+    ) -> Result<LocalScale, ProjectionError> {
+        let normalised = self.model.undistort_near(pixel, guess)?;
         let ray = Vec3::new(normalised.x, normalised.y, 1.0);
         let (ground, depth) = self.intersect(ray, 0.0)?;
         // Camera point P = depth · (x, y, 1); n = (X/Z, Y/Z).
@@ -245,6 +258,7 @@ impl CameraGeometry {
             scale_px_per_m,
             max_stretch_px_per_m,
             ground,
+            normalised,
         })
     }
 }

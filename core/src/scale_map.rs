@@ -36,6 +36,8 @@
 //! A map can be produced at another resolution than the camera's (a network
 //! input, say) through a [`MapTransform`]; its values are then in map pixels.
 
+use glam::Vec2;
+
 use crate::frame::Point2;
 use crate::image::Image;
 use crate::projection::CameraGeometry;
@@ -205,32 +207,51 @@ pub struct ScaleGridConfig {
     pub refine_tolerance: f32,
 }
 
+impl ScaleGridConfig {
+    /// 5 cm lines (the RoboCup humanoid field), 1 % refinement tolerance.
+    pub const DEFAULT: Self = Self {
+        line_width_m: 0.05,
+        refine_tolerance: 1e-2,
+    };
+}
+
 impl Default for ScaleGridConfig {
     fn default() -> Self {
-        Self {
-            line_width_m: 0.05,
-            refine_tolerance: 2e-3,
-        }
+        Self::DEFAULT
     }
 }
 
 /// Exact S and L at one sample point, in map units; `scale < 0` marks a
-/// point that sees no ground.
+/// point that sees no ground. `normalised` (the undistorted ray) seeds the
+/// undistortion of nearby samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Sample {
     scale: f32,
     line_width: f32,
+    normalised: Vec2,
 }
 
 impl Sample {
     const NO_GROUND: Self = Self {
         scale: -1.0,
         line_width: -1.0,
+        normalised: Vec2::NAN,
     };
 
     fn sees_ground(&self) -> bool {
         self.scale >= 0.0
     }
+}
+
+/// How the cells of a computed grid are expanded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CellCounts {
+    /// Cells expanded by integer bilinear interpolation alone.
+    pub plain: u32,
+    /// Cells split further (horizon, strong distortion).
+    pub refined: u32,
+    /// Cells that see no ground.
+    pub sky: u32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -297,6 +318,7 @@ impl MapFormat for ScaleFormat {
     fn sample_value(sample: &Sample) -> f32 {
         sample.scale
     }
+    #[inline(always)]
     fn from_raw(raw: i64) -> u32 {
         raw.clamp(0, (NO_GROUND_SCALE - 1) as i64) as u32
     }
@@ -309,6 +331,7 @@ impl MapFormat for LineWidthFormat {
     fn sample_value(sample: &Sample) -> f32 {
         sample.line_width
     }
+    #[inline(always)]
     fn from_raw(raw: i64) -> u16 {
         raw.clamp(0, (NO_GROUND_LINE_WIDTH - 1) as i64) as u16
     }
@@ -353,15 +376,19 @@ impl Cell {
     fn predict(&self, x: u32, y: u32) -> Sample {
         let tx = fraction(x - self.x0, self.x1 - self.x0);
         let ty = fraction(y - self.y0, self.y1 - self.y0);
-        let lerp2 = |value: fn(&Sample) -> f32| {
-            let [a, b, c, d] = self.corners.map(|s| value(&s));
+        let [a, b, c, d] = self.corners;
+        let lerp2 = |a: f32, b: f32, c: f32, d: f32| {
             let top = a + (b - a) * tx;
             let bottom = c + (d - c) * tx;
             top + (bottom - top) * ty
         };
         Sample {
-            scale: lerp2(|s| s.scale),
-            line_width: lerp2(|s| s.line_width),
+            scale: lerp2(a.scale, b.scale, c.scale, d.scale),
+            line_width: lerp2(a.line_width, b.line_width, c.line_width, d.line_width),
+            normalised: a
+                .normalised
+                .lerp(b.normalised, tx)
+                .lerp(c.normalised.lerp(d.normalised, tx), ty),
         }
     }
 }
@@ -395,10 +422,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             }; NODES],
             geometry: None,
             transform: MapTransform::IDENTITY,
-            config: ScaleGridConfig {
-                line_width_m: 0.05,
-                refine_tolerance: 2e-3,
-            },
+            config: ScaleGridConfig::DEFAULT,
             width: 0,
             height: 0,
             columns: 0,
@@ -487,6 +511,16 @@ impl<const NODES: usize> ScaleGrid<NODES> {
 
     /// Exact S and L at map pixel `(x, y)`, in map units.
     fn sample(&self, x: u32, y: u32) -> Sample {
+        self.sample_near(x, y, None)
+    }
+
+    /// A sample inside a cell, seeded with the interpolated rays of its corners.
+    fn sample_in(&self, cell: &Cell, x: u32, y: u32) -> Sample {
+        self.sample_near(x, y, Some(cell.predict(x, y).normalised))
+    }
+
+    /// [`Self::sample`], seeded with the normalised ray of a nearby sample.
+    fn sample_near(&self, x: u32, y: u32, guess: Option<Vec2>) -> Sample {
         let Some(geometry) = &self.geometry else {
             return Sample::NO_GROUND;
         };
@@ -498,10 +532,11 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         if !geometry.model().contains(pixel) {
             return Sample::NO_GROUND;
         }
-        match geometry.local_scale(pixel) {
+        match geometry.local_scale_near(pixel, guess) {
             Ok(local) => Sample {
                 scale: local.scale_px_per_m / t.scale,
                 line_width: self.config.line_width_m * local.max_stretch_px_per_m / t.scale,
+                normalised: local.normalised,
             },
             Err(_) => Sample::NO_GROUND,
         }
@@ -536,14 +571,16 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             return true;
         }
         let (x, y) = cell.middle();
-        let exact = self.sample(x, y);
-        if !exact.sees_ground() {
-            return false;
-        }
-        let predicted = cell.predict(x, y);
+        self.predicts(&cell.predict(x, y), &self.sample_in(cell, x, y))
+    }
+
+    /// Whether a prediction is within the refinement tolerance of the exact
+    /// sample, for both maps. The floors are a quarter unit of each format.
+    fn predicts(&self, predicted: &Sample, exact: &Sample) -> bool {
         let tolerance = self.config.refine_tolerance;
-        // Floors: a quarter unit of each output format.
-        within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0)
+        exact.sees_ground()
+            && predicted.sees_ground()
+            && within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0)
             && within_tolerance(
                 predicted.line_width,
                 exact.line_width,
@@ -570,7 +607,9 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u32>,
     ) -> Result<(), ScaleMapError> {
-        self.fill::<ScaleFormat, C>(out)
+        self.check_output(out)?;
+        self.expand(&mut MapSink::<ScaleFormat, C>::new(out));
+        Ok(())
     }
 
     /// Expands the L map (Q10.6 px) into `out`, which must be the grid's size.
@@ -578,7 +617,28 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u16>,
     ) -> Result<(), ScaleMapError> {
-        self.fill::<LineWidthFormat, C>(out)
+        self.check_output(out)?;
+        self.expand(&mut MapSink::<LineWidthFormat, C>::new(out));
+        Ok(())
+    }
+
+    /// Expands both maps in one pass, so refined cells are evaluated once.
+    pub fn fill_maps<CS, CL>(
+        &self,
+        scale: &mut Image<CS, u32>,
+        line_width: &mut Image<CL, u16>,
+    ) -> Result<(), ScaleMapError>
+    where
+        CS: AsRef<[u32]> + AsMut<[u32]>,
+        CL: AsRef<[u16]> + AsMut<[u16]>,
+    {
+        self.check_output(scale)?;
+        self.check_output(line_width)?;
+        self.expand(&mut (
+            MapSink::<ScaleFormat, CS>::new(scale),
+            MapSink::<LineWidthFormat, CL>::new(line_width),
+        ));
+        Ok(())
     }
 
     /// The exact per-pixel S map (f32 evaluation at every pixel), in the same
@@ -588,7 +648,9 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u32>,
     ) -> Result<(), ScaleMapError> {
-        self.fill_exact::<ScaleFormat, C>(out)
+        self.check_output(out)?;
+        self.expand_exact(&mut MapSink::<ScaleFormat, C>::new(out));
+        Ok(())
     }
 
     /// The exact per-pixel L map, in the format of [`ScaleGrid::fill_line_width`].
@@ -596,7 +658,28 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u16>,
     ) -> Result<(), ScaleMapError> {
-        self.fill_exact::<LineWidthFormat, C>(out)
+        self.check_output(out)?;
+        self.expand_exact(&mut MapSink::<LineWidthFormat, C>::new(out));
+        Ok(())
+    }
+
+    /// Both exact per-pixel maps in one pass (one evaluation per pixel).
+    pub fn fill_maps_exact<CS, CL>(
+        &self,
+        scale: &mut Image<CS, u32>,
+        line_width: &mut Image<CL, u16>,
+    ) -> Result<(), ScaleMapError>
+    where
+        CS: AsRef<[u32]> + AsMut<[u32]>,
+        CL: AsRef<[u16]> + AsMut<[u16]>,
+    {
+        self.check_output(scale)?;
+        self.check_output(line_width)?;
+        self.expand_exact(&mut (
+            MapSink::<ScaleFormat, CS>::new(scale),
+            MapSink::<LineWidthFormat, CL>::new(line_width),
+        ));
+        Ok(())
     }
 
     /// Exact S (px/m) and L (px) at one map pixel, or `None` if it sees no ground.
@@ -605,6 +688,24 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         sample
             .sees_ground()
             .then_some((sample.scale, sample.line_width))
+    }
+
+    /// How many grid cells are plain, refined and sky.
+    pub fn cell_counts(&self) -> CellCounts {
+        let mut counts = CellCounts::default();
+        if self.geometry.is_none() {
+            return counts;
+        }
+        for row in 0..self.rows.saturating_sub(1).max(1) {
+            for column in 0..self.columns.saturating_sub(1).max(1) {
+                match self.nodes[(row * self.columns + column) as usize].cell {
+                    CellKind::Plain => counts.plain += 1,
+                    CellKind::Refined => counts.refined += 1,
+                    CellKind::Sky => counts.sky += 1,
+                }
+            }
+        }
+        counts
     }
 
     /// Number of grid nodes that see the ground.
@@ -616,70 +717,86 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             .count()
     }
 
-    fn fill_exact<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-        &self,
-        out: &mut Image<C, F::Value>,
-    ) -> Result<(), ScaleMapError> {
-        self.check_output(out)?;
+    fn expand_exact(&self, sink: &mut impl Sink) {
         for y in 0..self.height {
             for x in 0..self.width {
-                let sample = self.sample(x, y);
-                write_pixel::<F, C>(out, x, y, &sample);
+                sink.pixel(x, y, &self.sample(x, y));
             }
         }
-        Ok(())
     }
 
-    fn fill<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-        &self,
-        out: &mut Image<C, F::Value>,
-    ) -> Result<(), ScaleMapError> {
-        self.check_output(out)?;
+    fn expand(&self, sink: &mut impl Sink) {
         for row in 0..self.rows.saturating_sub(1).max(1) {
             for column in 0..self.columns.saturating_sub(1).max(1) {
                 let cell = self.cell(column, row);
                 match self.nodes[(row * self.columns + column) as usize].cell {
-                    CellKind::Plain => fill_bilinear::<F, C>(out, &cell),
-                    CellKind::Sky => fill_constant::<F, C>(out, &cell, F::NO_GROUND),
-                    CellKind::Refined => self.fill_refined::<F, C>(out, &cell),
+                    CellKind::Plain => sink.bilinear(&cell),
+                    CellKind::Sky => sink.sky(&cell),
+                    CellKind::Refined => self.expand_refined(sink, &cell),
                 }
             }
         }
-        Ok(())
     }
 
     /// Splits a cell until each part is accurate, sky, or a single pixel.
-    /// Depth is bounded by log2(32) + 1 levels.
-    fn fill_refined<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-        &self,
-        out: &mut Image<C, F::Value>,
-        cell: &Cell,
-    ) {
+    ///
+    /// The split is anisotropic: along the axis whose edge midpoints are
+    /// mispredicted, or, for a cell that straddles the horizon, across the
+    /// horizon only. So the band under a level horizon becomes thin full-width
+    /// rows rather than a quadtree of small squares. A span of two pixels is
+    /// split into its two lines. Depth is bounded by 2·(log2(32) + 1).
+    fn expand_refined(&self, sink: &mut impl Sink, cell: &Cell) {
         let (w, h) = (cell.x1 - cell.x0, cell.y1 - cell.y0);
-        if w <= 1 && h <= 1 {
-            // Every pixel of the cell is a corner, so exact.
-            let [tl, tr, bl, br] = cell.corners;
-            write_pixel::<F, C>(out, cell.x0, cell.y0, &tl);
-            write_pixel::<F, C>(out, cell.x1, cell.y0, &tr);
-            write_pixel::<F, C>(out, cell.x0, cell.y1, &bl);
-            write_pixel::<F, C>(out, cell.x1, cell.y1, &br);
-            return;
-        }
         if !cell.any_ground() {
-            fill_constant::<F, C>(out, cell, F::NO_GROUND);
+            sink.sky(cell);
             return;
         }
-        if self.is_accurate(cell) {
-            fill_bilinear::<F, C>(out, cell);
+        if w == 0 && h == 0 {
+            sink.pixel(cell.x0, cell.y0, &cell.corners[0]);
             return;
         }
         let (xm, ym) = cell.middle();
         let [tl, tr, bl, br] = cell.corners;
-        let top = self.sample(xm, cell.y0);
-        let left = self.sample(cell.x0, ym);
-        let centre = self.sample(xm, ym);
-        let right = self.sample(cell.x1, ym);
-        let bottom = self.sample(xm, cell.y1);
+        let (split_x, split_y) = if cell.all_ground() {
+            if w <= 1 && h <= 1 {
+                (w == 1, h == 1)
+            } else if self.predicts(&cell.predict(xm, ym), &self.sample_in(cell, xm, ym)) {
+                sink.bilinear(cell);
+                return;
+            } else {
+                // Which direction bends: test the edge midpoints.
+                let along = |a: &Sample, b: &Sample, t: f32, exact: Sample| {
+                    let predicted = Sample {
+                        scale: a.scale + (b.scale - a.scale) * t,
+                        line_width: a.line_width + (b.line_width - a.line_width) * t,
+                        normalised: a.normalised.lerp(b.normalised, t),
+                    };
+                    self.predicts(&predicted, &exact)
+                };
+                let tx = fraction(xm - cell.x0, w);
+                let ty = fraction(ym - cell.y0, h);
+                let x_bad = w >= 2
+                    && !(along(&tl, &tr, tx, self.sample_in(cell, xm, cell.y0))
+                        && along(&bl, &br, tx, self.sample_in(cell, xm, cell.y1)));
+                let y_bad = h >= 2
+                    && !(along(&tl, &bl, ty, self.sample_in(cell, cell.x0, ym))
+                        && along(&tr, &br, ty, self.sample_in(cell, cell.x1, ym)));
+                if x_bad || y_bad {
+                    (x_bad || w == 1, y_bad || h == 1)
+                } else {
+                    (w >= 1, h >= 1)
+                }
+            }
+        } else {
+            let g = cell.corners.map(|c| c.sees_ground());
+            if g[0] == g[1] && g[2] == g[3] {
+                (false, true)
+            } else if g[0] == g[2] && g[1] == g[3] {
+                (true, false)
+            } else {
+                (w >= 1, h >= 1)
+            }
+        };
         let part = |x0, y0, x1, y1, corners| Cell {
             x0,
             y0,
@@ -688,51 +805,105 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             corners,
         };
         let (x0, y0, x1, y1) = (cell.x0, cell.y0, cell.x1, cell.y1);
-        // A span of one pixel is not split further along that axis.
-        match (w >= 2, h >= 2) {
-            (true, true) => {
-                self.fill_refined::<F, C>(out, &part(x0, y0, xm, ym, [tl, top, left, centre]));
-                self.fill_refined::<F, C>(out, &part(xm, y0, x1, ym, [top, tr, centre, right]));
-                self.fill_refined::<F, C>(out, &part(x0, ym, xm, y1, [left, centre, bl, bottom]));
-                self.fill_refined::<F, C>(out, &part(xm, ym, x1, y1, [centre, right, bottom, br]));
-            }
-            (true, false) => {
-                self.fill_refined::<F, C>(out, &part(x0, y0, xm, y1, [tl, top, bl, bottom]));
-                self.fill_refined::<F, C>(out, &part(xm, y0, x1, y1, [top, tr, bottom, br]));
-            }
-            (false, _) => {
-                self.fill_refined::<F, C>(out, &part(x0, y0, x1, ym, [tl, tr, left, right]));
-                self.fill_refined::<F, C>(out, &part(x0, ym, x1, y1, [left, right, bl, br]));
-            }
+        if split_x && split_y && w >= 2 && h >= 2 {
+            let top = self.sample_in(cell, xm, y0);
+            let left = self.sample_in(cell, x0, ym);
+            let centre = self.sample_in(cell, xm, ym);
+            let right = self.sample_in(cell, x1, ym);
+            let bottom = self.sample_in(cell, xm, y1);
+            self.expand_refined(sink, &part(x0, y0, xm, ym, [tl, top, left, centre]));
+            self.expand_refined(sink, &part(xm, y0, x1, ym, [top, tr, centre, right]));
+            self.expand_refined(sink, &part(x0, ym, xm, y1, [left, centre, bl, bottom]));
+            self.expand_refined(sink, &part(xm, ym, x1, y1, [centre, right, bottom, br]));
+        } else if split_y && h >= 2 {
+            let left = self.sample_in(cell, x0, ym);
+            let right = self.sample_in(cell, x1, ym);
+            self.expand_refined(sink, &part(x0, y0, x1, ym, [tl, tr, left, right]));
+            self.expand_refined(sink, &part(x0, ym, x1, y1, [left, right, bl, br]));
+        } else if split_y && h == 1 {
+            // Two rows: each its own line.
+            self.expand_refined(sink, &part(x0, y0, x1, y0, [tl, tr, tl, tr]));
+            self.expand_refined(sink, &part(x0, y1, x1, y1, [bl, br, bl, br]));
+        } else if split_x && w >= 2 {
+            let top = self.sample_in(cell, xm, y0);
+            let bottom = if h == 0 {
+                top
+            } else {
+                self.sample_in(cell, xm, y1)
+            };
+            self.expand_refined(sink, &part(x0, y0, xm, y1, [tl, top, bl, bottom]));
+            self.expand_refined(sink, &part(xm, y0, x1, y1, [top, tr, bottom, br]));
+        } else {
+            // Two columns (w == 1), each its own line.
+            self.expand_refined(sink, &part(x0, y0, x0, y1, [tl, tl, bl, bl]));
+            self.expand_refined(sink, &part(x1, y0, x1, y1, [tr, tr, br, br]));
         }
     }
 }
 
-fn write_pixel<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-    out: &mut Image<C, F::Value>,
-    x: u32,
-    y: u32,
-    sample: &Sample,
-) {
-    let value = if sample.sees_ground() {
-        F::from_raw((to_fixed::<F>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
-    } else {
-        F::NO_GROUND
-    };
-    if let Some(pixel) = out.row_mut(y).get_mut(x as usize) {
-        *pixel = value;
+/// Where expanded values go: one map, or two at once.
+trait Sink {
+    /// Bilinear expansion of a cell whose corners all see the ground.
+    fn bilinear(&mut self, cell: &Cell);
+    /// A cell that sees no ground.
+    fn sky(&mut self, cell: &Cell);
+    /// One exactly evaluated pixel.
+    fn pixel(&mut self, x: u32, y: u32, sample: &Sample);
+}
+
+struct MapSink<'a, F: MapFormat, C> {
+    out: &'a mut Image<C, F::Value>,
+}
+
+impl<'a, F: MapFormat, C> MapSink<'a, F, C> {
+    fn new(out: &'a mut Image<C, F::Value>) -> Self {
+        Self { out }
     }
 }
 
-fn fill_constant<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-    out: &mut Image<C, F::Value>,
-    cell: &Cell,
-    value: F::Value,
-) {
-    for y in cell.y0..=cell.y1 {
-        if let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) {
-            span.fill(value);
+impl<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>> Sink for MapSink<'_, F, C> {
+    fn bilinear(&mut self, cell: &Cell) {
+        fill_bilinear::<F, C>(self.out, cell);
+    }
+
+    fn sky(&mut self, cell: &Cell) {
+        for y in cell.y0..=cell.y1 {
+            if let Some(span) = self
+                .out
+                .row_mut(y)
+                .get_mut(cell.x0 as usize..=cell.x1 as usize)
+            {
+                span.fill(F::NO_GROUND);
+            }
         }
+    }
+
+    fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
+        let value = if sample.sees_ground() {
+            F::from_raw((to_fixed::<F>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
+        } else {
+            F::NO_GROUND
+        };
+        if let Some(pixel) = self.out.row_mut(y).get_mut(x as usize) {
+            *pixel = value;
+        }
+    }
+}
+
+impl<A: Sink, B: Sink> Sink for (A, B) {
+    fn bilinear(&mut self, cell: &Cell) {
+        self.0.bilinear(cell);
+        self.1.bilinear(cell);
+    }
+
+    fn sky(&mut self, cell: &Cell) {
+        self.0.sky(cell);
+        self.1.sky(cell);
+    }
+
+    fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
+        self.0.pixel(x, y, sample);
+        self.1.pixel(x, y, sample);
     }
 }
 
@@ -810,13 +981,39 @@ mod tests {
         let mut scale_image = Image::new(&mut scale[..], w, h).unwrap();
         let mut line_image = Image::new(&mut line[..], w, h).unwrap();
         if exact {
-            grid.fill_scale_exact(&mut scale_image).unwrap();
-            grid.fill_line_width_exact(&mut line_image).unwrap();
+            grid.fill_maps_exact(&mut scale_image, &mut line_image)
+                .unwrap();
         } else {
-            grid.fill_scale(&mut scale_image).unwrap();
-            grid.fill_line_width(&mut line_image).unwrap();
+            grid.fill_maps(&mut scale_image, &mut line_image).unwrap();
         }
         (scale, line)
+    }
+
+    #[test]
+    fn one_map_alone_equals_both_at_once() {
+        let geometry = CameraGeometry::new(small_wide_camera(), pose(0.5, 12.0, 4.0));
+        let mut grid = Grid::new();
+        grid.compute(
+            &geometry,
+            640,
+            480,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        let (scale, line) = maps(&grid, false);
+        let mut alone = vec![0u32; scale.len()];
+        grid.fill_scale(&mut Image::new(&mut alone[..], 640, 480).unwrap())
+            .unwrap();
+        assert_eq!(alone, scale);
+        let mut alone = vec![0u16; line.len()];
+        grid.fill_line_width(&mut Image::new(&mut alone[..], 640, 480).unwrap())
+            .unwrap();
+        assert_eq!(alone, line);
+        let mut exact = vec![0u16; line.len()];
+        grid.fill_line_width_exact(&mut Image::new(&mut exact[..], 640, 480).unwrap())
+            .unwrap();
+        assert_eq!(exact, maps(&grid, true).1);
     }
 
     /// Relative errors of the interpolated maps against the exact ones, and the
@@ -899,7 +1096,7 @@ mod tests {
                 let p99 = percentile(scale_errors.clone(), 0.99);
                 let max = percentile(scale_errors, 1.0);
                 assert!(
-                    p99 < 3e-3 && max < 0.05,
+                    p99 < 0.01 && max < 0.05,
                     "S p99 {p99} max {max} at {pitch}°"
                 );
                 let line_p99 = percentile(line_errors, 0.99);
@@ -947,7 +1144,7 @@ mod tests {
         .unwrap();
         let (scale_errors, _, mismatches) = errors(&grid);
         assert!(mismatches < 50, "{mismatches}");
-        assert!(percentile(scale_errors, 0.99) < 3e-3);
+        assert!(percentile(scale_errors, 0.99) < 0.01);
     }
 
     #[test]

@@ -38,8 +38,10 @@ impl ScaleMaps {
         let pixels = width as usize * height as usize;
         let mut scale_q16 = vec![0u32; pixels];
         let mut line_width_q6 = vec![0u16; pixels];
-        grid.fill_scale(&mut Image::new(&mut scale_q16[..], width, height)?)?;
-        grid.fill_line_width(&mut Image::new(&mut line_width_q6[..], width, height)?)?;
+        grid.fill_maps(
+            &mut Image::new(&mut scale_q16[..], width, height)?,
+            &mut Image::new(&mut line_width_q6[..], width, height)?,
+        )?;
         Ok(Self {
             width,
             height,
