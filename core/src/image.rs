@@ -157,9 +157,19 @@ impl<C: AsRef<[T]>, T> Image<C, T> {
     pub fn into_inner(self) -> C {
         self.data
     }
+
+    /// The whole backing slice.
+    pub fn as_slice(&self) -> &[T] {
+        self.data.as_ref()
+    }
 }
 
 impl<C: AsRef<[T]> + AsMut<[T]>, T> Image<C, T> {
+    /// The whole backing slice, mutable.
+    pub fn as_mut_slice(&mut self) -> &mut [T] {
+        self.data.as_mut()
+    }
+
     /// Row `y`, mutable; `y` is clamped to the last row.
     pub fn row_mut(&mut self, y: u32) -> &mut [T] {
         let start = self.stride * y.min(self.height - 1) as usize;

@@ -16,7 +16,9 @@
 //!   (Jacobian) at a pixel;
 //! - [`scale_map`]: the scale map S and line-width map L, computed exactly on a
 //!   stride-32 grid and expanded in fixed point into caller buffers;
-//! - [`image`]: the one image view type, generic over its container.
+//! - [`image`]: the one image view type, generic over its container;
+//! - [`obstacle`]: the classical obstacle detector (green filter, opening,
+//!   distance transform, line removal, boundary scan).
 //!
 //! Conventions (see the README for the full table): pixel centres sit at
 //! integer coordinates (OpenCV's convention), angles are radians, lengths are
@@ -31,6 +33,7 @@ extern crate std;
 pub mod camera;
 pub mod frame;
 pub mod image;
+pub mod obstacle;
 pub mod pose;
 pub mod projection;
 pub mod scale_map;

@@ -1,0 +1,201 @@
+//! Two-pass chamfer distance transform: for every non-green pixel, the
+//! distance to the nearest green pixel.
+//!
+//! Weights 5-7-11 on the 5×5 neighbourhood (Borgefors): axial step 5, diagonal
+//! 7, knight's move 11, so one pixel is [`UNITS_PER_PX`] = 5 units. The 3-4
+//! mask would be cheaper but deviates up to 8 % from the Euclidean distance;
+//! 5-7-11 stays within about 2 % (the test holds it to 2.1 %), which matters
+//! because the line-removal threshold compares this distance with half a line
+//! width. A forward raster pass takes the minimum over the causal half of the
+//! mask, a backward pass over the other half.
+//!
+//! Output: `u16` in units of 1/5 px, saturating at `u16::MAX` (13107 px, or
+//! "no green pixel reachable"). Green pixels are 0. Pixels outside the image
+//! are not green: the border is no source, so an object that touches the
+//! border keeps large distances there and is not eroded away from that side.
+
+use crate::image::Image;
+
+/// Distance units per pixel (the axial weight).
+pub const UNITS_PER_PX: u16 = 5;
+const DIAGONAL: u16 = 7;
+const KNIGHT: u16 = 11;
+
+/// `(dx, dy, weight)` of the forward pass: the neighbours already visited in
+/// a top-left to bottom-right raster scan. The backward pass uses the negations.
+const FORWARD: [(i32, i32, u16); 8] = [
+    (-1, 0, UNITS_PER_PX),
+    (-1, -1, DIAGONAL),
+    (0, -1, UNITS_PER_PX),
+    (1, -1, DIAGONAL),
+    (-2, -1, KNIGHT),
+    (2, -1, KNIGHT),
+    (-1, -2, KNIGHT),
+    (1, -2, KNIGHT),
+];
+
+/// Why the distance transform was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DistanceError {
+    /// Mask and output differ in size, or are not single-channel.
+    SizeMismatch,
+}
+
+/// Distance from every pixel to the nearest pixel where `mask` is non-zero
+/// (green), in units of 1/5 px.
+///
+/// ```
+/// use pitchvision_core::Image;
+/// use pitchvision_core::obstacle::distance::{distance_transform, UNITS_PER_PX};
+/// // One green pixel at the left end of a 4×1 strip.
+/// let mask = [255, 0, 0, 0u8];
+/// let mut out = [0u16; 4];
+/// distance_transform(&Image::new(&mask[..], 4, 1).unwrap(), &mut Image::new(&mut out[..], 4, 1).unwrap()).unwrap();
+/// assert_eq!(out, [0, UNITS_PER_PX, 2 * UNITS_PER_PX, 3 * UNITS_PER_PX]);
+/// ```
+pub fn distance_transform<CM, CD>(
+    mask: &Image<CM, u8>,
+    out: &mut Image<CD, u16>,
+) -> Result<(), DistanceError>
+where
+    CM: AsRef<[u8]>,
+    CD: AsRef<[u16]> + AsMut<[u16]>,
+{
+    let (width, height) = (mask.width(), mask.height());
+    if out.width() != width || out.height() != height || mask.channels() != 1 || out.channels() != 1
+    {
+        return Err(DistanceError::SizeMismatch);
+    }
+    for y in 0..height {
+        for (d, m) in out.row_mut(y).iter_mut().zip(mask.row(y)) {
+            *d = if *m != 0 { 0 } else { u16::MAX };
+        }
+    }
+    let (w, h) = (width as i32, height as i32);
+    // Interior pixels (two from every border) skip the bounds checks.
+    let interior = |x: i32, y: i32| x >= 2 && y >= 2 && x < w - 2 && y < h - 2;
+    let stride = out.stride();
+    let data = out_data(out);
+    for y in 0..h {
+        for x in 0..w {
+            let index = y as usize * stride + x as usize;
+            let mut best = data[index];
+            if best == 0 {
+                continue;
+            }
+            for &(dx, dy, weight) in &FORWARD {
+                if interior(x, y) || (x + dx >= 0 && x + dx < w && y + dy >= 0) {
+                    let neighbour = ((y + dy) as usize * stride) + (x + dx) as usize;
+                    best = best.min(data[neighbour].saturating_add(weight));
+                }
+            }
+            data[index] = best;
+        }
+    }
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let index = y as usize * stride + x as usize;
+            let mut best = data[index];
+            if best == 0 {
+                continue;
+            }
+            for &(dx, dy, weight) in &FORWARD {
+                let (nx, ny) = (x - dx, y - dy);
+                if interior(x, y) || (nx >= 0 && nx < w && ny < h) {
+                    let neighbour = ny as usize * stride + nx as usize;
+                    best = best.min(data[neighbour].saturating_add(weight));
+                }
+            }
+            data[index] = best;
+        }
+    }
+    Ok(())
+}
+
+/// The whole backing slice of a validated image (rows `stride` apart).
+fn out_data<CD: AsRef<[u16]> + AsMut<[u16]>>(out: &mut Image<CD, u16>) -> &mut [u16] {
+    let len = out.stride() * (out.height() as usize - 1) + out.width() as usize;
+    let all = out.as_mut_slice();
+    let end = len.min(all.len());
+    &mut all[..end]
+}
+
+#[cfg(test)]
+mod tests {
+    use std::vec;
+    use std::vec::Vec;
+
+    use super::*;
+    use crate::obstacle::test_masks::parse;
+
+    fn transform(width: u32, height: u32, mask: &[u8]) -> Vec<u16> {
+        let mut out = vec![0u16; mask.len()];
+        distance_transform(
+            &Image::new(mask, width, height).unwrap(),
+            &mut Image::new(&mut out[..], width, height).unwrap(),
+        )
+        .unwrap();
+        out
+    }
+
+    #[test]
+    fn a_line_of_width_five_peaks_at_three_pixels() {
+        // Green on both sides of a 5-pixel-wide non-green band.
+        let (width, height, mask) = parse(
+            "
+            ##.....##
+            ##.....##
+            ##.....##",
+        );
+        let out = transform(width, height, &mask);
+        let row: Vec<u16> = out[9..18].to_vec();
+        assert_eq!(row, [0, 0, 5, 10, 15, 10, 5, 0, 0]);
+    }
+
+    #[test]
+    fn no_green_saturates() {
+        let out = transform(3, 2, &[0; 6]);
+        assert!(out.iter().all(|d| *d == u16::MAX));
+    }
+
+    fn brute_force(width: usize, height: usize, mask: &[u8]) -> Vec<f32> {
+        let sources: Vec<(usize, usize)> = (0..width * height)
+            .filter(|i| mask[*i] != 0)
+            .map(|i| (i % width, i / width))
+            .collect();
+        (0..width * height)
+            .map(|i| {
+                let (x, y) = ((i % width) as f32, (i / width) as f32);
+                sources
+                    .iter()
+                    .map(|(sx, sy)| libm::hypotf(x - *sx as f32, y - *sy as f32))
+                    .fold(f32::INFINITY, f32::min)
+            })
+            .collect()
+    }
+
+    proptest::proptest! {
+        /// Chamfer 5-7-11 stays within 2.1 % of the exact Euclidean distance
+        /// (Borgefors' bound is 2.02 %), on random masks.
+        #[test]
+        fn within_two_percent_of_euclidean(
+            width in 1usize..40,
+            height in 1usize..40,
+            density in 1u32..40,
+            seed in proptest::collection::vec(0u32..1000, 40 * 40),
+        ) {
+            let mask: Vec<u8> = seed[..width * height].iter().map(|v| ((*v % 1000) < density) as u8).collect();
+            let out = transform(width as u32, height as u32, &mask);
+            let exact = brute_force(width, height, &mask);
+            for (chamfer, euclid) in out.iter().zip(&exact) {
+                if euclid.is_infinite() {
+                    proptest::prop_assert_eq!(*chamfer, u16::MAX);
+                } else {
+                    let pixels = *chamfer as f32 / UNITS_PER_PX as f32;
+                    proptest::prop_assert!((pixels - euclid).abs() <= 0.021 * euclid + 1e-4,
+                        "chamfer {} vs euclid {}", pixels, euclid);
+                }
+            }
+        }
+    }
+}

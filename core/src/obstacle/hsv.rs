@@ -1,0 +1,281 @@
+//! The green filter: RGB → HSV in integer arithmetic with OpenCV's 8-bit
+//! convention (H 0..180, S and V 0..255, `cv::cvtColor(…, COLOR_RGB2HSV)`),
+//! then inclusive thresholds as `cv::inRange`.
+//!
+//! The conversion is OpenCV's own fixed-point algorithm (12-bit reciprocal
+//! tables), so it agrees with `cvtColor` exactly over the whole colour cube
+//! (tested against values OpenCV wrote, `fixtures/reference/`). A
+//! [`GreenLut`] answers the same question with one bit lookup per pixel.
+
+use crate::image::Image;
+
+/// Fractional bits of OpenCV's HSV reciprocal tables.
+const HSV_SHIFT: u32 = 12;
+
+/// `round((255 << 12) / v)`, `[0] = 0`.
+const SATURATION_DIVISORS: [i32; 256] = {
+    let mut table = [0i32; 256];
+    let mut i = 1;
+    while i < 256 {
+        // No ties: (255 << 13) / i never has a fractional part of exactly 1/2.
+        table[i] = ((255 << HSV_SHIFT) * 2 + i as i32) / (2 * i as i32);
+        i += 1;
+    }
+    table
+};
+
+/// `round((180 << 12) / (6 · diff))`, `[0] = 0`.
+const HUE_DIVISORS: [i32; 256] = {
+    let mut table = [0i32; 256];
+    let mut i = 1;
+    while i < 256 {
+        table[i] = ((180 << HSV_SHIFT) * 2 + 6 * i as i32) / (12 * i as i32);
+        i += 1;
+    }
+    table
+};
+
+/// An HSV colour in OpenCV's 8-bit convention.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Hsv {
+    /// Hue, 0..180 (degrees / 2).
+    pub h: u8,
+    /// Saturation, 0..255.
+    pub s: u8,
+    /// Value, 0..255.
+    pub v: u8,
+}
+
+/// RGB → HSV exactly as OpenCV's 8-bit `cvtColor(COLOR_RGB2HSV)`.
+///
+/// ```
+/// use pitchvision_core::obstacle::hsv::{rgb_to_hsv, Hsv};
+/// assert_eq!(rgb_to_hsv(0, 255, 0), Hsv { h: 60, s: 255, v: 255 });
+/// assert_eq!(rgb_to_hsv(10, 10, 10), Hsv { h: 0, s: 0, v: 10 });
+/// ```
+pub fn rgb_to_hsv(r: u8, g: u8, b: u8) -> Hsv {
+    let (r, g, b) = (r as i32, g as i32, b as i32);
+    let v = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let diff = v - min;
+    let half = 1 << (HSV_SHIFT - 1);
+    let s = (diff * SATURATION_DIVISORS[v as usize] + half) >> HSV_SHIFT;
+    let numerator = if v == r {
+        g - b
+    } else if v == g {
+        b - r + 2 * diff
+    } else {
+        r - g + 4 * diff
+    };
+    let mut h = (numerator * HUE_DIVISORS[diff as usize] + half) >> HSV_SHIFT;
+    if h < 0 {
+        h += 180;
+    }
+    // OpenCV stores h = 180 (a red a hair below 360°) as is; it fits in u8.
+    Hsv {
+        h: h as u8,
+        s: s as u8,
+        v: v as u8,
+    }
+}
+
+/// Inclusive HSV bounds of "green", as `cv::inRange(hsv, low, high)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GreenThresholds {
+    /// Lowest hue.
+    pub h_min: u8,
+    /// Highest hue.
+    pub h_max: u8,
+    /// Lowest saturation.
+    pub s_min: u8,
+    /// Highest saturation.
+    pub s_max: u8,
+    /// Lowest value.
+    pub v_min: u8,
+    /// Highest value.
+    pub v_max: u8,
+}
+
+impl Default for GreenThresholds {
+    /// Field green under typical hall lighting: hue 35..85 (70°..170°),
+    /// saturation at least 60, value 40..255.
+    fn default() -> Self {
+        Self {
+            h_min: 35,
+            h_max: 85,
+            s_min: 60,
+            s_max: 255,
+            v_min: 40,
+            v_max: 255,
+        }
+    }
+}
+
+impl GreenThresholds {
+    /// Whether the bounds are ordered (`min ≤ max`) and the hue within 0..=180.
+    pub fn is_valid(&self) -> bool {
+        self.h_min <= self.h_max
+            && self.h_max <= 180
+            && self.s_min <= self.s_max
+            && self.v_min <= self.v_max
+    }
+
+    /// Whether an HSV colour is green.
+    pub fn contains(&self, hsv: Hsv) -> bool {
+        (self.h_min..=self.h_max).contains(&hsv.h)
+            && (self.s_min..=self.s_max).contains(&hsv.s)
+            && (self.v_min..=self.v_max).contains(&hsv.v)
+    }
+
+    /// Whether an RGB colour is green.
+    pub fn is_green(&self, r: u8, g: u8, b: u8) -> bool {
+        self.contains(rgb_to_hsv(r, g, b))
+    }
+}
+
+/// Byte order of the frame's pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ChannelOrder {
+    /// Red, green, blue.
+    #[default]
+    Rgb,
+    /// Blue, green, red (OpenCV's default).
+    Bgr,
+}
+
+impl ChannelOrder {
+    /// `(r, g, b)` of a 3-byte pixel.
+    #[inline(always)]
+    fn split(self, pixel: &[u8]) -> (u8, u8, u8) {
+        match (self, pixel) {
+            (Self::Rgb, [r, g, b, ..]) => (*r, *g, *b),
+            (Self::Bgr, [b, g, r, ..]) => (*r, *g, *b),
+            _ => (0, 0, 0),
+        }
+    }
+}
+
+/// Words of a [`GreenLut`]: one bit per 24-bit colour, 2 MiB.
+pub const LUT_WORDS: usize = (1 << 24) / 32;
+
+/// A bit-packed lookup table over the whole RGB cube: bit `(r << 16) | (g << 8) | b`
+/// is set when the colour is green. 2 MiB of caller memory ([`LUT_WORDS`]
+/// `u32`s), built once per threshold change; it equals the direct filter by
+/// construction.
+pub struct GreenLut<'a> {
+    bits: &'a [u32],
+}
+
+impl<'a> GreenLut<'a> {
+    /// Builds the table into `storage`, which must hold [`LUT_WORDS`] words.
+    pub fn build(thresholds: &GreenThresholds, storage: &'a mut [u32]) -> Option<Self> {
+        let storage = storage.get_mut(..LUT_WORDS)?;
+        for (word_index, word) in storage.iter_mut().enumerate() {
+            let mut bits = 0u32;
+            for bit in 0..32 {
+                let colour = (word_index * 32 + bit) as u32;
+                let (r, g, b) = ((colour >> 16) as u8, (colour >> 8) as u8, colour as u8);
+                bits |= (thresholds.is_green(r, g, b) as u32) << bit;
+            }
+            *word = bits;
+        }
+        Some(Self { bits: storage })
+    }
+
+    /// Whether an RGB colour is green.
+    #[inline(always)]
+    pub fn is_green(&self, r: u8, g: u8, b: u8) -> bool {
+        let colour = ((r as usize) << 16) | ((g as usize) << 8) | b as usize;
+        self.bits
+            .get(colour >> 5)
+            .is_some_and(|word| word >> (colour & 31) & 1 == 1)
+    }
+}
+
+/// Mask value of a green pixel.
+pub const GREEN: u8 = 255;
+/// Mask value of a non-green pixel.
+pub const NOT_GREEN: u8 = 0;
+
+/// Writes the green mask ([`GREEN`] / [`NOT_GREEN`]) of an interleaved
+/// 3-channel frame. Sizes are checked by the caller ([`super::ObstacleDetector`]).
+pub(crate) fn green_mask_with<CF, CM>(
+    frame: &Image<CF, u8>,
+    order: ChannelOrder,
+    mask: &mut Image<CM, u8>,
+    mut is_green: impl FnMut(u8, u8, u8) -> bool,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+{
+    for y in 0..frame.height().min(mask.height()) {
+        let source = frame.row(y);
+        for (pixel, out) in source.chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
+            let (r, g, b) = order.split(pixel);
+            *out = if is_green(r, g, b) { GREEN } else { NOT_GREEN };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_match_opencv_definitions() {
+        // cvRound((255 << 12) / i) and cvRound((180 << 12) / (6 i)), in f64.
+        for i in 1..256 {
+            let s = ((255u32 << 12) as f64 / i as f64).round() as i32;
+            let h = ((180u32 << 12) as f64 / (6.0 * i as f64)).round() as i32;
+            assert_eq!(SATURATION_DIVISORS[i], s, "{i}");
+            assert_eq!(HUE_DIVISORS[i], h, "{i}");
+        }
+    }
+
+    #[test]
+    fn primaries_and_greys() {
+        assert_eq!(
+            rgb_to_hsv(255, 0, 0),
+            Hsv {
+                h: 0,
+                s: 255,
+                v: 255
+            }
+        );
+        assert_eq!(
+            rgb_to_hsv(0, 0, 255),
+            Hsv {
+                h: 120,
+                s: 255,
+                v: 255
+            }
+        );
+        assert_eq!(
+            rgb_to_hsv(255, 255, 0),
+            Hsv {
+                h: 30,
+                s: 255,
+                v: 255
+            }
+        );
+        assert_eq!(rgb_to_hsv(0, 0, 0), Hsv { h: 0, s: 0, v: 0 });
+        assert_eq!(rgb_to_hsv(200, 200, 200).s, 0);
+    }
+
+    #[test]
+    fn bgr_order_swaps_red_and_blue() {
+        assert_eq!(ChannelOrder::Bgr.split(&[1, 2, 3]), (3, 2, 1));
+        assert_eq!(ChannelOrder::Rgb.split(&[1, 2, 3]), (1, 2, 3));
+    }
+
+    #[test]
+    fn thresholds_validate() {
+        assert!(GreenThresholds::default().is_valid());
+        let inverted = GreenThresholds {
+            h_min: 90,
+            h_max: 30,
+            ..GreenThresholds::default()
+        };
+        assert!(!inverted.is_valid());
+    }
+}

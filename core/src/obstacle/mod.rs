@@ -1,0 +1,538 @@
+//! The classical obstacle detector (the paper's distance-transform method):
+//! an obstacle is any part of the field that is neither green nor a field line.
+//!
+//! Stages, each its own module and usable alone:
+//! 1. [`hsv`]: RGB → HSV (OpenCV's 8-bit convention) → inclusive thresholds →
+//!    green mask;
+//! 2. [`morphology`]: opening (erode, then dilate) of the green mask, which
+//!    removes specks of fake green on objects;
+//! 3. [`distance`]: two-pass 5-7-11 chamfer distance from every non-green
+//!    pixel to the nearest green one;
+//! 4. line removal: a non-green pixel survives when its distance exceeds
+//!    `L/2 + margin`, where `L` is the line-width map of the geometry core, so
+//!    field lines of any orientation and distance vanish while thicker things
+//!    stay; pixels above the horizon never survive;
+//! 5. [`clusters`]: 8-connected clusters of the survivors, and for each
+//!    cluster its lowest pixel in each scanned column, moved down through
+//!    non-green pixels to the object's real boundary (the survivors lie
+//!    `L/2 + margin` inside it);
+//! 6. the obstacle filter: those foot points projected to the ground, kept
+//!    within range, with a polar free-space summary.
+//!
+//! [`ObstacleWorkspace`] owns every buffer in static storage sized by const
+//! generics (a microcontroller puts it in a `static`); [`detect`] runs the
+//! same code on caller-provided slices of any size ([`Buffers`]). Nothing
+//! allocates, and no input panics.
+
+pub mod clusters;
+pub mod distance;
+pub mod hsv;
+pub mod morphology;
+
+use crate::frame::{Ground, Pixel, Point2};
+use crate::image::{Image, ImageError};
+use crate::projection::CameraGeometry;
+use crate::scale_map::{
+    MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError, NO_GROUND_LINE_WIDTH,
+};
+use clusters::{label_clusters, ClusterError};
+use distance::{distance_transform, UNITS_PER_PX};
+use hsv::{ChannelOrder, GreenThresholds, GREEN};
+use morphology::{Element, MorphologyScratch};
+
+/// Settings of the detector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleConfig {
+    /// What counts as green.
+    pub thresholds: GreenThresholds,
+    /// Byte order of the frame.
+    pub channel_order: ChannelOrder,
+    /// Structuring element of the opening.
+    pub opening_element: Element,
+    /// Radius of the opening, pixels (0 disables it).
+    pub opening_radius: u32,
+    /// Field line width `w`, metres.
+    pub line_width_m: f32,
+    /// Extra distance beyond half the line width that a pixel needs to
+    /// survive, pixels: covers blur, anti-aliasing and worn line edges.
+    pub line_margin_px: f32,
+    /// Obstacles farther than this from the robot are dropped, metres.
+    pub max_range_m: f32,
+    /// Scan every n-th image column in the boundary scan.
+    pub column_step: u32,
+}
+
+impl Default for ObstacleConfig {
+    fn default() -> Self {
+        Self {
+            thresholds: GreenThresholds::default(),
+            channel_order: ChannelOrder::Rgb,
+            opening_element: Element::Square,
+            opening_radius: 1,
+            line_width_m: 0.05,
+            line_margin_px: 1.5,
+            max_range_m: 3.0,
+            column_step: 1,
+        }
+    }
+}
+
+impl ObstacleConfig {
+    fn is_valid(&self) -> bool {
+        self.thresholds.is_valid()
+            && self.line_width_m.is_finite()
+            && self.line_width_m > 0.0
+            && self.line_margin_px.is_finite()
+            && (0.0..=512.0).contains(&self.line_margin_px)
+            && self.max_range_m.is_finite()
+            && self.max_range_m > 0.0
+            && self.column_step >= 1
+            && self.opening_radius <= 64
+    }
+}
+
+/// One obstacle point: where a cluster meets the field, nearest the robot, in
+/// one image column.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstaclePoint {
+    /// The foot pixel.
+    pub pixel: Point2<Pixel>,
+    /// The ground point under it, robot frame, metres.
+    pub ground: Point2<Ground>,
+    /// Distance from the robot's origin, metres.
+    pub distance_m: f32,
+    /// Bearing, radians, counter-clockwise from the robot's forward axis.
+    pub bearing_rad: f32,
+    /// Cluster number, 1-based.
+    pub cluster: u16,
+}
+
+/// Distance to the nearest obstacle in each of `K` bearing bins. Bin `i`
+/// covers bearings `[-π + 2π·i/K, -π + 2π·(i+1)/K)`; `f32::INFINITY` means no
+/// obstacle was seen in that bin (within range).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeSpace<const K: usize> {
+    /// Nearest obstacle per bin, metres.
+    pub nearest_m: [f32; K],
+}
+
+impl<const K: usize> FreeSpace<K> {
+    /// All bins free.
+    pub const fn clear() -> Self {
+        Self {
+            nearest_m: [f32::INFINITY; K],
+        }
+    }
+
+    /// The bin of a bearing.
+    pub fn bin(bearing_rad: f32) -> usize {
+        let turn = (bearing_rad + core::f32::consts::PI) / core::f32::consts::TAU;
+        ((turn * K as f32) as usize).min(K.saturating_sub(1))
+    }
+
+    fn add(&mut self, bearing_rad: f32, distance_m: f32) {
+        if let Some(nearest) = self.nearest_m.get_mut(Self::bin(bearing_rad)) {
+            *nearest = nearest.min(distance_m);
+        }
+    }
+}
+
+/// The result of one frame. `N` bounds the stored points; points beyond it are
+/// counted in `dropped_points` (and still shape `free_space`), never lost
+/// silently.
+#[derive(Clone, Debug)]
+pub struct Obstacles<const N: usize, const K: usize> {
+    /// Obstacle points within range, column by column.
+    pub points: heapless::Vec<ObstaclePoint, N>,
+    /// Points within range that did not fit in `points`.
+    pub dropped_points: u32,
+    /// Nearest obstacle per bearing bin, from every point within range.
+    pub free_space: FreeSpace<K>,
+    /// Clusters found (within range or not).
+    pub clusters: u16,
+}
+
+impl<const N: usize, const K: usize> Default for Obstacles<N, K> {
+    fn default() -> Self {
+        Self {
+            points: heapless::Vec::new(),
+            dropped_points: 0,
+            free_space: FreeSpace::clear(),
+            clusters: 0,
+        }
+    }
+}
+
+/// Why a frame could not be processed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ObstacleError {
+    /// The frame is not a 3-channel image of the camera's size.
+    FrameMismatch {
+        /// The camera's width.
+        width: u32,
+        /// The camera's height.
+        height: u32,
+    },
+    /// The frame's layout is invalid.
+    Image(ImageError),
+    /// A scratch buffer is smaller than the frame needs.
+    BuffersTooSmall {
+        /// Pixels needed.
+        pixels: usize,
+    },
+    /// A setting is out of range (thresholds out of order, a negative range…).
+    InvalidConfig,
+    /// The scale grid failed.
+    ScaleMap(ScaleMapError),
+    /// More clusters than the label table holds.
+    TooManyClusters {
+        /// Entries of the table.
+        capacity: usize,
+    },
+}
+
+impl core::fmt::Display for ObstacleError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::FrameMismatch { width, height } => {
+                write!(
+                    f,
+                    "the frame must be a {width}×{height} RGB image (the camera's size)"
+                )
+            }
+            Self::Image(error) => write!(f, "frame: {error}"),
+            Self::BuffersTooSmall { pixels } => write!(f, "scratch buffers need {pixels} pixels"),
+            Self::InvalidConfig => write!(f, "invalid obstacle detector settings"),
+            Self::ScaleMap(error) => write!(f, "line-width map: {error}"),
+            Self::TooManyClusters { capacity } => {
+                write!(
+                    f,
+                    "more than {capacity} provisional clusters: raise the label table"
+                )
+            }
+        }
+    }
+}
+
+impl core::error::Error for ObstacleError {}
+
+impl From<ScaleMapError> for ObstacleError {
+    fn from(error: ScaleMapError) -> Self {
+        Self::ScaleMap(error)
+    }
+}
+
+/// Caller-provided scratch, each at least `width · height` elements (the
+/// morphology lines at least `width`).
+pub struct Buffers<'a> {
+    /// The green mask, opened in place.
+    pub mask: &'a mut [u8],
+    /// Second mask for the opening.
+    pub temp: &'a mut [u8],
+    /// Distance transform, 1/5 px.
+    pub distance: &'a mut [u16],
+    /// The line-width map (Q10.6 px), then the cluster labels.
+    pub labels: &'a mut [u16],
+    /// Morphology column counts, `width` entries.
+    pub counts: &'a mut [u16],
+    /// Morphology row copy, `width` bytes.
+    pub row: &'a mut [u8],
+    /// Union-find table of the labelling.
+    pub parents: &'a mut [u16],
+    /// Per label, the last column that reported it (scan bookkeeping), as
+    /// long as `parents`.
+    pub seen: &'a mut [u16],
+}
+
+/// Runs the whole pipeline on one frame. `grid` is the scale-grid workspace
+/// that produces the line-width map. The stage images stay in `buffers`
+/// afterwards (opened mask, distance, labels).
+pub fn detect<CF, const NODES: usize, const N: usize, const K: usize>(
+    frame: &Image<CF, u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    grid: &mut ScaleGrid<NODES>,
+    buffers: Buffers<'_>,
+    out: &mut Obstacles<N, K>,
+) -> Result<(), ObstacleError>
+where
+    CF: AsRef<[u8]>,
+{
+    *out = Obstacles::default();
+    if !config.is_valid() {
+        return Err(ObstacleError::InvalidConfig);
+    }
+    let intrinsics = geometry.model().intrinsics();
+    let (width, height) = (intrinsics.width, intrinsics.height);
+    if frame.width() != width || frame.height() != height || frame.channels() != 3 {
+        return Err(ObstacleError::FrameMismatch { width, height });
+    }
+    let pixels = width as usize * height as usize;
+    let Buffers {
+        mask,
+        temp,
+        distance,
+        labels,
+        counts,
+        row,
+        parents,
+        seen,
+    } = buffers;
+    let too_small = mask.len() < pixels
+        || temp.len() < pixels
+        || distance.len() < pixels
+        || labels.len() < pixels
+        || counts.len() < width as usize
+        || row.len() < width as usize
+        || seen.len() < parents.len();
+    if too_small {
+        return Err(ObstacleError::BuffersTooSmall { pixels });
+    }
+    let image = |e: ImageError| ObstacleError::Image(e);
+    let mut mask = Image::new(&mut mask[..pixels], width, height).map_err(image)?;
+    let mut temp = Image::new(&mut temp[..pixels], width, height).map_err(image)?;
+    let mut distance = Image::new(&mut distance[..pixels], width, height).map_err(image)?;
+    let mut labels = Image::new(&mut labels[..pixels], width, height).map_err(image)?;
+
+    // 1. Green filter.
+    let thresholds = config.thresholds;
+    hsv::green_mask_with(frame, config.channel_order, &mut mask, |r, g, b| {
+        thresholds.is_green(r, g, b)
+    });
+    // 2. Opening.
+    if config.opening_radius > 0 {
+        let scratch = MorphologyScratch { counts, row };
+        // Sizes were checked above, so this cannot fail.
+        let _ = morphology::open(
+            &mut mask,
+            &mut temp,
+            config.opening_element,
+            config.opening_radius,
+            GREEN,
+            scratch,
+        );
+    }
+    // 3. Distance transform.
+    let _ = distance_transform(&mask, &mut distance);
+    // 4. Line-width map into the label buffer, then survivors → labels.
+    let grid_config = ScaleGridConfig {
+        line_width_m: config.line_width_m,
+        ..ScaleGridConfig::default()
+    };
+    grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
+    grid.fill_line_width(&mut labels)?;
+    // Survive when 128·d > 5·(L_q6 + 2·margin_q6), i.e. d/5 px > L/2 + margin.
+    // The labelling hands over L at each pixel before overwriting it.
+    let margin_q6 = (config.line_margin_px * 64.0) as u32;
+    let distances = distance.as_slice();
+    let w = width as usize;
+    let clusters = label_clusters(&mut labels, parents, |line_width_q6, x, y| {
+        line_width_q6 != NO_GROUND_LINE_WIDTH
+            && distances.get(y as usize * w + x as usize).is_some_and(|d| {
+                128 * *d as u32 > UNITS_PER_PX as u32 * (line_width_q6 as u32 + 2 * margin_q6)
+            })
+    })
+    .map_err(
+        |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
+    )?;
+    out.clusters = clusters;
+    // 5 + 6. Boundary scan, foot compensation, projection, range filter.
+    scan_boundaries(&labels, &distance, geometry, config, seen, out);
+    Ok(())
+}
+
+/// For each scanned column, bottom to top, the lowest pixel of each cluster;
+/// moved down through non-green pixels to the object's boundary, projected,
+/// and kept within range.
+fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
+    labels: &Image<CL, u16>,
+    distance: &Image<CD, u16>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    seen: &mut [u16],
+    out: &mut Obstacles<N, K>,
+) where
+    CL: AsRef<[u16]>,
+    CD: AsRef<[u16]>,
+{
+    let (width, height) = (labels.width(), labels.height());
+    seen.fill(0);
+    let label_at = |x: u32, y: u32| labels.get(x, y).copied().unwrap_or(0);
+    let distance_at = |x: u32, y: u32| distance.get(x, y).copied().unwrap_or(0);
+    let mut x = 0;
+    while x < width {
+        // Columns are remembered as x + 1 (0 = never), modulo 2¹⁶.
+        let column_mark = (x as u16).wrapping_add(1);
+        for y in (0..height).rev() {
+            let label = label_at(x, y);
+            if label == 0 || (y + 1 < height && label_at(x, y + 1) == label) {
+                continue;
+            }
+            let Some(mark) = seen.get_mut(label as usize) else {
+                continue;
+            };
+            if *mark == column_mark {
+                continue;
+            }
+            *mark = column_mark;
+            // The survivor lies about its distance to the nearest green inside
+            // the object; walk down (at most twice that, plus 2 px) to green.
+            let walk_limit = 2 * (distance_at(x, y) / UNITS_PER_PX) as u32 + 2;
+            let mut foot = y as f32;
+            for step in 1..=walk_limit {
+                let below = y + step;
+                if below >= height {
+                    break;
+                }
+                if distance_at(x, below) == 0 {
+                    // The boundary lies between the last non-green pixel and the green one.
+                    foot = below as f32 - 0.5;
+                    break;
+                }
+                foot = below as f32;
+            }
+            let pixel = Point2::new(x as f32, foot);
+            let Ok(ground) = geometry.pixel_to_ground(pixel) else {
+                continue;
+            };
+            let distance_m = libm::hypotf(ground.x(), ground.y());
+            if distance_m > config.max_range_m {
+                continue;
+            }
+            let bearing_rad = libm::atan2f(ground.y(), ground.x());
+            out.free_space.add(bearing_rad, distance_m);
+            let point = ObstaclePoint {
+                pixel,
+                ground: Point2::new(ground.x(), ground.y()),
+                distance_m,
+                bearing_rad,
+                cluster: label,
+            };
+            if out.points.push(point).is_err() {
+                out.dropped_points += 1;
+            }
+        }
+        x += config.column_step;
+    }
+}
+
+/// Owns every buffer of the detector in static storage: `PIXELS` ≥ width ·
+/// height, `WIDTH` ≥ width, `NODES` ≥ [`ScaleGrid::nodes_needed`], `LABELS`
+/// provisional clusters. [`Workspace320x240`] is the co-processor's size.
+pub struct ObstacleWorkspace<
+    const PIXELS: usize,
+    const WIDTH: usize,
+    const NODES: usize,
+    const LABELS: usize,
+> {
+    mask: [u8; PIXELS],
+    temp: [u8; PIXELS],
+    distance: [u16; PIXELS],
+    labels: [u16; PIXELS],
+    counts: [u16; WIDTH],
+    row: [u8; WIDTH],
+    parents: [u16; LABELS],
+    seen: [u16; LABELS],
+    grid: ScaleGrid<NODES>,
+}
+
+/// The workspace for 320×240 frames.
+pub type Workspace320x240 =
+    ObstacleWorkspace<{ 320 * 240 }, 320, { ScaleGrid::<1>::nodes_needed(320, 240) }, 2048>;
+
+impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: usize> Default
+    for ObstacleWorkspace<PIXELS, WIDTH, NODES, LABELS>
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: usize>
+    ObstacleWorkspace<PIXELS, WIDTH, NODES, LABELS>
+{
+    /// A zeroed workspace (usable as a `static` initialiser).
+    pub const fn new() -> Self {
+        Self {
+            mask: [0; PIXELS],
+            temp: [0; PIXELS],
+            distance: [0; PIXELS],
+            labels: [0; PIXELS],
+            counts: [0; WIDTH],
+            row: [0; WIDTH],
+            parents: [0; LABELS],
+            seen: [0; LABELS],
+            grid: ScaleGrid::new(),
+        }
+    }
+
+    /// Runs [`detect`] on this workspace's buffers.
+    pub fn detect<CF: AsRef<[u8]>, const N: usize, const K: usize>(
+        &mut self,
+        frame: &Image<CF, u8>,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+        out: &mut Obstacles<N, K>,
+    ) -> Result<(), ObstacleError> {
+        let buffers = Buffers {
+            mask: &mut self.mask,
+            temp: &mut self.temp,
+            distance: &mut self.distance,
+            labels: &mut self.labels,
+            counts: &mut self.counts,
+            row: &mut self.row,
+            parents: &mut self.parents,
+            seen: &mut self.seen,
+        };
+        detect(frame, geometry, config, &mut self.grid, buffers, out)
+    }
+
+    /// The opened green mask of the last frame (row-major, `width · height`).
+    pub fn mask(&self) -> &[u8] {
+        &self.mask
+    }
+
+    /// The distance transform of the last frame, 1/5 px.
+    pub fn distance(&self) -> &[u16] {
+        &self.distance
+    }
+
+    /// The cluster labels of the last frame (0 = no survivor).
+    pub fn labels(&self) -> &[u16] {
+        &self.labels
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_masks {
+    //! ASCII-art masks for the tests: `#` set, `.` clear, one row a line.
+    use std::string::String;
+    use std::vec::Vec;
+
+    /// `(width, height, data)` with 1 for `#`.
+    pub fn parse(art: &str) -> (u32, u32, Vec<u8>) {
+        let rows: Vec<&str> = art
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .collect();
+        let width = rows.first().map_or(0, |r| r.len()) as u32;
+        let data = rows
+            .iter()
+            .flat_map(|r| r.bytes().map(|b| (b == b'#') as u8))
+            .collect();
+        (width, rows.len() as u32, data)
+    }
+
+    /// The mask as ASCII art, rows joined by newlines.
+    pub fn draw(width: u32, data: &[u8]) -> String {
+        data.chunks(width as usize)
+            .map(|row| {
+                row.iter()
+                    .map(|v| if *v != 0 { '#' } else { '.' })
+                    .collect::<String>()
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+}
