@@ -7,6 +7,7 @@
 //! - [`camera_info`]: ROS `camera_info` YAML → [`pitchvision_core::CameraModel`];
 //! - [`pose_file`]: `POSE.json` → [`pitchvision_core::CameraPose`];
 //! - [`npy`]: NumPy `.npy` output;
+//! - [`obstacles`]: the obstacle detector with host-sized buffers;
 //! - [`maps`]: full-resolution S and L maps through the core scale grid;
 //! - [`cli`]: the `pitchvision` command line.
 
@@ -14,4 +15,5 @@ pub mod camera_info;
 pub mod cli;
 pub mod maps;
 pub mod npy;
+pub mod obstacles;
 pub mod pose_file;

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests (`tests/`), the benchmarks
 //! (`benches/`) and the measurement programs (`examples/`).
 
+pub mod scene;
+
 use std::path::PathBuf;
 
 use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};

@@ -1,0 +1,119 @@
+//! The whole obstacle pipeline on rendered frames with exact ground truth
+//! (`tests/support/scene.rs`): every obstacle in range is found, foot points
+//! land on the real footprints, and bare field markings give nothing.
+
+use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::{CameraGeometry, Image};
+use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
+use pitchvision_testkit::geometry;
+use pitchvision_testkit::scene::{field_markings, Block, Scene};
+
+const CAMERA: &str = "wide_640x480.yaml";
+
+fn run(scene: &Scene, geometry: &CameraGeometry) -> HostObstacles {
+    let frame = scene.render(geometry);
+    let i = geometry.model().intrinsics();
+    let image = Image::with_layout(&frame[..], i.width, i.height, 3, i.width as usize * 3).unwrap();
+    let mut runner = ObstacleRunner::new(i.width, i.height);
+    runner
+        .detect(&image, geometry, &ObstacleConfig::default())
+        .unwrap()
+}
+
+fn robot(x: f32, y: f32, size: f32, height: f32, colour: [u8; 3]) -> Block {
+    Block {
+        x_min: x - size / 2.0,
+        x_max: x + size / 2.0,
+        y_min: y - size / 2.0,
+        y_max: y + size / 2.0,
+        height,
+        colour,
+    }
+}
+
+#[test]
+fn bare_lines_circle_and_penalty_mark_give_no_obstacle() {
+    for (robot_x, robot_y, pitch) in [(-1.6, 0.2, 30.0), (1.6, -0.1, 25.0), (-0.3, 2.5, 40.0)] {
+        let scene = Scene {
+            markings: field_markings(robot_x, robot_y),
+            blocks: vec![],
+        };
+        let geometry = geometry(CAMERA, 0.55, 0.0, pitch, 2.0);
+        let found = run(&scene, &geometry);
+        assert!(
+            found.points.is_empty(),
+            "robot at ({robot_x}, {robot_y}): {} points, first {:?}",
+            found.points.len(),
+            found.points.first()
+        );
+    }
+}
+
+#[test]
+fn robots_are_found_and_their_feet_are_where_they_stand() {
+    let blocks = vec![
+        robot(1.1, 0.15, 0.3, 0.6, [25, 25, 30]),
+        robot(1.9, -0.7, 0.25, 0.5, [210, 210, 215]),
+        // Standing on the halfway line.
+        robot(1.6, 0.9, 0.3, 0.8, [30, 60, 200]),
+    ];
+    let scene = Scene {
+        markings: field_markings(-1.6, 0.2),
+        blocks: blocks.clone(),
+    };
+    let geometry = geometry(CAMERA, 0.55, 0.0, 30.0, 2.0);
+    let found = run(&scene, &geometry);
+    assert_eq!(found.dropped_points, 0);
+    let mut errors = Vec::new();
+    for (index, block) in blocks.iter().enumerate() {
+        let near: Vec<f32> = found
+            .points
+            .iter()
+            .map(|p| block.distance_to_footprint(p.ground.x(), p.ground.y()))
+            .filter(|d| *d < 0.3)
+            .collect();
+        assert!(
+            near.len() >= 5,
+            "block {index} found by {} points",
+            near.len()
+        );
+    }
+    let mut on_footprint = 0;
+    for point in &found.points {
+        let (error, nearest) = blocks
+            .iter()
+            .map(|b| {
+                (
+                    b.distance_to_footprint(point.ground.x(), point.ground.y()),
+                    b,
+                )
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap();
+        // Under a camera pitched down a tall body looks wider at the top, so
+        // the lowest pixel of its outermost columns lies on its side and
+        // projects behind it: such points are farther than the obstacle,
+        // never nearer.
+        let front = nearest
+            .x_min
+            .hypot(nearest.y_min.abs().min(nearest.y_max.abs()));
+        assert!(error < 1.0 && point.distance_m > front - 0.1, "{point:?}");
+        on_footprint += (error <= 0.1) as usize;
+        if point.distance_m <= 2.0 {
+            errors.push(error);
+        }
+    }
+    let share = on_footprint as f32 / found.points.len() as f32;
+    assert!(share >= 0.85, "{share} of the points on a footprint");
+    errors.sort_by(f32::total_cmp);
+    let median = errors[errors.len() / 2];
+    println!(
+        "median foot-point error within 2 m: {:.3} m over {} points",
+        median,
+        errors.len()
+    );
+    assert!(median <= 0.05, "median foot error {median} m");
+    // Free space: the nearest obstacle straight ahead is the dark robot's front face.
+    let ahead = found.free_space.nearest_m[HostObstacles::default().free_space.nearest_m.len() / 2];
+    assert!((ahead - 0.95).abs() < 0.1, "{ahead}");
+}
