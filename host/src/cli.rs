@@ -4,15 +4,25 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, HorizonCrossing, ScaleGridConfig};
+use pitchvision_core::obstacle::distance::UNITS_PER_PX;
+use pitchvision_core::obstacle::hsv::green_mask;
+use pitchvision_core::obstacle::{ObstacleConfig, Stage};
+use pitchvision_core::{
+    CameraGeometry, CameraModel, CameraPose, HorizonCrossing, Image, ScaleGridConfig,
+};
 
 use crate::camera_info::load_camera;
+use crate::detector_config::load_detector_config;
+use crate::frame_file::{save_grey, save_rgb, RgbFrame};
 use crate::maps::ScaleMaps;
-use crate::npy;
+use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
+use crate::report::ObstaclesJson;
+use crate::{npy, overlay};
 
 /// pitchvision: geometry-aware vision for humanoid soccer robots.
 #[derive(Debug, Parser)]
@@ -27,6 +37,54 @@ enum Command {
     /// Compute the scale map S (px/m) and optionally the line-width map L (px)
     /// of a camera pose, as float32 .npy (NaN above the horizon).
     ScaleMap(ScaleMapArgs),
+    /// Detect obstacles in one frame with the classical pipeline and print the
+    /// obstacle points and the free-space summary.
+    Obstacles(ObstaclesArgs),
+    /// Time the obstacle pipeline per stage on one frame (median, single thread).
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+struct FrameArgs {
+    /// The frame, PNG or JPEG, of the camera's size.
+    frame: PathBuf,
+    /// ROS camera_info YAML file.
+    #[arg(long)]
+    camera: PathBuf,
+    /// POSE.json of the frame.
+    #[arg(long)]
+    pose: PathBuf,
+    /// DETECTOR.toml (defaults when absent).
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct ObstaclesArgs {
+    #[command(flatten)]
+    input: FrameArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Write every stage into DIR: green.png, opened.png, distance.npy,
+    /// survivors.png, overlay.png.
+    #[arg(long, value_name = "DIR")]
+    dump_stages: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct BenchArgs {
+    #[command(flatten)]
+    input: FrameArgs,
+    /// Frames to time.
+    #[arg(long, default_value_t = 50)]
+    iterations: u32,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Classify green with the HSV conversion instead of the lookup table.
+    #[arg(long)]
+    no_lut: bool,
 }
 
 #[derive(Debug, Args)]
@@ -81,6 +139,8 @@ where
 pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
     match cli.command {
         Command::ScaleMap(args) => scale_map(&args, out),
+        Command::Obstacles(args) => obstacles(&args, out),
+        Command::Bench(args) => bench(&args, out),
     }
 }
 
@@ -133,5 +193,210 @@ fn scale_map(args: &ScaleMapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         HorizonCrossing::NoGround => "below the image".to_owned(),
     };
     writeln!(out, "horizon at the principal column: {horizon}")?;
+    Ok(())
+}
+
+/// A frame with its geometry and detector settings, checked against each other.
+struct LoadedFrame {
+    frame: RgbFrame,
+    geometry: CameraGeometry,
+    config: ObstacleConfig,
+}
+
+fn load_frame(args: &FrameArgs) -> anyhow::Result<LoadedFrame> {
+    let geometry = load_geometry(&args.camera, &args.pose)?;
+    let config = load_detector_config(args.config.as_deref())?;
+    let frame = RgbFrame::load(&args.frame)?;
+    let i = geometry.model().intrinsics();
+    anyhow::ensure!(
+        (frame.width, frame.height) == (i.width, i.height),
+        "frame {} is {}×{} but camera file {} is for {}×{}",
+        args.frame.display(),
+        frame.width,
+        frame.height,
+        args.camera.display(),
+        i.width,
+        i.height
+    );
+    Ok(LoadedFrame {
+        frame,
+        geometry,
+        config,
+    })
+}
+
+fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let LoadedFrame {
+        frame,
+        geometry,
+        config,
+    } = load_frame(&args.input)?;
+    let mut runner = ObstacleRunner::new(frame.width, frame.height);
+    runner.use_lookup_table(&config.thresholds);
+    let found = runner
+        .detect(&frame.view()?, &geometry, &config)
+        .with_context(|| format!("obstacles in {}", args.input.frame.display()))?;
+    if found.dropped_points > 0 {
+        log::warn!(
+            "{} obstacle points did not fit the output",
+            found.dropped_points
+        );
+    }
+    if let Some(dir) = &args.dump_stages {
+        dump_stages(dir, &frame, &geometry, &config, &runner, &found)?;
+    }
+    let report = ObstaclesJson::from_core(&found);
+    if args.json {
+        let json = serde_json::json!({
+            "frame": args.input.frame.display().to_string(),
+            "width": frame.width,
+            "height": frame.height,
+            "obstacles": report,
+        });
+        writeln!(out, "{json}")?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{}: {} clusters, {} obstacle points within {} m",
+        args.input.frame.display(),
+        report.clusters,
+        report.points.len(),
+        config.max_range_m
+    )?;
+    for p in &report.points {
+        writeln!(
+            out,
+            "  cluster {:3}  pixel ({:6.1}, {:6.1})  ground ({:6.3}, {:6.3}) m  {:5.3} m at {:6.1}°",
+            p.cluster, p.u, p.v, p.x_m, p.y_m, p.distance_m, p.bearing_deg
+        )?;
+    }
+    writeln!(
+        out,
+        "free space (nearest obstacle per {}° bearing bin):",
+        report.free_space.bin_deg
+    )?;
+    for (bin, nearest) in report.free_space.nearest_m.iter().enumerate() {
+        if let Some(distance) = nearest {
+            let from = -180.0 + bin as f32 * report.free_space.bin_deg;
+            writeln!(
+                out,
+                "  {from:7.1}° … {:7.1}°: {distance:.3} m",
+                from + report.free_space.bin_deg
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn dump_stages(
+    dir: &Path,
+    frame: &RgbFrame,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    runner: &ObstacleRunner,
+    found: &HostObstacles,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (width, height) = (frame.width, frame.height);
+    let mut green = vec![0u8; width as usize * height as usize];
+    green_mask(
+        &frame.view()?,
+        &config.thresholds,
+        config.channel_order,
+        &mut Image::new(&mut green[..], width, height)?,
+    );
+    save_grey(&dir.join("green.png"), width, height, green)?;
+    save_grey(
+        &dir.join("opened.png"),
+        width,
+        height,
+        runner.mask().to_vec(),
+    )?;
+    let distance: Vec<f32> = runner
+        .distance()
+        .iter()
+        .map(|d| {
+            if *d == u16::MAX {
+                f32::INFINITY
+            } else {
+                *d as f32 / UNITS_PER_PX as f32
+            }
+        })
+        .collect();
+    npy::write_f32(
+        &dir.join("distance.npy"),
+        width as usize,
+        height as usize,
+        &distance,
+    )?;
+    let survivors = runner
+        .labels()
+        .iter()
+        .map(|l| if *l != 0 { 255 } else { 0 })
+        .collect();
+    save_grey(&dir.join("survivors.png"), width, height, survivors)?;
+    let overlay = overlay::draw(frame, geometry, runner.labels(), found);
+    save_rgb(&dir.join("overlay.png"), width, height, overlay.data)?;
+    log::info!("stages written to {}", dir.display());
+    Ok(())
+}
+
+fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    anyhow::ensure!(args.iterations >= 1, "--iterations must be at least 1");
+    let LoadedFrame {
+        frame,
+        geometry,
+        config,
+    } = load_frame(&args.input)?;
+    let view = frame.view()?;
+    let mut runner = ObstacleRunner::new(frame.width, frame.height);
+    if !args.no_lut {
+        runner.use_lookup_table(&config.thresholds);
+    }
+    let mut samples: Vec<[f64; 7]> = Vec::with_capacity(args.iterations as usize);
+    // One untimed frame warms the caches and the buffers.
+    runner.detect(&view, &geometry, &config)?;
+    for _ in 0..args.iterations {
+        let start = Instant::now();
+        let mut last = start;
+        let mut times = [0.0f64; 7];
+        let mut stage_index = 0;
+        runner.detect_observed(&view, &geometry, &config, |_| {
+            let now = Instant::now();
+            times[stage_index] = (now - last).as_secs_f64() * 1e3;
+            stage_index += 1;
+            last = now;
+        })?;
+        times[6] = start.elapsed().as_secs_f64() * 1e3;
+        samples.push(times);
+    }
+    let median = |k: usize| {
+        let mut values: Vec<f64> = samples.iter().map(|s| s[k]).collect();
+        values.sort_by(f64::total_cmp);
+        values[values.len() / 2]
+    };
+    let mut rows: Vec<(&str, f64)> = Stage::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.name(), median(k)))
+        .collect();
+    rows.push(("total", median(6)));
+    if args.json {
+        let map: serde_json::Map<String, serde_json::Value> = rows
+            .iter()
+            .map(|(name, ms)| (format!("{name}_ms"), serde_json::json!(ms)))
+            .collect();
+        writeln!(out, "{}", serde_json::Value::Object(map))?;
+    } else {
+        writeln!(
+            out,
+            "{}×{}, {} iterations, median per stage (single thread):",
+            frame.width, frame.height, args.iterations
+        )?;
+        for (name, ms) in rows {
+            writeln!(out, "  {name:20} {ms:9.3} ms")?;
+        }
+    }
     Ok(())
 }

@@ -9,11 +9,19 @@
 //! - [`npy`]: NumPy `.npy` output;
 //! - [`obstacles`]: the obstacle detector with host-sized buffers;
 //! - [`maps`]: full-resolution S and L maps through the core scale grid;
+//! - [`frame_file`]: PNG / JPEG frames in, debug PNGs out;
+//! - [`detector_config`]: the `DETECTOR.toml` settings file;
+//! - [`report`]: JSON of the results;
+//! - [`overlay`]: the debug overlay;
 //! - [`cli`]: the `pitchvision` command line.
 
 pub mod camera_info;
 pub mod cli;
+pub mod detector_config;
+pub mod frame_file;
 pub mod maps;
 pub mod npy;
 pub mod obstacles;
+pub mod overlay;
 pub mod pose_file;
+pub mod report;

@@ -1,7 +1,10 @@
 //! The obstacle detector on the host: heap-allocated buffers of the frame's
 //! size around the core's [`detect`], reused frame after frame.
 
-use pitchvision_core::obstacle::{detect, Buffers, ObstacleConfig, ObstacleError, Obstacles};
+use pitchvision_core::obstacle::hsv::{GreenLut, GreenThresholds, LUT_WORDS};
+use pitchvision_core::obstacle::{
+    detect_observed, Buffers, ObstacleConfig, ObstacleError, Obstacles, Stage,
+};
 use pitchvision_core::{CameraGeometry, Image};
 
 use crate::maps::HostScaleGrid;
@@ -29,6 +32,7 @@ pub struct ObstacleRunner {
     parents: Vec<u16>,
     seen: Vec<u16>,
     grid: Box<HostScaleGrid>,
+    lut: Option<GreenLut<Vec<u32>>>,
 }
 
 impl ObstacleRunner {
@@ -47,7 +51,14 @@ impl ObstacleRunner {
             parents: vec![0; HOST_MAX_LABELS],
             seen: vec![0; HOST_MAX_LABELS],
             grid: Box::default(),
+            lut: None,
         }
+    }
+
+    /// Builds the 2 MiB green lookup table for `thresholds` (about 0.2 s), so
+    /// that frames with these thresholds skip the HSV conversion.
+    pub fn use_lookup_table(&mut self, thresholds: &GreenThresholds) {
+        self.lut = GreenLut::build(thresholds, vec![0u32; LUT_WORDS]);
     }
 
     /// Runs the detector on an RGB (or BGR, per `config`) frame.
@@ -56,6 +67,17 @@ impl ObstacleRunner {
         frame: &Image<&[u8], u8>,
         geometry: &CameraGeometry,
         config: &ObstacleConfig,
+    ) -> Result<HostObstacles, ObstacleError> {
+        self.detect_observed(frame, geometry, config, |_| {})
+    }
+
+    /// [`Self::detect`], calling `stage_done` after each stage.
+    pub fn detect_observed(
+        &mut self,
+        frame: &Image<&[u8], u8>,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+        stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
         let buffers = Buffers {
@@ -67,8 +89,17 @@ impl ObstacleRunner {
             row: &mut self.row,
             parents: &mut self.parents,
             seen: &mut self.seen,
+            green_lut: self.lut.as_ref().map(GreenLut::view),
         };
-        detect(frame, geometry, config, &mut self.grid, buffers, &mut out)?;
+        detect_observed(
+            frame,
+            geometry,
+            config,
+            &mut self.grid,
+            buffers,
+            &mut out,
+            stage_done,
+        )?;
         Ok(out)
     }
 

@@ -57,26 +57,32 @@ where
     if let Some(zero) = parents.get_mut(0) {
         *zero = 0;
     }
-    for y in 0..height {
-        for x in 0..width {
-            let previous = labels.row(y)[x as usize];
-            if !survives(previous, x, y) {
-                labels.row_mut(y)[x as usize] = 0;
+    let stride = labels.stride();
+    let (w, h) = (width as usize, height as usize);
+    let data = labels.as_mut_slice();
+    for y in 0..h {
+        for x in 0..w {
+            let index = y * stride + x;
+            let previous = data[index];
+            if !survives(previous, x as u32, y as u32) {
+                data[index] = 0;
                 continue;
             }
             // Causal 8-neighbours: W, NW, N, NE.
+            let west = if x > 0 { data[index - 1] } else { 0 };
+            let (north_west, north, north_east) = if y > 0 {
+                let above = index - stride;
+                (
+                    if x > 0 { data[above - 1] } else { 0 },
+                    data[above],
+                    if x + 1 < w { data[above + 1] } else { 0 },
+                )
+            } else {
+                (0, 0, 0)
+            };
             let mut label = 0u16;
-            let xs = x as usize;
-            let west = if x > 0 { labels.row(y)[xs - 1] } else { 0 };
-            let mut neighbours = [west, 0, 0, 0];
-            if y > 0 {
-                let above = labels.row(y - 1);
-                neighbours[1] = if x > 0 { above[xs - 1] } else { 0 };
-                neighbours[2] = above[xs];
-                neighbours[3] = above.get(xs + 1).copied().unwrap_or(0);
-            }
-            for neighbour in neighbours {
-                if neighbour != 0 {
+            for neighbour in [west, north_west, north, north_east] {
+                if neighbour != 0 && neighbour != label {
                     label = if label == 0 {
                         neighbour
                     } else {
@@ -92,7 +98,7 @@ where
                 label = next;
                 next += 1;
             }
-            labels.row_mut(y)[xs] = label;
+            data[index] = label;
         }
     }
     // Roots to consecutive cluster numbers, reusing the table: a root's

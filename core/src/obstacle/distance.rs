@@ -72,44 +72,66 @@ where
         }
     }
     let (w, h) = (width as i32, height as i32);
-    // Interior pixels (two from every border) skip the bounds checks.
-    let interior = |x: i32, y: i32| x >= 2 && y >= 2 && x < w - 2 && y < h - 2;
     let stride = out.stride();
     let data = out_data(out);
+    // Interior pixels (two from every border) use fixed offsets without bounds
+    // checks; the border ring takes the checked path.
+    let offsets =
+        FORWARD.map(|(dx, dy, weight)| (dy as isize * stride as isize + dx as isize, weight));
+    let checked = |data: &[u16], x: i32, y: i32, sign: i32| -> u16 {
+        let index = y as usize * stride + x as usize;
+        let mut best = data[index];
+        for &(dx, dy, weight) in &FORWARD {
+            let (nx, ny) = (x + sign * dx, y + sign * dy);
+            if nx >= 0 && nx < w && ny >= 0 && ny < h {
+                best = best.min(data[ny as usize * stride + nx as usize].saturating_add(weight));
+            }
+        }
+        best
+    };
     for y in 0..h {
+        let interior_row = y >= 2 && y < h - 2;
         for x in 0..w {
             let index = y as usize * stride + x as usize;
-            let mut best = data[index];
-            if best == 0 {
+            if data[index] == 0 {
                 continue;
             }
-            for &(dx, dy, weight) in &FORWARD {
-                if interior(x, y) || (x + dx >= 0 && x + dx < w && y + dy >= 0) {
-                    let neighbour = ((y + dy) as usize * stride) + (x + dx) as usize;
-                    best = best.min(data[neighbour].saturating_add(weight));
-                }
-            }
-            data[index] = best;
+            data[index] = if interior_row && x >= 2 && x < w - 2 {
+                relax(data, index, &offsets, 1)
+            } else {
+                checked(data, x, y, 1)
+            };
         }
     }
     for y in (0..h).rev() {
+        let interior_row = y >= 2 && y < h - 2;
         for x in (0..w).rev() {
             let index = y as usize * stride + x as usize;
-            let mut best = data[index];
-            if best == 0 {
+            if data[index] == 0 {
                 continue;
             }
-            for &(dx, dy, weight) in &FORWARD {
-                let (nx, ny) = (x - dx, y - dy);
-                if interior(x, y) || (nx >= 0 && nx < w && ny < h) {
-                    let neighbour = ny as usize * stride + nx as usize;
-                    best = best.min(data[neighbour].saturating_add(weight));
-                }
-            }
-            data[index] = best;
+            data[index] = if interior_row && x >= 2 && x < w - 2 {
+                relax(data, index, &offsets, -1)
+            } else {
+                checked(data, x, y, -1)
+            };
         }
     }
     Ok(())
+}
+
+/// The chamfer minimum at an interior pixel over the mask half given by
+/// `sign` (1 forward, -1 backward).
+#[inline(always)]
+fn relax(data: &[u16], index: usize, offsets: &[(isize, u16); 8], sign: isize) -> u16 {
+    let mut best = data[index];
+    for &(offset, weight) in offsets {
+        let neighbour = (index as isize + sign * offset) as usize;
+        if let Some(value) = data.get(neighbour) {
+            best = best.min(value.saturating_add(weight));
+        }
+    }
+    best
 }
 
 /// The whole backing slice of a validated image (rows `stride` apart).

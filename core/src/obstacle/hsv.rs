@@ -159,18 +159,20 @@ impl ChannelOrder {
 pub const LUT_WORDS: usize = (1 << 24) / 32;
 
 /// A bit-packed lookup table over the whole RGB cube: bit `(r << 16) | (g << 8) | b`
-/// is set when the colour is green. 2 MiB of caller memory ([`LUT_WORDS`]
-/// `u32`s), built once per threshold change; it equals the direct filter by
-/// construction.
-pub struct GreenLut<'a> {
-    bits: &'a [u32],
+/// is set when the colour is green. 2 MiB ([`LUT_WORDS`] `u32`s) in a
+/// container of the caller's (a `Vec` on the host, a `static` buffer on a
+/// board), built once per threshold change; it equals the direct filter by
+/// construction and remembers the thresholds it was built for.
+pub struct GreenLut<C> {
+    bits: C,
+    thresholds: GreenThresholds,
 }
 
-impl<'a> GreenLut<'a> {
+impl<C: AsRef<[u32]> + AsMut<[u32]>> GreenLut<C> {
     /// Builds the table into `storage`, which must hold [`LUT_WORDS`] words.
-    pub fn build(thresholds: &GreenThresholds, storage: &'a mut [u32]) -> Option<Self> {
-        let storage = storage.get_mut(..LUT_WORDS)?;
-        for (word_index, word) in storage.iter_mut().enumerate() {
+    pub fn build(thresholds: &GreenThresholds, mut storage: C) -> Option<Self> {
+        let words = storage.as_mut().get_mut(..LUT_WORDS)?;
+        for (word_index, word) in words.iter_mut().enumerate() {
             let mut bits = 0u32;
             for bit in 0..32 {
                 let colour = (word_index * 32 + bit) as u32;
@@ -179,7 +181,25 @@ impl<'a> GreenLut<'a> {
             }
             *word = bits;
         }
-        Some(Self { bits: storage })
+        Some(Self {
+            bits: storage,
+            thresholds: *thresholds,
+        })
+    }
+}
+
+impl<C: AsRef<[u32]>> GreenLut<C> {
+    /// The thresholds the table was built for.
+    pub fn thresholds(&self) -> &GreenThresholds {
+        &self.thresholds
+    }
+
+    /// A borrowed view of the table.
+    pub fn view(&self) -> GreenLut<&[u32]> {
+        GreenLut {
+            bits: self.bits.as_ref(),
+            thresholds: self.thresholds,
+        }
     }
 
     /// Whether an RGB colour is green.
@@ -187,6 +207,7 @@ impl<'a> GreenLut<'a> {
     pub fn is_green(&self, r: u8, g: u8, b: u8) -> bool {
         let colour = ((r as usize) << 16) | ((g as usize) << 8) | b as usize;
         self.bits
+            .as_ref()
             .get(colour >> 5)
             .is_some_and(|word| word >> (colour & 31) & 1 == 1)
     }
@@ -198,7 +219,30 @@ pub const GREEN: u8 = 255;
 pub const NOT_GREEN: u8 = 0;
 
 /// Writes the green mask ([`GREEN`] / [`NOT_GREEN`]) of an interleaved
-/// 3-channel frame. Sizes are checked by the caller ([`super::ObstacleDetector`]).
+/// 3-channel frame into `mask` (rows beyond either image are skipped).
+///
+/// ```
+/// use pitchvision_core::Image;
+/// use pitchvision_core::obstacle::hsv::{green_mask, ChannelOrder, GreenThresholds, GREEN, NOT_GREEN};
+/// let frame = [40, 140, 50, 250, 250, 250u8]; // field green, line white
+/// let mut mask = [0u8; 2];
+/// green_mask(&Image::with_layout(&frame[..], 2, 1, 3, 6).unwrap(), &GreenThresholds::default(),
+///            ChannelOrder::Rgb, &mut Image::new(&mut mask[..], 2, 1).unwrap());
+/// assert_eq!(mask, [GREEN, NOT_GREEN]);
+/// ```
+pub fn green_mask<CF, CM>(
+    frame: &Image<CF, u8>,
+    thresholds: &GreenThresholds,
+    order: ChannelOrder,
+    mask: &mut Image<CM, u8>,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+{
+    green_mask_with(frame, order, mask, |r, g, b| thresholds.is_green(r, g, b));
+}
+
+/// [`green_mask`] with any classifier (the direct filter or a [`GreenLut`]).
 pub(crate) fn green_mask_with<CF, CM>(
     frame: &Image<CF, u8>,
     order: ChannelOrder,
@@ -266,6 +310,21 @@ mod tests {
     fn bgr_order_swaps_red_and_blue() {
         assert_eq!(ChannelOrder::Bgr.split(&[1, 2, 3]), (3, 2, 1));
         assert_eq!(ChannelOrder::Rgb.split(&[1, 2, 3]), (1, 2, 3));
+    }
+
+    #[test]
+    fn lookup_table_equals_the_direct_filter_over_the_whole_cube() {
+        let thresholds = GreenThresholds::default();
+        let lut = GreenLut::build(&thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+        for colour in 0u32..1 << 24 {
+            let (r, g, b) = ((colour >> 16) as u8, (colour >> 8) as u8, colour as u8);
+            assert_eq!(
+                lut.is_green(r, g, b),
+                thresholds.is_green(r, g, b),
+                "{r} {g} {b}"
+            );
+        }
+        assert!(GreenLut::build(&thresholds, [0u32; 16]).is_none());
     }
 
     #[test]

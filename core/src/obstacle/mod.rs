@@ -37,8 +37,13 @@ use crate::scale_map::{
 };
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, UNITS_PER_PX};
-use hsv::{ChannelOrder, GreenThresholds, GREEN};
+use hsv::{ChannelOrder, GreenLut, GreenThresholds, GREEN};
 use morphology::{Element, MorphologyScratch};
+
+/// Refinement tolerance of the detector's line-width map: 3 % of L, a
+/// fraction of a pixel for any line closer than about 20 px wide, well inside
+/// the default margin of 1.5 px (the S map for the network keeps 1 %).
+pub const LINE_WIDTH_TOLERANCE: f32 = 0.03;
 
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -152,14 +157,21 @@ pub struct Obstacles<const N: usize, const K: usize> {
     pub clusters: u16,
 }
 
-impl<const N: usize, const K: usize> Default for Obstacles<N, K> {
-    fn default() -> Self {
+impl<const N: usize, const K: usize> Obstacles<N, K> {
+    /// No obstacles yet (usable as a `static` initialiser).
+    pub const fn new() -> Self {
         Self {
             points: heapless::Vec::new(),
             dropped_points: 0,
             free_space: FreeSpace::clear(),
             clusters: 0,
         }
+    }
+}
+
+impl<const N: usize, const K: usize> Default for Obstacles<N, K> {
+    fn default() -> Self {
+        Self::new()
     }
 }
 
@@ -182,6 +194,8 @@ pub enum ObstacleError {
     },
     /// A setting is out of range (thresholds out of order, a negative range…).
     InvalidConfig,
+    /// The green lookup table was built for other thresholds than the config's.
+    LutMismatch,
     /// The scale grid failed.
     ScaleMap(ScaleMapError),
     /// More clusters than the label table holds.
@@ -203,6 +217,7 @@ impl core::fmt::Display for ObstacleError {
             Self::Image(error) => write!(f, "frame: {error}"),
             Self::BuffersTooSmall { pixels } => write!(f, "scratch buffers need {pixels} pixels"),
             Self::InvalidConfig => write!(f, "invalid obstacle detector settings"),
+            Self::LutMismatch => write!(f, "the green lookup table was built for other thresholds"),
             Self::ScaleMap(error) => write!(f, "line-width map: {error}"),
             Self::TooManyClusters { capacity } => {
                 write!(
@@ -242,6 +257,50 @@ pub struct Buffers<'a> {
     /// Per label, the last column that reported it (scan bookkeeping), as
     /// long as `parents`.
     pub seen: &'a mut [u16],
+    /// A green lookup table for the configured thresholds: one bit lookup
+    /// per pixel instead of the HSV conversion (same result).
+    pub green_lut: Option<GreenLut<&'a [u32]>>,
+}
+
+/// The pipeline's stages, in order, as reported to a stage observer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// RGB → HSV → thresholds.
+    GreenFilter,
+    /// Erode, then dilate.
+    Opening,
+    /// Two-pass chamfer distance.
+    DistanceTransform,
+    /// Scale grid and line-width map.
+    LineWidthMap,
+    /// Line removal and 8-connected labelling.
+    Clusters,
+    /// Boundary scan, projection and range filter.
+    BoundaryScan,
+}
+
+impl Stage {
+    /// Every stage, in pipeline order.
+    pub const ALL: [Stage; 6] = [
+        Self::GreenFilter,
+        Self::Opening,
+        Self::DistanceTransform,
+        Self::LineWidthMap,
+        Self::Clusters,
+        Self::BoundaryScan,
+    ];
+
+    /// A short snake_case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GreenFilter => "green_filter",
+            Self::Opening => "opening",
+            Self::DistanceTransform => "distance_transform",
+            Self::LineWidthMap => "line_width_map",
+            Self::Clusters => "clusters",
+            Self::BoundaryScan => "boundary_scan",
+        }
+    }
 }
 
 /// Runs the whole pipeline on one frame. `grid` is the scale-grid workspace
@@ -254,6 +313,23 @@ pub fn detect<CF, const NODES: usize, const N: usize, const K: usize>(
     grid: &mut ScaleGrid<NODES>,
     buffers: Buffers<'_>,
     out: &mut Obstacles<N, K>,
+) -> Result<(), ObstacleError>
+where
+    CF: AsRef<[u8]>,
+{
+    detect_observed(frame, geometry, config, grid, buffers, out, |_| {})
+}
+
+/// [`detect`], calling `stage_done` as each stage finishes (the host times
+/// stages with it; the core has no clock).
+pub fn detect_observed<CF, const NODES: usize, const N: usize, const K: usize>(
+    frame: &Image<CF, u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    grid: &mut ScaleGrid<NODES>,
+    buffers: Buffers<'_>,
+    out: &mut Obstacles<N, K>,
+    mut stage_done: impl FnMut(Stage),
 ) -> Result<(), ObstacleError>
 where
     CF: AsRef<[u8]>,
@@ -277,6 +353,7 @@ where
         row,
         parents,
         seen,
+        green_lut,
     } = buffers;
     let too_small = mask.len() < pixels
         || temp.len() < pixels
@@ -296,9 +373,16 @@ where
 
     // 1. Green filter.
     let thresholds = config.thresholds;
-    hsv::green_mask_with(frame, config.channel_order, &mut mask, |r, g, b| {
-        thresholds.is_green(r, g, b)
-    });
+    match green_lut {
+        Some(lut) if *lut.thresholds() == thresholds => {
+            hsv::green_mask_with(frame, config.channel_order, &mut mask, |r, g, b| {
+                lut.is_green(r, g, b)
+            })
+        }
+        Some(_) => return Err(ObstacleError::LutMismatch),
+        None => hsv::green_mask(frame, &thresholds, config.channel_order, &mut mask),
+    }
+    stage_done(Stage::GreenFilter);
     // 2. Opening.
     if config.opening_radius > 0 {
         let scratch = MorphologyScratch { counts, row };
@@ -312,15 +396,18 @@ where
             scratch,
         );
     }
+    stage_done(Stage::Opening);
     // 3. Distance transform.
     let _ = distance_transform(&mask, &mut distance);
+    stage_done(Stage::DistanceTransform);
     // 4. Line-width map into the label buffer, then survivors → labels.
     let grid_config = ScaleGridConfig {
         line_width_m: config.line_width_m,
-        ..ScaleGridConfig::default()
+        refine_tolerance: LINE_WIDTH_TOLERANCE,
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     grid.fill_line_width(&mut labels)?;
+    stage_done(Stage::LineWidthMap);
     // Survive when 128·d > 5·(L_q6 + 2·margin_q6), i.e. d/5 px > L/2 + margin.
     // The labelling hands over L at each pixel before overwriting it.
     let margin_q6 = (config.line_margin_px * 64.0) as u32;
@@ -336,8 +423,10 @@ where
         |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
     )?;
     out.clusters = clusters;
+    stage_done(Stage::Clusters);
     // 5 + 6. Boundary scan, foot compensation, projection, range filter.
     scan_boundaries(&labels, &distance, geometry, config, seen, out);
+    stage_done(Stage::BoundaryScan);
     Ok(())
 }
 
@@ -416,15 +505,12 @@ fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
     }
 }
 
-/// Owns every buffer of the detector in static storage: `PIXELS` ≥ width ·
-/// height, `WIDTH` ≥ width, `NODES` ≥ [`ScaleGrid::nodes_needed`], `LABELS`
-/// provisional clusters. [`Workspace320x240`] is the co-processor's size.
-pub struct ObstacleWorkspace<
-    const PIXELS: usize,
-    const WIDTH: usize,
-    const NODES: usize,
-    const LABELS: usize,
-> {
+/// Owns every pixel buffer of the detector in static storage: `PIXELS` ≥
+/// width · height, `WIDTH` ≥ width, `LABELS` provisional clusters.
+/// [`Workspace320x240`] is the co-processor's size. It is all zeros when new,
+/// so a `static` of it lands in `.bss`; the scale grid is passed separately
+/// (its empty state is not all zeros).
+pub struct ObstacleWorkspace<const PIXELS: usize, const WIDTH: usize, const LABELS: usize> {
     mask: [u8; PIXELS],
     temp: [u8; PIXELS],
     distance: [u16; PIXELS],
@@ -433,23 +519,24 @@ pub struct ObstacleWorkspace<
     row: [u8; WIDTH],
     parents: [u16; LABELS],
     seen: [u16; LABELS],
-    grid: ScaleGrid<NODES>,
 }
 
 /// The workspace for 320×240 frames.
-pub type Workspace320x240 =
-    ObstacleWorkspace<{ 320 * 240 }, 320, { ScaleGrid::<1>::nodes_needed(320, 240) }, 2048>;
+pub type Workspace320x240 = ObstacleWorkspace<{ 320 * 240 }, 320, 2048>;
 
-impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: usize> Default
-    for ObstacleWorkspace<PIXELS, WIDTH, NODES, LABELS>
+/// The scale grid for 320×240 frames.
+pub type Grid320x240 = ScaleGrid<{ ScaleGrid::<1>::nodes_needed(320, 240) }>;
+
+impl<const PIXELS: usize, const WIDTH: usize, const LABELS: usize> Default
+    for ObstacleWorkspace<PIXELS, WIDTH, LABELS>
 {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: usize>
-    ObstacleWorkspace<PIXELS, WIDTH, NODES, LABELS>
+impl<const PIXELS: usize, const WIDTH: usize, const LABELS: usize>
+    ObstacleWorkspace<PIXELS, WIDTH, LABELS>
 {
     /// A zeroed workspace (usable as a `static` initialiser).
     pub const fn new() -> Self {
@@ -462,13 +549,13 @@ impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: 
             row: [0; WIDTH],
             parents: [0; LABELS],
             seen: [0; LABELS],
-            grid: ScaleGrid::new(),
         }
     }
 
     /// Runs [`detect`] on this workspace's buffers.
-    pub fn detect<CF: AsRef<[u8]>, const N: usize, const K: usize>(
+    pub fn detect<CF: AsRef<[u8]>, const NODES: usize, const N: usize, const K: usize>(
         &mut self,
+        grid: &mut ScaleGrid<NODES>,
         frame: &Image<CF, u8>,
         geometry: &CameraGeometry,
         config: &ObstacleConfig,
@@ -483,8 +570,9 @@ impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: 
             row: &mut self.row,
             parents: &mut self.parents,
             seen: &mut self.seen,
+            green_lut: None,
         };
-        detect(frame, geometry, config, &mut self.grid, buffers, out)
+        detect(frame, geometry, config, grid, buffers, out)
     }
 
     /// The opened green mask of the last frame (row-major, `width · height`).
@@ -500,6 +588,161 @@ impl<const PIXELS: usize, const WIDTH: usize, const NODES: usize, const LABELS: 
     /// The cluster labels of the last frame (0 = no survivor).
     pub fn labels(&self) -> &[u16] {
         &self.labels
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::vec;
+
+    use super::*;
+    use crate::camera::{CameraModel, Distortion, Intrinsics};
+    use crate::pose::CameraPose;
+
+    fn camera(width: u32, height: u32, wide: bool) -> CameraModel {
+        let intrinsics = Intrinsics {
+            fx: width as f32 * 0.5,
+            fy: width as f32 * 0.5,
+            cx: (width as f32 - 1.0) / 2.0,
+            cy: (height as f32 - 1.0) / 2.0,
+            width,
+            height,
+        };
+        let distortion = if wide {
+            Distortion::PlumbBob {
+                k1: -0.28,
+                k2: 0.07,
+                p1: 4e-4,
+                p2: -3e-4,
+                k3: -0.004,
+            }
+        } else {
+            Distortion::None
+        };
+        CameraModel::new(intrinsics, distortion).unwrap()
+    }
+
+    type Small = ObstacleWorkspace<{ 48 * 36 }, 48, 256>;
+
+    #[test]
+    fn wrong_frames_and_settings_are_errors() {
+        let geometry = CameraGeometry::new(
+            camera(48, 36, false),
+            CameraPose::from_height_and_angles(0.5, 0.0, 0.6, 0.0).unwrap(),
+        );
+        let mut workspace = Small::new();
+        let mut out = Obstacles::<16, 8>::default();
+        let frame = vec![0u8; 40 * 36 * 3];
+        let image = Image::with_layout(&frame[..], 40, 36, 3, 120).unwrap();
+        assert_eq!(
+            workspace.detect(
+                &mut ScaleGrid::<16>::new(),
+                &image,
+                &geometry,
+                &ObstacleConfig::default(),
+                &mut out
+            ),
+            Err(ObstacleError::FrameMismatch {
+                width: 48,
+                height: 36
+            })
+        );
+        let frame = vec![0u8; 48 * 36 * 3];
+        let image = Image::with_layout(&frame[..], 48, 36, 3, 144).unwrap();
+        let bad = ObstacleConfig {
+            max_range_m: f32::NAN,
+            ..ObstacleConfig::default()
+        };
+        assert_eq!(
+            workspace.detect(
+                &mut ScaleGrid::<16>::new(),
+                &image,
+                &geometry,
+                &bad,
+                &mut out
+            ),
+            Err(ObstacleError::InvalidConfig)
+        );
+        // An all-black frame: one big cluster below the horizon, nothing green.
+        workspace
+            .detect(
+                &mut ScaleGrid::<16>::new(),
+                &image,
+                &geometry,
+                &ObstacleConfig::default(),
+                &mut out,
+            )
+            .unwrap();
+        assert_eq!(out.clusters, 1);
+        assert!(out.dropped_points > 0 || out.points.len() <= 16);
+        let mut buffers_too_small = vec![0u8; 10];
+        let result = detect(
+            &image,
+            &geometry,
+            &ObstacleConfig::default(),
+            &mut ScaleGrid::<16>::new(),
+            Buffers {
+                mask: &mut buffers_too_small,
+                temp: &mut [],
+                distance: &mut [],
+                labels: &mut [],
+                counts: &mut [],
+                row: &mut [],
+                parents: &mut [],
+                seen: &mut [],
+                green_lut: None,
+            },
+            &mut out,
+        );
+        assert_eq!(
+            result,
+            Err(ObstacleError::BuffersTooSmall { pixels: 48 * 36 })
+        );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The whole entry point on any frame, pose and settings: a result or
+        /// an error, never a panic.
+        #[test]
+        fn any_input_never_panics(
+            frame in proptest::collection::vec(proptest::num::u8::ANY, 48 * 36 * 3),
+            height in 0.01f32..3.0,
+            yaw in -4.0f32..4.0,
+            pitch in -4.0f32..4.0,
+            roll in -4.0f32..4.0,
+            wide in proptest::bool::ANY,
+            bounds in proptest::collection::vec(proptest::num::u8::ANY, 6),
+            margin in -2.0f32..600.0,
+            range in -1.0f32..50.0,
+            opening_radius in 0u32..70,
+            column_step in 0u32..5,
+            cross in proptest::bool::ANY,
+        ) {
+            let geometry = CameraGeometry::new(
+                camera(48, 36, wide),
+                CameraPose::from_height_and_angles(height, yaw, pitch, roll).unwrap(),
+            );
+            let config = ObstacleConfig {
+                thresholds: GreenThresholds {
+                    h_min: bounds[0], h_max: bounds[1], s_min: bounds[2],
+                    s_max: bounds[3], v_min: bounds[4], v_max: bounds[5],
+                },
+                channel_order: if cross { ChannelOrder::Bgr } else { ChannelOrder::Rgb },
+                opening_element: if cross { Element::Cross } else { Element::Square },
+                opening_radius,
+                line_width_m: 0.05,
+                line_margin_px: margin,
+                max_range_m: range,
+                column_step,
+            };
+            let mut workspace = Small::new();
+            let mut out = Obstacles::<32, 8>::default();
+            let image = Image::with_layout(&frame[..], 48, 36, 3, 144).unwrap();
+            if workspace.detect(&mut ScaleGrid::<16>::new(), &image, &geometry, &config, &mut out).is_ok() {
+                proptest::prop_assert!(out.points.iter().all(|p| p.distance_m <= range));
+            }
+        }
     }
 }
 

@@ -1,0 +1,158 @@
+//! `DETECTOR.toml`: the obstacle detector's settings. Every key is optional
+//! and defaults to [`ObstacleConfig::default`]; unknown keys are refused, so a
+//! typo cannot silently fall back to a default.
+//!
+//! ```toml
+//! channel_order = "rgb"        # or "bgr"
+//! opening_element = "square"   # or "cross"
+//! opening_radius = 1
+//! line_width_m = 0.05
+//! line_margin_px = 1.5
+//! max_range_m = 3.0
+//! column_step = 1
+//! [green]
+//! h_min = 35
+//! h_max = 85
+//! s_min = 60
+//! s_max = 255
+//! v_min = 40
+//! v_max = 255
+//! ```
+
+use std::path::Path;
+
+use anyhow::Context;
+use pitchvision_core::obstacle::hsv::{ChannelOrder, GreenThresholds};
+use pitchvision_core::obstacle::morphology::Element;
+use pitchvision_core::obstacle::ObstacleConfig;
+use serde::Deserialize;
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    channel_order: Option<String>,
+    opening_element: Option<String>,
+    opening_radius: Option<u32>,
+    line_width_m: Option<f32>,
+    line_margin_px: Option<f32>,
+    max_range_m: Option<f32>,
+    column_step: Option<u32>,
+    green: Option<Green>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Green {
+    h_min: Option<u8>,
+    h_max: Option<u8>,
+    s_min: Option<u8>,
+    s_max: Option<u8>,
+    v_min: Option<u8>,
+    v_max: Option<u8>,
+}
+
+/// Parses TOML text into a checked configuration.
+pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
+    let file: File = toml::from_str(text)?;
+    let defaults = ObstacleConfig::default();
+    let channel_order = match file.channel_order.as_deref() {
+        None | Some("rgb") => ChannelOrder::Rgb,
+        Some("bgr") => ChannelOrder::Bgr,
+        Some(other) => anyhow::bail!("channel_order must be \"rgb\" or \"bgr\", not {other:?}"),
+    };
+    let opening_element = match file.opening_element.as_deref() {
+        None | Some("square") => Element::Square,
+        Some("cross") => Element::Cross,
+        Some(other) => {
+            anyhow::bail!("opening_element must be \"square\" or \"cross\", not {other:?}")
+        }
+    };
+    let t = defaults.thresholds;
+    let thresholds = match file.green {
+        None => t,
+        Some(g) => GreenThresholds {
+            h_min: g.h_min.unwrap_or(t.h_min),
+            h_max: g.h_max.unwrap_or(t.h_max),
+            s_min: g.s_min.unwrap_or(t.s_min),
+            s_max: g.s_max.unwrap_or(t.s_max),
+            v_min: g.v_min.unwrap_or(t.v_min),
+            v_max: g.v_max.unwrap_or(t.v_max),
+        },
+    };
+    anyhow::ensure!(
+        thresholds.is_valid(),
+        "[green] thresholds must satisfy min ≤ max and h_max ≤ 180: {thresholds:?}"
+    );
+    let config = ObstacleConfig {
+        thresholds,
+        channel_order,
+        opening_element,
+        opening_radius: file.opening_radius.unwrap_or(defaults.opening_radius),
+        line_width_m: file.line_width_m.unwrap_or(defaults.line_width_m),
+        line_margin_px: file.line_margin_px.unwrap_or(defaults.line_margin_px),
+        max_range_m: file.max_range_m.unwrap_or(defaults.max_range_m),
+        column_step: file.column_step.unwrap_or(defaults.column_step),
+    };
+    let positive = |v: f32| v.is_finite() && v > 0.0;
+    anyhow::ensure!(
+        positive(config.line_width_m),
+        "line_width_m must be a positive number of metres"
+    );
+    anyhow::ensure!(
+        positive(config.max_range_m),
+        "max_range_m must be a positive number of metres"
+    );
+    anyhow::ensure!(
+        config.line_margin_px.is_finite() && (0.0..=512.0).contains(&config.line_margin_px),
+        "line_margin_px must be between 0 and 512"
+    );
+    anyhow::ensure!(config.column_step >= 1, "column_step must be at least 1");
+    anyhow::ensure!(
+        config.opening_radius <= 64,
+        "opening_radius must be at most 64"
+    );
+    Ok(config)
+}
+
+/// Reads a `DETECTOR.toml`, or the defaults when `path` is `None`.
+pub fn load_detector_config(path: Option<&Path>) -> anyhow::Result<ObstacleConfig> {
+    let Some(path) = path else {
+        return Ok(ObstacleConfig::default());
+    };
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    parse_detector_config(&text).with_context(|| format!("detector config {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_overrides() {
+        assert_eq!(
+            parse_detector_config("").unwrap(),
+            ObstacleConfig::default()
+        );
+        let config = parse_detector_config("max_range_m = 2.0\n[green]\nh_min = 30\n").unwrap();
+        assert_eq!(config.max_range_m, 2.0);
+        assert_eq!(config.thresholds.h_min, 30);
+        assert_eq!(config.thresholds.h_max, 85);
+    }
+
+    #[test]
+    fn nonsense_is_refused() {
+        for text in [
+            "max_range = 2.0",
+            "max_range_m = -1.0",
+            "[green]\nh_min = 90\nh_max = 10",
+            "[green]\nh_max = 200",
+            "channel_order = \"grb\"",
+            "column_step = 0",
+            "line_margin_px = nan",
+            "[green]\nh_min = 300",
+        ] {
+            assert!(parse_detector_config(text).is_err(), "{text}");
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! JSON and text forms of the detector's results.
+
+use pitchvision_core::obstacle::{FreeSpace, Obstacles};
+use serde::Serialize;
+
+/// One obstacle point in JSON.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PointJson {
+    /// Foot pixel column.
+    pub u: f32,
+    /// Foot pixel row.
+    pub v: f32,
+    /// Ground x (forward), metres.
+    pub x_m: f32,
+    /// Ground y (left), metres.
+    pub y_m: f32,
+    /// Distance from the robot, metres.
+    pub distance_m: f32,
+    /// Bearing, degrees, counter-clockwise from forward.
+    pub bearing_deg: f32,
+    /// Cluster number.
+    pub cluster: u16,
+}
+
+/// The free-space summary in JSON: `nearest_m[i]` for bearings
+/// `[-180 + i·bin_deg, -180 + (i+1)·bin_deg)`, `null` where nothing was seen.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FreeSpaceJson {
+    /// Width of a bin, degrees.
+    pub bin_deg: f32,
+    /// Nearest obstacle per bin, metres.
+    pub nearest_m: Vec<Option<f32>>,
+}
+
+/// The obstacles of one frame in JSON.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ObstaclesJson {
+    /// Clusters found.
+    pub clusters: u16,
+    /// Points within range that did not fit the output.
+    pub dropped_points: u32,
+    /// The points.
+    pub points: Vec<PointJson>,
+    /// The free-space summary.
+    pub free_space: FreeSpaceJson,
+}
+
+impl FreeSpaceJson {
+    /// From the core's summary.
+    pub fn from_core<const K: usize>(free_space: &FreeSpace<K>) -> Self {
+        Self {
+            bin_deg: 360.0 / K as f32,
+            nearest_m: free_space
+                .nearest_m
+                .iter()
+                .map(|d| d.is_finite().then_some(*d))
+                .collect(),
+        }
+    }
+}
+
+impl ObstaclesJson {
+    /// From the core's result.
+    pub fn from_core<const N: usize, const K: usize>(obstacles: &Obstacles<N, K>) -> Self {
+        Self {
+            clusters: obstacles.clusters,
+            dropped_points: obstacles.dropped_points,
+            points: obstacles
+                .points
+                .iter()
+                .map(|p| PointJson {
+                    u: p.pixel.x(),
+                    v: p.pixel.y(),
+                    x_m: p.ground.x(),
+                    y_m: p.ground.y(),
+                    distance_m: p.distance_m,
+                    bearing_deg: p.bearing_rad.to_degrees(),
+                    cluster: p.cluster,
+                })
+                .collect(),
+            free_space: FreeSpaceJson::from_core(&obstacles.free_space),
+        }
+    }
+}
