@@ -1,0 +1,98 @@
+//! The obstacle pipeline per stage and whole, single thread, at the paper's
+//! 1440×1088 and the co-processor's 320×240, on frames rendered by the test
+//! kit's ray caster (robots on a marked field, wide-angle lens).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use pitchvision_core::obstacle::distance::distance_transform;
+use pitchvision_core::obstacle::hsv::{green_mask, GreenThresholds};
+use pitchvision_core::obstacle::morphology::{open, Element, MorphologyScratch};
+use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::{CameraGeometry, Image};
+use pitchvision_host::obstacles::ObstacleRunner;
+use pitchvision_testkit::geometry;
+use pitchvision_testkit::scene::{field_markings, Block, Scene};
+
+fn scene() -> Scene {
+    let block = |x: f32, y: f32, size: f32, height: f32, colour: [u8; 3]| Block {
+        x_min: x - size / 2.0,
+        x_max: x + size / 2.0,
+        y_min: y - size / 2.0,
+        y_max: y + size / 2.0,
+        height,
+        colour,
+    };
+    Scene {
+        markings: field_markings(-2.0, -0.5),
+        blocks: vec![
+            block(0.9, 0.2, 0.3, 0.7, [20, 20, 25]),
+            block(1.7, 0.9, 0.35, 0.9, [220, 220, 225]),
+            block(2.3, -0.4, 0.12, 0.12, [235, 235, 235]),
+        ],
+    }
+}
+
+fn obstacles(c: &mut Criterion) {
+    let scene = scene();
+    for (name, camera) in [
+        ("1440x1088", "blackfly_wide.yaml"),
+        ("320x240", "wide_320x240.yaml"),
+    ] {
+        let geometry: CameraGeometry = geometry(camera, 0.6, 10.0, 35.0, -3.0);
+        let i = *geometry.model().intrinsics();
+        let (width, height) = (i.width, i.height);
+        let frame = scene.render(&geometry);
+        let view = Image::with_layout(&frame[..], width, height, 3, width as usize * 3).unwrap();
+        let config = ObstacleConfig::default();
+        let mut group = c.benchmark_group(format!("obstacles_{name}"));
+        group.sample_size(20);
+
+        let pixels = (width * height) as usize;
+        let (mut mask, mut temp) = (vec![0u8; pixels], vec![0u8; pixels]);
+        let mut distance = vec![0u16; pixels];
+        let (mut counts, mut row) = (vec![0u16; width as usize], vec![0u8; width as usize]);
+        group.bench_function("green_filter", |b| {
+            b.iter(|| {
+                let mut out = Image::new(&mut mask[..], width, height).unwrap();
+                green_mask(
+                    &view,
+                    &GreenThresholds::default(),
+                    config.channel_order,
+                    &mut out,
+                );
+            })
+        });
+        group.bench_function("opening", |b| {
+            b.iter(|| {
+                let mut m = Image::new(&mut mask[..], width, height).unwrap();
+                let mut t = Image::new(&mut temp[..], width, height).unwrap();
+                let scratch = MorphologyScratch {
+                    counts: &mut counts,
+                    row: &mut row,
+                };
+                open(&mut m, &mut t, Element::Square, 1, 255, scratch).unwrap();
+            })
+        });
+        group.bench_function("distance_transform", |b| {
+            b.iter(|| {
+                let m = Image::new(&mask[..], width, height).unwrap();
+                distance_transform(
+                    &m,
+                    &mut Image::new(&mut distance[..], width, height).unwrap(),
+                )
+                .unwrap();
+            })
+        });
+        let mut runner = ObstacleRunner::new(width, height);
+        group.bench_function("pipeline", |b| {
+            b.iter(|| runner.detect(&view, &geometry, &config).unwrap())
+        });
+        runner.use_lookup_table(&config.thresholds);
+        group.bench_function("pipeline_lut", |b| {
+            b.iter(|| runner.detect(&view, &geometry, &config).unwrap())
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, obstacles);
+criterion_main!(benches);
