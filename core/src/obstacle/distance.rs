@@ -74,10 +74,9 @@ where
     let (w, h) = (width as i32, height as i32);
     let stride = out.stride();
     let data = out_data(out);
-    // Interior pixels (two from every border) use fixed offsets without bounds
-    // checks; the border ring takes the checked path.
-    let offsets =
-        FORWARD.map(|(dx, dy, weight)| (dy as isize * stride as isize + dx as isize, weight));
+    // Interior pixels (two from every border) run on row slices
+    // ([`forward_row`], [`backward_row`]); the border ring takes this
+    // checked path.
     let checked = |data: &[u16], x: i32, y: i32, sign: i32| -> u16 {
         let index = y as usize * stride + x as usize;
         let mut best = data[index];
@@ -90,48 +89,116 @@ where
         best
     };
     for y in 0..h {
-        let interior_row = y >= 2 && y < h - 2;
+        if y >= 2 && y < h - 2 && w >= 5 {
+            // Raster order within the row: the two left border pixels, the
+            // interior, the two right border pixels.
+            for x in [0, 1] {
+                let index = y as usize * stride + x as usize;
+                if data[index] != 0 {
+                    data[index] = checked(data, x, y, 1);
+                }
+            }
+            forward_row(data, y as usize, stride, w as usize);
+            for x in [w - 2, w - 1] {
+                let index = y as usize * stride + x as usize;
+                if data[index] != 0 {
+                    data[index] = checked(data, x, y, 1);
+                }
+            }
+            continue;
+        }
         for x in 0..w {
             let index = y as usize * stride + x as usize;
-            if data[index] == 0 {
-                continue;
+            if data[index] != 0 {
+                data[index] = checked(data, x, y, 1);
             }
-            data[index] = if interior_row && x >= 2 && x < w - 2 {
-                relax(data, index, &offsets, 1)
-            } else {
-                checked(data, x, y, 1)
-            };
         }
     }
     for y in (0..h).rev() {
-        let interior_row = y >= 2 && y < h - 2;
+        if y >= 2 && y < h - 2 && w >= 5 {
+            for x in [w - 1, w - 2] {
+                let index = y as usize * stride + x as usize;
+                if data[index] != 0 {
+                    data[index] = checked(data, x, y, -1);
+                }
+            }
+            backward_row(data, y as usize, stride, w as usize);
+            for x in [1, 0] {
+                let index = y as usize * stride + x as usize;
+                if data[index] != 0 {
+                    data[index] = checked(data, x, y, -1);
+                }
+            }
+            continue;
+        }
         for x in (0..w).rev() {
             let index = y as usize * stride + x as usize;
-            if data[index] == 0 {
-                continue;
+            if data[index] != 0 {
+                data[index] = checked(data, x, y, -1);
             }
-            data[index] = if interior_row && x >= 2 && x < w - 2 {
-                relax(data, index, &offsets, -1)
-            } else {
-                checked(data, x, y, -1)
-            };
         }
     }
     Ok(())
 }
 
-/// The chamfer minimum at an interior pixel over the mask half given by
-/// `sign` (1 forward, -1 backward).
-#[inline(always)]
-fn relax(data: &[u16], index: usize, offsets: &[(isize, u16); 8], sign: isize) -> u16 {
-    let mut best = data[index];
-    for &(offset, weight) in offsets {
-        let neighbour = (index as isize + sign * offset) as usize;
-        if let Some(value) = data.get(neighbour) {
-            best = best.min(value.saturating_add(weight));
+/// Forward pass over the interior of row `y` (`2 ≤ x < w - 2`), reading rows
+/// `y - 1` and `y - 2` and the already updated left neighbour.
+fn forward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
+    let (before, rest) = data.split_at_mut(y * stride);
+    let (Some(above), Some(above2), Some(row)) = (
+        before.get((y - 1) * stride..(y - 1) * stride + w),
+        before.get((y - 2) * stride..(y - 2) * stride + w),
+        rest.get_mut(..w),
+    ) else {
+        return;
+    };
+    let mut left = row[1];
+    for x in 2..w - 2 {
+        let mut best = row[x];
+        if best != 0 {
+            best = best
+                .min(left.saturating_add(UNITS_PER_PX))
+                .min(above[x].saturating_add(UNITS_PER_PX))
+                .min(above[x - 1].saturating_add(DIAGONAL))
+                .min(above[x + 1].saturating_add(DIAGONAL))
+                .min(above[x - 2].saturating_add(KNIGHT))
+                .min(above[x + 2].saturating_add(KNIGHT))
+                .min(above2[x - 1].saturating_add(KNIGHT))
+                .min(above2[x + 1].saturating_add(KNIGHT));
+            row[x] = best;
         }
+        left = best;
     }
-    best
+}
+
+/// Backward pass over the interior of row `y`, reading rows `y + 1`, `y + 2`
+/// and the already updated right neighbour.
+fn backward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
+    let (head, after) = data.split_at_mut((y + 1) * stride);
+    let (Some(row), Some(below), Some(below2)) = (
+        head.get_mut(y * stride..y * stride + w),
+        after.get(..w),
+        after.get(stride..stride + w),
+    ) else {
+        return;
+    };
+    let mut right = row[w - 2];
+    for x in (2..w - 2).rev() {
+        let mut best = row[x];
+        if best != 0 {
+            best = best
+                .min(right.saturating_add(UNITS_PER_PX))
+                .min(below[x].saturating_add(UNITS_PER_PX))
+                .min(below[x + 1].saturating_add(DIAGONAL))
+                .min(below[x - 1].saturating_add(DIAGONAL))
+                .min(below[x + 2].saturating_add(KNIGHT))
+                .min(below[x - 2].saturating_add(KNIGHT))
+                .min(below2[x + 1].saturating_add(KNIGHT))
+                .min(below2[x - 1].saturating_add(KNIGHT));
+            row[x] = best;
+        }
+        right = best;
+    }
 }
 
 /// The whole backing slice of a validated image (rows `stride` apart).
