@@ -22,6 +22,7 @@ use crate::maps::ScaleMaps;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
 use crate::report::ObstaclesJson;
+use crate::synth::{self, run_synth, SynthOptions};
 use crate::{npy, overlay};
 
 /// pitchvision: geometry-aware vision for humanoid soccer robots.
@@ -42,6 +43,55 @@ enum Command {
     Obstacles(ObstaclesArgs),
     /// Time the obstacle pipeline per stage on one frame (median, single thread).
     Bench(BenchArgs),
+    /// Render synthetic RoboCup frames with exact ground truth (PNG, JSON
+    /// sidecars, YOLO labels, COCO annotations, per-pixel class images).
+    Synth(SynthArgs),
+}
+
+#[derive(Debug, Args)]
+struct SynthArgs {
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Frames to render.
+    #[arg(long)]
+    count: u32,
+    /// Seed: the same seed and version give byte-identical files.
+    #[arg(long)]
+    seed: u64,
+    /// Output size WxH (the camera's intrinsics are scaled to it).
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// ROS camera_info file (default: the bundled Blackfly wide-angle camera).
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Dataset split the frames belong to.
+    #[arg(long, default_value = "train")]
+    split: String,
+    /// Samples per pixel along each axis (anti-aliasing), 1 to 4.
+    #[arg(long, default_value_t = 2)]
+    supersample: u32,
+    /// Render threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X', '×'])
+        .ok_or_else(|| format!("size must be WxH, not {text:?}"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (16..=8192).contains(v))
+    };
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!(
+            "size must be WxH with 16 ≤ W, H ≤ 8192, not {text:?}"
+        )),
+    }
 }
 
 #[derive(Debug, Args)]
@@ -141,6 +191,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::ScaleMap(args) => scale_map(&args, out),
         Command::Obstacles(args) => obstacles(&args, out),
         Command::Bench(args) => bench(&args, out),
+        Command::Synth(args) => synth(&args, out),
     }
 }
 
@@ -398,5 +449,30 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             writeln!(out, "  {name:20} {ms:9.3} ms")?;
         }
     }
+    Ok(())
+}
+
+fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let camera = match &args.camera {
+        Some(path) => {
+            load_camera(path).with_context(|| format!("camera file {}", path.display()))?
+        }
+        None => synth::default_camera()?,
+    };
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let options = SynthOptions {
+        out: args.out.clone(),
+        count: args.count,
+        seed: args.seed,
+        camera,
+        size: args.size,
+        split: args.split.clone(),
+        supersample: args.supersample,
+        threads: threads.max(1),
+        progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    };
+    run_synth(&options, out)?;
     Ok(())
 }

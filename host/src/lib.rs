@@ -13,6 +13,7 @@
 //! - [`detector_config`]: the `DETECTOR.toml` settings file;
 //! - [`report`]: JSON of the results;
 //! - [`overlay`]: the debug overlay;
+//! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
 pub mod camera_info;
@@ -25,3 +26,4 @@ pub mod obstacles;
 pub mod overlay;
 pub mod pose_file;
 pub mod report;
+pub mod synth;

@@ -1,0 +1,525 @@
+//! `pitchvision synth`: rendered RoboCup frames with exact ground truth, for
+//! the fixed-frame tests, obstacle localisation in centimetres, and training
+//! the RGB and RGB-S detectors.
+//!
+//! Each frame: a robot somewhere on the field, its head camera in a pose
+//! sampled like a walking humanoid's (height 0.35–0.9 m, pitch 0–75°, yaw
+//! ±90°, roll ±8°), a scene from [`scene::sample_scene`], rendered through the
+//! core camera model ([`render::render`]), so renderer, tests and detector
+//! agree on geometry by construction.
+//!
+//! Layout of `--out DIR` for split `SPLIT`:
+//! - `images/SPLIT/NAME.png`: the frame;
+//! - `labels/SPLIT/NAME.txt`: YOLO labels (`class cx cy w h`, normalised);
+//! - `meta/SPLIT/NAME.json`: camera (`camera_info` form), pose (`POSE.json`
+//!   form), the robot's place on the field, every object (class, kind, 3D
+//!   position and size, visible box, visible fraction) and the obstacle
+//!   footprints in the robot frame;
+//! - `meta/SPLIT/NAME.labels.png`: per-pixel [`scene::Semantic`] classes;
+//! - `coco_SPLIT.json`: COCO detection annotations of the split;
+//! - `dataset.yaml`: class names for YOLO trainers.
+//!
+//! The same seed and version give byte-identical files. S for any frame comes
+//! from `pitchvision scale-map` on its camera and pose (the core's one
+//! implementation).
+
+pub mod render;
+pub mod rng;
+pub mod scene;
+pub mod shapes;
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use glam::{Mat3, Vec3};
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, Intrinsics, Point2};
+use serde::Serialize;
+
+use crate::camera_info::CameraInfo;
+use crate::frame_file::{save_grey, save_rgb};
+use render::{render, RenderSetup};
+use rng::Rng;
+use scene::{sample_scene, Class, Object, Scene};
+
+/// The default camera: the Blackfly 1440×1088 with its wide-angle lens.
+pub const DEFAULT_CAMERA_YAML: &str = include_str!("../../../fixtures/cameras/blackfly_wide.yaml");
+
+/// Options of one run.
+#[derive(Clone, Debug)]
+pub struct SynthOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Frames to render.
+    pub count: u32,
+    /// Seed of the run.
+    pub seed: u64,
+    /// The camera (before `size`).
+    pub camera: CameraModel,
+    /// Output size; the camera's intrinsics are scaled to it.
+    pub size: Option<(u32, u32)>,
+    /// `train`, `val` or `test`.
+    pub split: String,
+    /// Samples per pixel along each axis (anti-aliasing).
+    pub supersample: u32,
+    /// Render threads.
+    pub threads: usize,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// Scales a camera to another image size (normalised coordinates, and so
+/// the distortion coefficients, stay the same).
+pub fn resize_camera(camera: &CameraModel, width: u32, height: u32) -> anyhow::Result<CameraModel> {
+    let i = camera.intrinsics();
+    let (sx, sy) = (
+        width as f32 / i.width as f32,
+        height as f32 / i.height as f32,
+    );
+    let intrinsics = Intrinsics {
+        fx: i.fx * sx,
+        fy: i.fy * sy,
+        cx: (i.cx + 0.5) * sx - 0.5,
+        cy: (i.cy + 0.5) * sy - 0.5,
+        width,
+        height,
+    };
+    Ok(CameraModel::new(intrinsics, *camera.distortion())?)
+}
+
+#[derive(Serialize)]
+struct PoseJson {
+    height_m: f32,
+    pitch_deg: f32,
+    roll_deg: f32,
+    yaw_deg: f32,
+}
+
+#[derive(Serialize)]
+struct RobotJson {
+    x_m: f32,
+    y_m: f32,
+    heading_deg: f32,
+}
+
+#[derive(Serialize)]
+struct ObjectJson {
+    class: Option<&'static str>,
+    kind: String,
+    position_field_m: [f32; 3],
+    position_robot_m: [f32; 3],
+    size_m: [f32; 3],
+    /// COCO `[x, y, width, height]` of the visible part, pixels, or null.
+    bbox: Option<[f32; 4]>,
+    visible_fraction: f32,
+    obstacle: bool,
+}
+
+#[derive(Serialize)]
+struct FootprintJson {
+    kind: String,
+    /// Axis-aligned extent in the robot's ground frame, metres.
+    x_min_m: f32,
+    x_max_m: f32,
+    y_min_m: f32,
+    y_max_m: f32,
+}
+
+#[derive(Serialize)]
+struct FrameJson {
+    image: String,
+    width: u32,
+    height: u32,
+    camera: CameraInfo,
+    pose: PoseJson,
+    robot_on_field: RobotJson,
+    objects: Vec<ObjectJson>,
+    obstacle_footprints: Vec<FootprintJson>,
+    label_image: String,
+}
+
+/// One rendered frame with its annotations.
+pub struct SynthFrame {
+    /// File stem.
+    pub name: String,
+    /// The camera geometry (robot ground frame).
+    pub geometry: CameraGeometry,
+    /// Rendered output.
+    pub rendered: render::Rendered,
+    /// The scene.
+    pub scene: Scene,
+    /// Where the robot stands: field x, y, heading.
+    pub robot: (f32, f32, f32),
+}
+
+fn field_to_robot(robot: (f32, f32, f32), point: Vec3) -> Vec3 {
+    Mat3::from_rotation_z(-robot.2) * (point - Vec3::new(robot.0, robot.1, 0.0))
+}
+
+/// Samples the pose and scene of frame `index` and renders it.
+pub fn synth_frame(
+    camera: &CameraModel,
+    table: &RenderSetup,
+    seed: u64,
+    index: u32,
+    threads: usize,
+) -> anyhow::Result<SynthFrame> {
+    let mut rng = Rng::new(seed).derive(index as u64);
+    let (hx, hy) = (scene::FIELD_LENGTH_M / 2.0, scene::FIELD_WIDTH_M / 2.0);
+    let robot = (
+        rng.range(-hx, hx),
+        rng.range(-hy, hy),
+        rng.range(-core::f32::consts::PI, core::f32::consts::PI),
+    );
+    let deg = |d: f32| d.to_radians();
+    let pose = CameraPose::from_height_and_angles(
+        rng.range(0.35, 0.9),
+        deg(rng.range(-90.0, 90.0)),
+        deg(rng.range(0.0, 75.0)),
+        deg(rng.range(-8.0, 8.0)),
+    )?;
+    let geometry = CameraGeometry::new(*camera, pose);
+    let i = camera.intrinsics();
+    let look_at = geometry
+        .pixel_to_ground(Point2::new(i.cx, i.cy))
+        .ok()
+        .filter(|g| g.coords.truncate().length() < 8.0)
+        .map(|g| {
+            let field =
+                Mat3::from_rotation_z(robot.2) * g.coords + Vec3::new(robot.0, robot.1, 0.0);
+            (field.x, field.y)
+        });
+    let scene = sample_scene(&mut rng, look_at);
+    let rendered = render(
+        &scene,
+        &geometry,
+        robot,
+        table,
+        rng.next_u64() as u32,
+        threads,
+    );
+    Ok(SynthFrame {
+        name: format!("{seed:08x}_{index:06}"),
+        geometry,
+        rendered,
+        scene,
+        robot,
+    })
+}
+
+impl SynthFrame {
+    /// COCO boxes `[x, y, w, h]` per object (visible part, clipped to the image).
+    pub fn boxes(&self) -> Vec<Option<[f32; 4]>> {
+        let (w, h) = (self.rendered.width as f32, self.rendered.height as f32);
+        self.rendered
+            .visible_extent
+            .iter()
+            .map(|extent| {
+                extent.map(|[x0, y0, x1, y1]| {
+                    let (x0, y0, x1, y1) = (x0.max(0.0), y0.max(0.0), x1.min(w), y1.min(h));
+                    [x0, y0, x1 - x0, y1 - y0]
+                })
+            })
+            .collect()
+    }
+
+    /// Visible fraction per object: visible samples over silhouette samples
+    /// within the image (0 when not in view).
+    pub fn visible_fractions(&self) -> Vec<f32> {
+        self.rendered
+            .visible_samples
+            .iter()
+            .zip(&self.rendered.silhouette_samples)
+            .map(|(v, s)| if *s == 0 { 0.0 } else { *v as f32 / *s as f32 })
+            .collect()
+    }
+
+    fn json(&self, split: &str) -> FrameJson {
+        let pose = self.geometry.pose();
+        let (yaw, pitch, roll) = head_angles(pose);
+        let boxes = self.boxes();
+        let fractions = self.visible_fractions();
+        let objects = self
+            .scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.semantic != scene::Semantic::Background)
+            .map(|(k, o)| ObjectJson {
+                class: o.class.map(Class::name),
+                kind: o.kind.clone(),
+                position_field_m: o.position.to_array(),
+                position_robot_m: field_to_robot(self.robot, o.position).to_array(),
+                size_m: o.size.to_array(),
+                bbox: boxes[k],
+                visible_fraction: fractions[k],
+                obstacle: o.obstacle,
+            })
+            .collect();
+        FrameJson {
+            image: format!("images/{split}/{}.png", self.name),
+            width: self.rendered.width,
+            height: self.rendered.height,
+            camera: CameraInfo::from_model(self.geometry.model(), "synth"),
+            pose: PoseJson {
+                height_m: pose.height_m(),
+                pitch_deg: pitch.to_degrees(),
+                roll_deg: roll.to_degrees(),
+                yaw_deg: yaw.to_degrees(),
+            },
+            robot_on_field: RobotJson {
+                x_m: self.robot.0,
+                y_m: self.robot.1,
+                heading_deg: self.robot.2.to_degrees(),
+            },
+            objects,
+            obstacle_footprints: self
+                .scene
+                .objects
+                .iter()
+                .filter(|o| o.obstacle)
+                .map(|o| footprint(self.robot, o))
+                .collect(),
+            label_image: format!("meta/{split}/{}.labels.png", self.name),
+        }
+    }
+}
+
+/// Yaw, pitch and roll (radians) of a pose made by
+/// `CameraPose::from_height_and_angles` with |pitch| < 90°.
+pub fn head_angles(pose: &CameraPose) -> (f32, f32, f32) {
+    let r = pose.camera_to_ground().rotation();
+    // The optical axis gives yaw and pitch; the image's down axis, roll.
+    let forward = r * Vec3::Z;
+    let down = r * Vec3::Y;
+    let pitch = libm::asinf((-forward.z).clamp(-1.0, 1.0));
+    let yaw = libm::atan2f(forward.y, forward.x);
+    // Undo yaw and pitch: down = Rz Ry Rx (0, 0, -1) → Rx's (0, sin r, -cos r).
+    let undone = Mat3::from_rotation_y(-pitch) * Mat3::from_rotation_z(-yaw) * down;
+    let roll = libm::atan2f(undone.y, -undone.z);
+    (yaw, pitch, roll)
+}
+
+fn footprint(robot: (f32, f32, f32), object: &Object) -> FootprintJson {
+    let (mut x_min, mut x_max, mut y_min, mut y_max) = (
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    );
+    for part in &object.parts {
+        for k in 0..16 {
+            let angle = k as f32 * core::f32::consts::TAU / 16.0;
+            let direction = Vec3::new(libm::cosf(angle), libm::sinf(angle), 0.0);
+            let p = field_to_robot(
+                robot,
+                part.shape
+                    .support(Mat3::from_rotation_z(robot.2) * direction),
+            );
+            (x_min, x_max, y_min, y_max) = (
+                x_min.min(p.x),
+                x_max.max(p.x),
+                y_min.min(p.y),
+                y_max.max(p.y),
+            );
+        }
+    }
+    FootprintJson {
+        kind: object.kind.clone(),
+        x_min_m: x_min,
+        x_max_m: x_max,
+        y_min_m: y_min,
+        y_max_m: y_max,
+    }
+}
+
+/// YOLO lines of a frame: `class cx cy w h`, normalised, labelled classes only.
+pub fn yolo_lines(frame: &SynthFrame) -> String {
+    let (w, h) = (frame.rendered.width as f32, frame.rendered.height as f32);
+    let mut text = String::new();
+    for (object, bbox) in frame.scene.objects.iter().zip(frame.boxes()) {
+        let (Some(class), Some([x, y, bw, bh])) = (object.class, bbox) else {
+            continue;
+        };
+        if bw <= 0.0 || bh <= 0.0 {
+            continue;
+        }
+        text.push_str(&format!(
+            "{} {:.6} {:.6} {:.6} {:.6}\n",
+            class.id(),
+            (x + bw / 2.0) / w,
+            (y + bh / 2.0) / h,
+            bw / w,
+            bh / h
+        ));
+    }
+    text
+}
+
+/// Runs `pitchvision synth`; returns frames per second of rendering.
+pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<f64> {
+    anyhow::ensure!(
+        matches!(options.split.as_str(), "train" | "val" | "test"),
+        "--split must be train, val or test, not {:?}",
+        options.split
+    );
+    anyhow::ensure!(options.count >= 1, "--count must be at least 1");
+    anyhow::ensure!(
+        (1..=4).contains(&options.supersample),
+        "--supersample must be 1 to 4"
+    );
+    let camera = match options.size {
+        Some((w, h)) => resize_camera(&options.camera, w, h)?,
+        None => options.camera,
+    };
+    let split = options.split.as_str();
+    let dirs = [
+        options.out.join("images").join(split),
+        options.out.join("labels").join(split),
+        options.out.join("meta").join(split),
+    ];
+    for dir in &dirs {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let any_pose = CameraPose::from_height_and_angles(0.5, 0.0, 0.5, 0.0)?;
+    let table = RenderSetup::new(
+        &CameraGeometry::new(camera, any_pose),
+        options.supersample,
+        &scene::field_markings(),
+    );
+    let progress = if options.progress {
+        indicatif::ProgressBar::new(options.count as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut coco_images = Vec::new();
+    let mut coco_annotations = Vec::new();
+    let start = std::time::Instant::now();
+    let mut render_seconds = 0.0;
+    for index in 0..options.count {
+        let render_start = std::time::Instant::now();
+        let frame = synth_frame(&camera, &table, options.seed, index, options.threads)?;
+        render_seconds += render_start.elapsed().as_secs_f64();
+        let r = &frame.rendered;
+        save_rgb(
+            &dirs[0].join(format!("{}.png", frame.name)),
+            r.width,
+            r.height,
+            encode_look(&frame)?,
+        )?;
+        std::fs::write(
+            dirs[1].join(format!("{}.txt", frame.name)),
+            yolo_lines(&frame),
+        )?;
+        save_grey(
+            &dirs[2].join(format!("{}.labels.png", frame.name)),
+            r.width,
+            r.height,
+            r.semantic.clone(),
+        )?;
+        let json = serde_json::to_string_pretty(&frame.json(split))? + "\n";
+        std::fs::write(dirs[2].join(format!("{}.json", frame.name)), json)?;
+        let image_id = index as u64 + 1;
+        coco_images.push(serde_json::json!({
+            "id": image_id, "file_name": format!("images/{split}/{}.png", frame.name), "width": r.width, "height": r.height,
+        }));
+        for ((object, bbox), fraction) in frame
+            .scene
+            .objects
+            .iter()
+            .zip(frame.boxes())
+            .zip(frame.visible_fractions())
+        {
+            if let (Some(class), Some(b)) = (object.class, bbox) {
+                if b[2] > 0.0 && b[3] > 0.0 {
+                    coco_annotations.push(serde_json::json!({
+                        "id": coco_annotations.len() + 1, "image_id": image_id, "category_id": class.id() + 1,
+                        "bbox": b, "area": b[2] * b[3], "iscrowd": 0, "visible_fraction": fraction,
+                    }));
+                }
+            }
+        }
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    let categories: Vec<_> = Class::ALL
+        .iter()
+        .map(|c| serde_json::json!({"id": c.id() + 1, "name": c.name()}))
+        .collect();
+    let coco = serde_json::json!({"images": coco_images, "annotations": coco_annotations, "categories": categories});
+    std::fs::write(
+        options.out.join(format!("coco_{split}.json")),
+        serde_json::to_string(&coco)? + "\n",
+    )?;
+    let names: Vec<String> = Class::ALL
+        .iter()
+        .map(|c| format!("  {}: {}", c.id(), c.name()))
+        .collect();
+    std::fs::write(
+        options.out.join("dataset.yaml"),
+        format!(
+            "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n",
+            names.join("\n")
+        ),
+    )?;
+    let fps = options.count as f64 / render_seconds.max(1e-9);
+    writeln!(
+        log,
+        "{} frames of {}×{} → {} ({:.1} frames/s rendering, {:.1} s in all)",
+        options.count,
+        camera.intrinsics().width,
+        camera.intrinsics().height,
+        options.out.display(),
+        fps,
+        start.elapsed().as_secs_f64()
+    )?;
+    Ok(fps)
+}
+
+/// The frame's pixels after the optional JPEG round trip of its look.
+fn encode_look(frame: &SynthFrame) -> anyhow::Result<Vec<u8>> {
+    let r = &frame.rendered;
+    let Some(quality) = frame.scene.look.jpeg_quality else {
+        return Ok(r.rgb.clone());
+    };
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality).encode(
+        &r.rgb,
+        r.width,
+        r.height,
+        image::ExtendedColorType::Rgb8,
+    )?;
+    Ok(
+        image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)?
+            .into_rgb8()
+            .into_raw(),
+    )
+}
+
+/// The default camera model.
+pub fn default_camera() -> anyhow::Result<CameraModel> {
+    Ok(CameraInfo::from_yaml(DEFAULT_CAMERA_YAML)?.to_model()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn head_angles_invert_the_pose_formula() {
+        let mut rng = Rng::new(3);
+        for _ in 0..200 {
+            let (yaw, pitch, roll) = (
+                rng.range(-1.6, 1.6),
+                rng.range(-1.3, 1.3),
+                rng.range(-0.5, 0.5),
+            );
+            let pose = CameraPose::from_height_and_angles(0.5, yaw, pitch, roll).unwrap();
+            let (y, p, r) = head_angles(&pose);
+            assert!(
+                (y - yaw).abs() < 1e-4 && (p - pitch).abs() < 1e-4 && (r - roll).abs() < 1e-4,
+                "{yaw} {pitch} {roll} -> {y} {p} {r}"
+            );
+        }
+    }
+}

@@ -1,0 +1,641 @@
+//! The world: a RoboCup Humanoid KidSize field (9 × 6 m, 5 cm lines, centre
+//! circle, goal and penalty areas, penalty marks), goals, the ball, distractor
+//! balls, humanoid robots of several builds, colours and states, a referee,
+//! and the hall around the field. Everything in the field frame (metres, x
+//! towards the opponent goal, z up); [`sample_scene`] draws one at random.
+
+use glam::{Mat3, Vec3};
+
+use super::rng::Rng;
+use super::shapes::Shape;
+
+/// Detection classes, in YOLO/COCO order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Class {
+    /// The match ball.
+    Ball,
+    /// A goal post.
+    Goalpost,
+    /// A humanoid robot.
+    Robot,
+}
+
+impl Class {
+    /// All classes in id order.
+    pub const ALL: [Class; 3] = [Class::Ball, Class::Goalpost, Class::Robot];
+
+    /// The class name in labels.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ball => "ball",
+            Self::Goalpost => "goalpost",
+            Self::Robot => "robot",
+        }
+    }
+
+    /// The 0-based id (YOLO), COCO uses id + 1.
+    pub fn id(self) -> usize {
+        self as usize
+    }
+}
+
+/// Per-pixel classes of the label image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Semantic {
+    /// Field carpet.
+    Field = 0,
+    /// A field line.
+    Line = 1,
+    /// The match ball.
+    Ball = 2,
+    /// A goal post or crossbar.
+    Goal = 3,
+    /// A robot.
+    Robot = 4,
+    /// Another obstacle on the field (referee, distractor ball).
+    OtherObstacle = 5,
+    /// Outside the field: floor, walls, people, sky.
+    Background = 6,
+}
+
+/// Surface appearance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Material {
+    /// One colour, linear RGB 0..1.
+    Solid([f32; 3]),
+    /// A football: white with black pentagon-like patches.
+    Football,
+}
+
+/// One part of an object.
+#[derive(Clone, Copy, Debug)]
+pub struct Part {
+    /// Its shape.
+    pub shape: Shape,
+    /// Its look.
+    pub material: Material,
+}
+
+/// An object of the scene: a labelled thing or an unlabelled obstacle.
+#[derive(Clone, Debug)]
+pub struct Object {
+    /// The detection class, `None` for unlabelled objects.
+    pub class: Option<Class>,
+    /// Its class in the label image.
+    pub semantic: Semantic,
+    /// Its parts.
+    pub parts: Vec<Part>,
+    /// Reference position (centre of the footprint, or of the ball), field frame.
+    pub position: Vec3,
+    /// Size: (length, width, height) of its bounding box, metres.
+    pub size: Vec3,
+    /// What it is, in words ("robot standing", "distractor ball"…).
+    pub kind: String,
+    /// Whether it stands on the field and blocks the way (ground-truth footprint).
+    pub obstacle: bool,
+    /// A sphere around all parts (culling).
+    pub bounds: (Vec3, f32),
+}
+
+impl Object {
+    /// An object from its parts; position, size and bounds follow from them.
+    pub fn new(
+        class: Option<Class>,
+        semantic: Semantic,
+        kind: &str,
+        parts: Vec<Part>,
+        obstacle: bool,
+    ) -> Self {
+        let (mut low, mut high) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for part in &parts {
+            for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+                low = low.min(part.shape.support(-axis));
+                high = high.max(part.shape.support(axis));
+            }
+        }
+        let centre = (low + high) * 0.5;
+        let radius = parts
+            .iter()
+            .map(|p| {
+                let (c, r) = p.shape.bounding_sphere();
+                (c - centre).length() + r
+            })
+            .fold(0.0, f32::max);
+        Self {
+            class,
+            semantic,
+            parts,
+            position: Vec3::new(
+                centre.x,
+                centre.y,
+                if class == Some(Class::Ball) {
+                    centre.z
+                } else {
+                    0.0
+                },
+            ),
+            size: high - low,
+            kind: kind.to_owned(),
+            obstacle,
+            bounds: (centre, radius),
+        }
+    }
+}
+
+/// A field line: a segment or a circular arc, 5 cm wide.
+#[derive(Clone, Copy, Debug)]
+pub enum Marking {
+    /// From `(x0, y0)` to `(x1, y1)`.
+    Segment(f32, f32, f32, f32),
+    /// Centre and radius (a full circle).
+    Circle(f32, f32, f32),
+    /// A filled cross of arm length `s` (the penalty mark and the centre mark).
+    Cross(f32, f32, f32),
+}
+
+/// Line width, metres.
+pub const LINE_WIDTH_M: f32 = 0.05;
+
+impl Marking {
+    /// Whether field point `(x, y)` is on the line.
+    pub fn covers(&self, x: f32, y: f32) -> bool {
+        let half = LINE_WIDTH_M / 2.0;
+        match *self {
+            Self::Segment(x0, y0, x1, y1) => {
+                let (dx, dy) = (x1 - x0, y1 - y0);
+                let t = (((x - x0) * dx + (y - y0) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                (x - x0 - t * dx).powi(2) + (y - y0 - t * dy).powi(2) <= half * half
+            }
+            Self::Circle(cx, cy, r) => {
+                (libm::sqrtf((x - cx).powi(2) + (y - cy).powi(2)) - r).abs() <= half
+            }
+            Self::Cross(cx, cy, s) => {
+                let (dx, dy) = ((x - cx).abs(), (y - cy).abs());
+                (dx <= half && dy <= s / 2.0) || (dy <= half && dx <= s / 2.0)
+            }
+        }
+    }
+}
+
+/// Field dimensions (RoboCup Humanoid KidSize).
+pub const FIELD_LENGTH_M: f32 = 9.0;
+/// Field width.
+pub const FIELD_WIDTH_M: f32 = 6.0;
+/// Carpet beyond the outer lines.
+pub const BORDER_M: f32 = 1.0;
+/// Goal width between post centres.
+pub const GOAL_WIDTH_M: f32 = 2.6;
+/// Goal height.
+pub const GOAL_HEIGHT_M: f32 = 1.2;
+/// Post diameter.
+pub const POST_DIAMETER_M: f32 = 0.1;
+/// Ball radius (FIFA size 5: 0.11 m).
+pub const BALL_RADIUS_M: f32 = 0.11;
+
+/// The field's markings.
+pub fn field_markings() -> Vec<Marking> {
+    let (hx, hy) = (FIELD_LENGTH_M / 2.0, FIELD_WIDTH_M / 2.0);
+    let mut lines = vec![
+        Marking::Segment(-hx, -hy, hx, -hy),
+        Marking::Segment(-hx, hy, hx, hy),
+        Marking::Segment(-hx, -hy, -hx, hy),
+        Marking::Segment(hx, -hy, hx, hy),
+        Marking::Segment(0.0, -hy, 0.0, hy),
+        Marking::Circle(0.0, 0.0, 0.75),
+        Marking::Cross(0.0, 0.0, 0.1),
+    ];
+    for side in [-1.0f32, 1.0] {
+        let goal_line = side * hx;
+        // Goal area 1 × 3 m, penalty area 2 × 5 m, penalty mark 1.5 m out.
+        for (depth, width) in [(1.0f32, 3.0f32), (2.0, 5.0)] {
+            let inner = goal_line - side * depth;
+            lines.push(Marking::Segment(
+                goal_line,
+                -width / 2.0,
+                inner,
+                -width / 2.0,
+            ));
+            lines.push(Marking::Segment(goal_line, width / 2.0, inner, width / 2.0));
+            lines.push(Marking::Segment(inner, -width / 2.0, inner, width / 2.0));
+        }
+        lines.push(Marking::Cross(goal_line - side * 1.5, 0.0, 0.1));
+    }
+    lines
+}
+
+/// A whole scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Field lines.
+    pub markings: Vec<Marking>,
+    /// Objects.
+    pub objects: Vec<Object>,
+    /// Lighting and camera effects.
+    pub look: Look,
+}
+
+/// Lighting and sensor effects of one frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Look {
+    /// Overall exposure multiplier.
+    pub exposure: f32,
+    /// Per-channel gain of the light's colour temperature.
+    pub white_balance: [f32; 3],
+    /// Direction towards the main light (unit, z up).
+    pub light_direction: Vec3,
+    /// Share of light that is ambient (no shadow).
+    pub ambient: f32,
+    /// Gaussian sensor noise, 8-bit levels.
+    pub noise_sigma: f32,
+    /// Darkening at the image corners, 0..1.
+    pub vignetting: f32,
+    /// Horizontal motion blur length, pixels (0: none).
+    pub motion_blur_px: u32,
+    /// JPEG quality to pass the frame through (`None`: lossless).
+    pub jpeg_quality: Option<u8>,
+    /// Carpet hue variation (seed-dependent).
+    pub carpet_tint: [f32; 3],
+    /// Seed of the texture hash.
+    pub texture_seed: u32,
+}
+
+fn colour(r: u8, g: u8, b: u8) -> [f32; 3] {
+    [r as f32 / 255.0, g as f32 / 255.0, b as f32 / 255.0]
+}
+
+fn capsule(a: Vec3, b: Vec3, radius: f32, material: Material) -> Part {
+    Part {
+        shape: Shape::Capsule { a, b, radius },
+        material,
+    }
+}
+
+fn cuboid(centre: Vec3, axes: Mat3, half: Vec3, material: Material) -> Part {
+    Part {
+        shape: Shape::Cuboid { centre, axes, half },
+        material,
+    }
+}
+
+/// The two goals: four labelled posts and two unlabelled crossbars.
+fn goals() -> Vec<Object> {
+    let white = Material::Solid(colour(240, 240, 240));
+    let r = POST_DIAMETER_M / 2.0;
+    let mut objects = Vec::new();
+    for side in [-1.0f32, 1.0] {
+        let x = side * (FIELD_LENGTH_M / 2.0 + r);
+        for y in [-GOAL_WIDTH_M / 2.0, GOAL_WIDTH_M / 2.0] {
+            let post = capsule(Vec3::new(x, y, r), Vec3::new(x, y, GOAL_HEIGHT_M), r, white);
+            objects.push(Object::new(
+                Some(Class::Goalpost),
+                Semantic::Goal,
+                "goal post",
+                vec![post],
+                true,
+            ));
+        }
+        let bar = capsule(
+            Vec3::new(x, -GOAL_WIDTH_M / 2.0, GOAL_HEIGHT_M),
+            Vec3::new(x, GOAL_WIDTH_M / 2.0, GOAL_HEIGHT_M),
+            r,
+            white,
+        );
+        objects.push(Object::new(
+            None,
+            Semantic::Goal,
+            "crossbar",
+            vec![bar],
+            false,
+        ));
+    }
+    objects
+}
+
+/// A humanoid of `height` at `(x, y)` facing `heading`, in one of three states.
+/// Where and what a humanoid is.
+struct Humanoid {
+    /// Field position of its feet.
+    x: f32,
+    y: f32,
+    /// Facing, radians.
+    heading: f32,
+    /// Standing height, metres.
+    height: f32,
+    /// Limb and head colour.
+    body: [f32; 3],
+    /// Torso colour.
+    jersey: [f32; 3],
+    /// 0 standing, 1 walking, 2 fallen.
+    state: u32,
+}
+
+/// The parts of a humanoid (proportions drawn from `rng`).
+fn humanoid(rng: &mut Rng, spec: Humanoid) -> Vec<Part> {
+    let Humanoid {
+        x,
+        y,
+        heading,
+        height,
+        body,
+        jersey,
+        state,
+    } = spec;
+    let (leg, torso_h) = (0.45 * height, 0.3 * height);
+    let width = rng.range(0.24, 0.34) * height;
+    let depth = rng.range(0.12, 0.18) * height;
+    let limb = rng.range(0.045, 0.065) * height;
+    let head = rng.range(0.08, 0.11) * height;
+    let stride = if state == 1 {
+        rng.range(0.05, 0.12) * height
+    } else {
+        0.0
+    };
+    // Built standing at the origin facing +x, then placed.
+    let body_material = Material::Solid(body);
+    let mut parts = vec![
+        cuboid(
+            Vec3::new(0.0, 0.0, leg + torso_h / 2.0),
+            Mat3::IDENTITY,
+            Vec3::new(depth / 2.0, width / 2.0, torso_h / 2.0),
+            Material::Solid(jersey),
+        ),
+        Part {
+            shape: Shape::Sphere {
+                centre: Vec3::new(0.0, 0.0, leg + torso_h + head * 1.1),
+                radius: head,
+            },
+            material: body_material,
+        },
+    ];
+    for (side, swing) in [(-1.0f32, 1.0f32), (1.0, -1.0)] {
+        let hip = Vec3::new(0.0, side * width * 0.25, leg);
+        let foot = Vec3::new(swing * stride, side * width * 0.28, limb);
+        parts.push(capsule(foot, hip, limb, body_material));
+        let shoulder = Vec3::new(0.0, side * (width / 2.0 + limb), leg + torso_h * 0.9);
+        let hand = Vec3::new(
+            -swing * stride * 0.8,
+            side * (width / 2.0 + limb * 1.2),
+            leg + torso_h * 0.1,
+        );
+        parts.push(capsule(hand, shoulder, limb * 0.8, body_material));
+    }
+    // Fallen: rotated 90° about the body's y axis (on its back or front).
+    let tilt = match state {
+        2 => Mat3::from_rotation_y(if rng.chance(0.5) { 1.45 } else { -1.45 }),
+        _ => Mat3::IDENTITY,
+    };
+    let placement = Mat3::from_rotation_z(heading) * tilt;
+    let lift = if state == 2 { depth / 2.0 + 0.01 } else { 0.0 };
+    let offset = Vec3::new(x, y, lift);
+    parts
+        .into_iter()
+        .map(|part| Part {
+            shape: match part.shape {
+                Shape::Sphere { centre, radius } => Shape::Sphere {
+                    centre: placement * centre + offset,
+                    radius,
+                },
+                Shape::Capsule { a, b, radius } => Shape::Capsule {
+                    a: placement * a + offset,
+                    b: placement * b + offset,
+                    radius,
+                },
+                Shape::Cuboid { centre, axes, half } => Shape::Cuboid {
+                    centre: placement * centre + offset,
+                    axes: placement * axes,
+                    half,
+                },
+            },
+            material: part.material,
+        })
+        .collect()
+}
+
+/// A point on the field near where the camera looks, or anywhere on it.
+fn place(rng: &mut Rng, look_at: Option<(f32, f32)>) -> (f32, f32) {
+    let (hx, hy) = (FIELD_LENGTH_M / 2.0, FIELD_WIDTH_M / 2.0);
+    match look_at {
+        Some((x, y)) if rng.chance(0.7) => (
+            (x + rng.normal() * 1.2).clamp(-hx - 0.5, hx + 0.5),
+            (y + rng.normal() * 1.2).clamp(-hy - 0.5, hy + 0.5),
+        ),
+        _ => (rng.range(-hx, hx), rng.range(-hy, hy)),
+    }
+}
+
+/// Samples the objects and the look of a frame. `look_at` is the field point
+/// at the image centre, if the camera sees the ground there, so that most
+/// objects land in view.
+pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
+    let mut objects = goals();
+    if rng.chance(0.85) {
+        let (x, y) = place(rng, look_at);
+        let ball = Part {
+            shape: Shape::Sphere {
+                centre: Vec3::new(x, y, BALL_RADIUS_M),
+                radius: BALL_RADIUS_M,
+            },
+            material: Material::Football,
+        };
+        objects.push(Object::new(
+            Some(Class::Ball),
+            Semantic::Ball,
+            "ball",
+            vec![ball],
+            true,
+        ));
+    }
+    for _ in 0..rng.below(3) {
+        let (x, y) = place(rng, look_at);
+        // Sizes away from the real ball's, some with the same pattern: size is
+        // the cue that tells them apart.
+        let radius = if rng.chance(0.5) {
+            rng.range(0.04, 0.08)
+        } else {
+            rng.range(0.15, 0.3)
+        };
+        let material = match rng.below(4) {
+            0 => Material::Football,
+            1 => Material::Solid(colour(220, 40, 30)),
+            2 => Material::Solid(colour(250, 200, 30)),
+            _ => Material::Solid(colour(40, 90, 220)),
+        };
+        let part = Part {
+            shape: Shape::Sphere {
+                centre: Vec3::new(x, y, radius),
+                radius,
+            },
+            material,
+        };
+        objects.push(Object::new(
+            None,
+            Semantic::OtherObstacle,
+            "distractor ball",
+            vec![part],
+            true,
+        ));
+    }
+    let palette = [
+        colour(25, 25, 28),
+        colour(225, 225, 230),
+        colour(70, 70, 80),
+        colour(180, 60, 40),
+    ];
+    let jerseys = [
+        colour(200, 30, 30),
+        colour(30, 60, 200),
+        colour(240, 140, 20),
+        colour(130, 30, 160),
+        colour(20, 20, 20),
+        colour(235, 235, 235),
+    ];
+    for _ in 0..rng.below(5) {
+        let (x, y) = place(rng, look_at);
+        let height = rng.range(0.4, 1.0);
+        let state = match rng.below(10) {
+            0 | 1 => 2,
+            2..=5 => 1,
+            _ => 0,
+        };
+        let body = palette[rng.below(palette.len() as u32) as usize];
+        let jersey = if rng.chance(0.6) {
+            jerseys[rng.below(jerseys.len() as u32) as usize]
+        } else {
+            body
+        };
+        let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
+        let spec = Humanoid {
+            x,
+            y,
+            heading,
+            height,
+            body,
+            jersey,
+            state,
+        };
+        let parts = humanoid(rng, spec);
+        let kind = ["robot standing", "robot walking", "robot fallen"][state as usize];
+        objects.push(Object::new(
+            Some(Class::Robot),
+            Semantic::Robot,
+            kind,
+            parts,
+            true,
+        ));
+    }
+    if rng.chance(0.3) {
+        let (x, y) = place(rng, look_at);
+        let height = rng.range(1.6, 1.9);
+        let clothes = if rng.chance(0.5) {
+            colour(20, 20, 20)
+        } else {
+            colour(230, 200, 40)
+        };
+        let skin = colour(200, 150, 120);
+        let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
+        let spec = Humanoid {
+            x,
+            y,
+            heading,
+            height,
+            body: skin,
+            jersey: clothes,
+            state: 0,
+        };
+        let mut parts = humanoid(rng, spec);
+        for part in parts.iter_mut().skip(2) {
+            part.material = Material::Solid(clothes);
+        }
+        objects.push(Object::new(
+            None,
+            Semantic::OtherObstacle,
+            "referee",
+            parts,
+            true,
+        ));
+    }
+    // People around the hall, outside the carpet.
+    for _ in 0..rng.below(6) {
+        let side = rng.below(4);
+        let along = rng.range(-1.0, 1.0);
+        let (x, y) = match side {
+            0 => (
+                FIELD_LENGTH_M / 2.0 + BORDER_M + rng.range(0.5, 2.0),
+                along * 4.0,
+            ),
+            1 => (
+                -(FIELD_LENGTH_M / 2.0 + BORDER_M + rng.range(0.5, 2.0)),
+                along * 4.0,
+            ),
+            2 => (
+                along * 5.5,
+                FIELD_WIDTH_M / 2.0 + BORDER_M + rng.range(0.5, 2.0),
+            ),
+            _ => (
+                along * 5.5,
+                -(FIELD_WIDTH_M / 2.0 + BORDER_M + rng.range(0.5, 2.0)),
+            ),
+        };
+        let shirt = colour(
+            rng.below(256) as u8,
+            rng.below(256) as u8,
+            rng.below(256) as u8,
+        );
+        let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
+        let height = rng.range(1.5, 1.9);
+        let spec = Humanoid {
+            x,
+            y,
+            heading,
+            height,
+            body: colour(190, 140, 110),
+            jersey: shirt,
+            state: 0,
+        };
+        let parts = humanoid(rng, spec);
+        objects.push(Object::new(
+            None,
+            Semantic::Background,
+            "spectator",
+            parts,
+            false,
+        ));
+    }
+    let temperature = rng.range(-1.0, 1.0);
+    let elevation = rng.range(0.6, 1.5);
+    let azimuth = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
+    let look = Look {
+        exposure: rng.range(0.55, 1.3),
+        white_balance: [1.0 + 0.15 * temperature, 1.0, 1.0 - 0.15 * temperature],
+        light_direction: Vec3::new(
+            libm::cosf(azimuth) * libm::cosf(elevation),
+            libm::sinf(azimuth) * libm::cosf(elevation),
+            libm::sinf(elevation),
+        ),
+        ambient: rng.range(0.35, 0.7),
+        noise_sigma: rng.range(0.5, 5.0),
+        vignetting: rng.range(0.0, 0.35),
+        motion_blur_px: if rng.chance(0.15) {
+            1 + rng.below(6)
+        } else {
+            0
+        },
+        jpeg_quality: if rng.chance(0.3) {
+            Some(60 + rng.below(35) as u8)
+        } else {
+            None
+        },
+        carpet_tint: [
+            rng.range(0.85, 1.15),
+            rng.range(0.9, 1.1),
+            rng.range(0.85, 1.15),
+        ],
+        texture_seed: rng.next_u64() as u32,
+    };
+    Scene {
+        markings: field_markings(),
+        objects,
+        look,
+    }
+}

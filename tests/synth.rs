@@ -1,0 +1,239 @@
+//! `pitchvision synth`: determinism, boxes against the core projection,
+//! occlusion, and label files that parse.
+
+use glam::{Mat3, Vec3};
+use pitchvision_core::{CameraGeometry, Ground, Point3};
+use pitchvision_host::synth::render::{render, RenderSetup};
+use pitchvision_host::synth::scene::{
+    field_markings, Class, Look, Material, Object, Part, Scene, Semantic,
+};
+use pitchvision_host::synth::shapes::Shape;
+use pitchvision_host::synth::{default_camera, resize_camera, run_synth, SynthOptions};
+use pitchvision_testkit::pose_deg;
+
+fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
+    SynthOptions {
+        out: out.to_owned(),
+        count: 3,
+        seed,
+        camera: default_camera().unwrap(),
+        size: Some((160, 120)),
+        split: "val".into(),
+        supersample: 1,
+        threads: 2,
+        progress: false,
+    }
+}
+
+fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(path) = stack.pop() {
+        for entry in std::fs::read_dir(&path).unwrap() {
+            let entry = entry.unwrap().path();
+            if entry.is_dir() {
+                stack.push(entry);
+            } else {
+                let name = entry.strip_prefix(dir).unwrap().display().to_string();
+                out.push((name, std::fs::read(&entry).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn same_seed_same_bytes() {
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    run_synth(&options(a.path(), 42), &mut Vec::new()).unwrap();
+    let mut other_threads = options(b.path(), 42);
+    other_threads.threads = 1;
+    run_synth(&other_threads, &mut Vec::new()).unwrap();
+    run_synth(&options(c.path(), 43), &mut Vec::new()).unwrap();
+    let (fa, fb, fc) = (files(a.path()), files(b.path()), files(c.path()));
+    assert_eq!(
+        fa.len(),
+        3 * 4 + 2,
+        "{:?}",
+        fa.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    assert!(fa == fb, "same seed, different bytes");
+    assert!(fa != fc, "different seeds, same bytes");
+}
+
+fn quiet_look() -> Look {
+    Look {
+        exposure: 1.0,
+        white_balance: [1.0; 3],
+        light_direction: Vec3::Z,
+        ambient: 0.5,
+        noise_sigma: 0.0,
+        vignetting: 0.0,
+        motion_blur_px: 0,
+        jpeg_quality: None,
+        carpet_tint: [1.0; 3],
+        texture_seed: 1,
+    }
+}
+
+fn ball(x: f32, y: f32, radius: f32) -> Object {
+    let part = Part {
+        shape: Shape::Sphere {
+            centre: Vec3::new(x, y, radius),
+            radius,
+        },
+        material: Material::Football,
+    };
+    Object::new(Some(Class::Ball), Semantic::Ball, "ball", vec![part], true)
+}
+
+/// Sphere surface points projected with the core camera model: the box the
+/// renderer must find for an unoccluded sphere.
+fn projected_box(geometry: &CameraGeometry, centre: Vec3, radius: f32) -> [f32; 4] {
+    let mut b = [
+        f32::INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    for i in 0..200 {
+        for j in 0..100 {
+            let (azimuth, polar) = (
+                i as f32 / 200.0 * std::f32::consts::TAU,
+                j as f32 / 99.0 * std::f32::consts::PI,
+            );
+            let p = centre
+                + radius
+                    * Vec3::new(
+                        polar.sin() * azimuth.cos(),
+                        polar.sin() * azimuth.sin(),
+                        polar.cos(),
+                    );
+            let point: Point3<Ground> = Point3::from_vec(p);
+            let pixel = geometry.ground_to_pixel(point).unwrap();
+            // COCO edges are centre coordinates + 0.5.
+            let (x, y) = (pixel.x() + 0.5, pixel.y() + 0.5);
+            b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+        }
+    }
+    b
+}
+
+#[test]
+fn boxes_agree_with_the_core_projection() {
+    let camera = resize_camera(&default_camera().unwrap(), 480, 360).unwrap();
+    let geometry = CameraGeometry::new(camera, pose_deg(0.6, 10.0, 30.0, 4.0));
+    let setup = RenderSetup::new(&geometry, 4, &field_markings());
+    for (x, y, radius) in [(1.2, 0.3, 0.11), (2.5, -0.4, 0.2), (0.8, 0.6, 0.07)] {
+        let scene = Scene {
+            markings: field_markings(),
+            objects: vec![ball(x, y, radius)],
+            look: quiet_look(),
+        };
+        let rendered = render(&scene, &geometry, (0.0, 0.0, 0.0), &setup, 1, 2);
+        let found = rendered.visible_extent[0].expect("ball in view");
+        let expected = projected_box(&geometry, Vec3::new(x, y, radius), radius);
+        for k in 0..4 {
+            // One sample (a quarter pixel at 4×4) plus the surface sampling.
+            assert!(
+                (found[k] - expected[k]).abs() < 0.3,
+                "ball at ({x}, {y}): {found:?} vs {expected:?}"
+            );
+        }
+        assert_eq!(rendered.visible_samples[0], rendered.silhouette_samples[0]);
+    }
+}
+
+#[test]
+fn a_fully_occluded_ball_gets_no_box() {
+    let camera = resize_camera(&default_camera().unwrap(), 320, 240).unwrap();
+    let geometry = CameraGeometry::new(camera, pose_deg(0.6, 0.0, 25.0, 0.0));
+    let setup = RenderSetup::new(&geometry, 2, &field_markings());
+    let wall = Part {
+        shape: Shape::Cuboid {
+            centre: Vec3::new(1.0, 0.0, 0.5),
+            axes: Mat3::IDENTITY,
+            half: Vec3::new(0.05, 1.0, 0.5),
+        },
+        material: Material::Solid([0.2, 0.2, 0.2]),
+    };
+    let scene = Scene {
+        markings: field_markings(),
+        objects: vec![
+            ball(2.0, 0.0, 0.11),
+            Object::new(None, Semantic::OtherObstacle, "wall", vec![wall], true),
+        ],
+        look: quiet_look(),
+    };
+    let rendered = render(&scene, &geometry, (0.0, 0.0, 0.0), &setup, 1, 2);
+    assert!(
+        rendered.silhouette_samples[0] > 0,
+        "the ball is in the view cone"
+    );
+    assert_eq!(rendered.visible_samples[0], 0);
+    assert!(rendered.visible_extent[0].is_none());
+    assert!(rendered.semantic.iter().all(|s| *s != Semantic::Ball as u8));
+}
+
+#[test]
+fn label_files_parse() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = options(dir.path(), 7);
+    o.count = 6;
+    o.size = Some((320, 240));
+    run_synth(&o, &mut Vec::new()).unwrap();
+    let mut boxes = 0;
+    for entry in std::fs::read_dir(dir.path().join("labels/val")).unwrap() {
+        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        for line in text.lines() {
+            let fields: Vec<f32> = line
+                .split_whitespace()
+                .map(|v| v.parse().unwrap())
+                .collect();
+            assert_eq!(fields.len(), 5, "{line}");
+            assert!(fields[0] == fields[0].trunc() && (0.0..3.0).contains(&fields[0]));
+            assert!(
+                fields[1..].iter().all(|v| (0.0..=1.0).contains(v)),
+                "{line}"
+            );
+            boxes += 1;
+        }
+    }
+    let coco: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("coco_val.json")).unwrap())
+            .unwrap();
+    assert_eq!(coco["categories"].as_array().unwrap().len(), 3);
+    assert_eq!(coco["images"].as_array().unwrap().len(), 6);
+    let annotations = coco["annotations"].as_array().unwrap();
+    assert_eq!(annotations.len(), boxes, "COCO and YOLO disagree");
+    for a in annotations {
+        let b: Vec<f64> = a["bbox"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!(
+            b[0] >= 0.0
+                && b[1] >= 0.0
+                && b[0] + b[2] <= 320.0 + 1e-3
+                && b[1] + b[3] <= 240.0 + 1e-3,
+            "{b:?}"
+        );
+    }
+    for entry in std::fs::read_dir(dir.path().join("meta/val")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let meta: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            // The pose is in the POSE.json form and the camera in camera_info form.
+            assert!(meta["pose"]["height_m"].as_f64().unwrap() > 0.3);
+            assert_eq!(meta["camera"]["image_width"], 320);
+        }
+    }
+}
