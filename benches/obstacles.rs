@@ -1,6 +1,6 @@
 //! The obstacle pipeline per stage and whole, single thread, at the paper's
 //! 1440×1088 and the co-processor's 320×240, on frames rendered by the test
-//! kit's ray caster (robots on a marked field, wide-angle lens).
+//! renderer (box obstacles on the marked field, wide-angle lens).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pitchvision_core::obstacle::distance::distance_transform;
@@ -10,29 +10,18 @@ use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, Image};
 use pitchvision_host::obstacles::ObstacleRunner;
 use pitchvision_testkit::geometry;
-use pitchvision_testkit::scene::{field_markings, Block, Scene};
+use pitchvision_testkit::scene::{render_blocks, Block};
 
-fn scene() -> Scene {
-    let block = |x: f32, y: f32, size: f32, height: f32, colour: [u8; 3]| Block {
-        x_min: x - size / 2.0,
-        x_max: x + size / 2.0,
-        y_min: y - size / 2.0,
-        y_max: y + size / 2.0,
-        height,
-        colour,
-    };
-    Scene {
-        markings: field_markings(-2.0, -0.5),
-        blocks: vec![
-            block(0.9, 0.2, 0.3, 0.7, [20, 20, 25]),
-            block(1.7, 0.9, 0.35, 0.9, [220, 220, 225]),
-            block(2.3, -0.4, 0.12, 0.12, [235, 235, 235]),
-        ],
-    }
+fn blocks() -> Vec<Block> {
+    vec![
+        Block::square(0.9, 0.2, 0.3, 0.7, [20, 20, 25]),
+        Block::square(1.7, 0.9, 0.35, 0.9, [220, 220, 225]),
+        Block::square(2.3, -0.4, 0.12, 0.12, [235, 235, 235]),
+    ]
 }
 
 fn obstacles(c: &mut Criterion) {
-    let scene = scene();
+    let blocks = blocks();
     for (name, camera) in [
         ("1440x1088", "blackfly_wide.yaml"),
         ("320x240", "wide_320x240.yaml"),
@@ -40,7 +29,7 @@ fn obstacles(c: &mut Criterion) {
         let geometry: CameraGeometry = geometry(camera, 0.6, 10.0, 35.0, -3.0);
         let i = *geometry.model().intrinsics();
         let (width, height) = (i.width, i.height);
-        let frame = scene.render(&geometry);
+        let frame = render_blocks(&geometry, -2.0, -0.5, &blocks);
         let view = Image::with_layout(&frame[..], width, height, 3, width as usize * 3).unwrap();
         let config = ObstacleConfig::default();
         let mut group = c.benchmark_group(format!("obstacles_{name}"));

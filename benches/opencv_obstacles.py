@@ -46,7 +46,7 @@ half_line = np.where(np.isnan(line_width), np.inf, line_width / 2 + 1.5).astype(
 cv2.setNumThreads(1)
 rgb = cv2.cvtColor(cv2.imread(str(ROOT / FRAME)), cv2.COLOR_BGR2RGB)
 kernel = np.ones((3, 3), np.uint8)
-low, high = np.array([35, 60, 40]), np.array([85, 255, 255])
+low, high = np.array([35, 60, 20]), np.array([85, 255, 255])
 times = []
 for _ in range(ITERATIONS):
     start = time.perf_counter()

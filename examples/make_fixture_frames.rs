@@ -1,98 +1,222 @@
-//! Renders the obstacle-detector fixture frames into `fixtures/frames/` with
-//! the test kit's ray caster (`tests/support/scene.rs`), each with its
-//! `POSE.json` sidecar and a ground-truth JSON of its obstacles. Run on
-//! purpose and read the diff: `cargo run --release --example make_fixture_frames`.
-//! The renderer issue replaces these with `pitchvision synth` frames.
-
-use std::path::Path;
+//! Renders the fixture frames of `fixtures/frames/` with `pitchvision synth`'s
+//! renderer: hand-placed scenes for the cases the tests must cover, at
+//! 1440×1088 (the Blackfly) and 640×480, each with its sidecar (camera, pose,
+//! objects, footprints), per-pixel labels and YOLO labels. Run on purpose and
+//! read the diff: `cargo run --release --example make_fixture_frames`, then
+//! `REGENERATE=1 cargo test --test obstacles_cli` for the golden outputs.
 
 use pitchvision_core::CameraGeometry;
-use pitchvision_host::frame_file::save_rgb;
-use pitchvision_testkit::scene::{field_markings, Block, Scene};
+use pitchvision_host::synth::render::RenderSetup;
+use pitchvision_host::synth::rng::Rng;
+use pitchvision_host::synth::scene::{
+    ball, field_markings, goals, referee, rgb, robot, Look, Object, Scene,
+};
+use pitchvision_host::synth::{render_scene, write_flat};
 use pitchvision_testkit::{camera, fixture, pose_deg};
 
-struct Frame {
+struct Scenario {
     name: &'static str,
-    camera: &'static str,
+    /// Camera height, yaw, pitch, roll (degrees).
     pose: (f32, f32, f32, f32),
-    robot_at: (f32, f32),
-    blocks: Vec<Block>,
+    /// The robot on the field: x, y, heading (degrees).
+    robot: (f32, f32, f32),
+    objects: fn(&mut Rng) -> Vec<Object>,
+    look: fn() -> Look,
+    /// Also at 1440×1088 (all are at 640×480).
+    full_size: bool,
 }
 
-fn block(x: f32, y: f32, size: f32, height: f32, colour: [u8; 3]) -> Block {
-    Block {
-        x_min: x - size / 2.0,
-        x_max: x + size / 2.0,
-        y_min: y - size / 2.0,
-        y_max: y + size / 2.0,
-        height,
-        colour,
-    }
+const BLACK: [u8; 3] = [25, 25, 30];
+const WHITE: [u8; 3] = [220, 220, 225];
+
+fn nothing(_: &mut Rng) -> Vec<Object> {
+    vec![]
+}
+
+fn c(v: [u8; 3]) -> [f32; 3] {
+    rgb(v[0], v[1], v[2])
+}
+
+fn scenarios() -> Vec<Scenario> {
+    vec![
+        Scenario {
+            name: "lines_only",
+            pose: (0.55, 0.0, 30.0, 2.0),
+            robot: (-1.6, 0.2, 0.0),
+            objects: nothing,
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "centre_circle_close",
+            pose: (0.5, 0.0, 55.0, 0.0),
+            robot: (-1.2, 0.1, 0.0),
+            objects: nothing,
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "penalty_mark",
+            pose: (0.55, 0.0, 40.0, 0.0),
+            robot: (2.0, 0.1, 0.0),
+            objects: nothing,
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "ball_near",
+            pose: (0.55, 0.0, 45.0, 0.0),
+            robot: (1.0, -0.5, 0.0),
+            objects: |_| vec![ball(1.6, -0.45)],
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "ball_far",
+            pose: (0.6, 0.0, 8.0, 0.0),
+            robot: (-3.0, 1.0, 0.0),
+            objects: |_| vec![ball(2.0, 0.8)],
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "robots_near",
+            pose: (0.55, 0.0, 30.0, 0.0),
+            robot: (-1.0, 0.0, 0.0),
+            objects: |rng| {
+                vec![
+                    robot(rng, 0.0, 0.2, 3.0, 0.6, c(BLACK), rgb(200, 30, 30), 0),
+                    robot(rng, 0.4, -0.5, 1.0, 0.8, c(WHITE), rgb(30, 60, 200), 1),
+                ]
+            },
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "robots_far",
+            pose: (0.6, 0.0, 10.0, 0.0),
+            robot: (-2.5, 0.0, 0.0),
+            objects: |rng| {
+                vec![
+                    robot(rng, 2.0, 0.5, 2.0, 0.7, c(BLACK), c(BLACK), 0),
+                    robot(rng, 2.4, -1.0, -1.0, 0.9, c(WHITE), rgb(240, 140, 20), 1),
+                ]
+            },
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "robot_occluded",
+            pose: (0.55, 0.0, 25.0, 0.0),
+            robot: (-1.0, 0.3, 0.0),
+            objects: |rng| {
+                vec![
+                    robot(rng, 0.2, 0.3, 0.0, 0.5, c(BLACK), c(BLACK), 0),
+                    robot(rng, 1.0, 0.6, 1.5, 0.9, c(WHITE), rgb(130, 30, 160), 0),
+                ]
+            },
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "goal_posts",
+            pose: (0.6, 0.0, 12.0, 0.0),
+            robot: (2.2, 0.3, 0.0),
+            objects: |_| vec![ball(3.4, -0.2)],
+            look: Look::plain,
+            full_size: true,
+        },
+        Scenario {
+            name: "referee",
+            pose: (0.55, 0.0, 20.0, 0.0),
+            robot: (0.0, -1.0, 0.0),
+            objects: |rng| vec![referee(rng, 1.8, -0.6, 2.5, 1.75, rgb(20, 20, 20))],
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "pitched_up",
+            pose: (0.6, 0.0, -20.0, 0.0),
+            robot: (0.0, 0.0, 0.0),
+            objects: nothing,
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "strong_roll",
+            pose: (0.55, 0.0, 35.0, 20.0),
+            robot: (-1.0, 0.5, 0.0),
+            objects: |rng| {
+                vec![
+                    robot(rng, 0.3, 0.5, 0.5, 0.6, c(BLACK), rgb(200, 30, 30), 0),
+                    ball(0.0, 0.0),
+                ]
+            },
+            look: Look::plain,
+            full_size: false,
+        },
+        Scenario {
+            name: "bad_lighting",
+            pose: (0.55, 0.0, 30.0, 0.0),
+            robot: (-1.0, 0.0, 0.0),
+            objects: |rng| {
+                vec![
+                    robot(rng, 0.0, 0.2, 3.0, 0.6, c(BLACK), rgb(200, 30, 30), 0),
+                    ball(-0.2, -0.4),
+                ]
+            },
+            look: || Look {
+                exposure: 0.45,
+                white_balance: [1.2, 1.0, 0.8],
+                noise_sigma: 5.0,
+                vignetting: 0.35,
+                ..Look::plain()
+            },
+            full_size: false,
+        },
+    ]
 }
 
 fn main() -> anyhow::Result<()> {
-    let frames = [
-        Frame {
-            name: "lines_only_640x480",
-            camera: "wide_640x480.yaml",
-            pose: (0.55, 0.0, 30.0, 2.0),
-            robot_at: (-1.6, 0.2),
-            blocks: vec![],
-        },
-        Frame {
-            name: "robots_640x480",
-            camera: "wide_640x480.yaml",
-            pose: (0.55, 0.0, 30.0, 2.0),
-            robot_at: (-1.6, 0.2),
-            blocks: vec![
-                block(1.1, 0.15, 0.3, 0.6, [25, 25, 30]),
-                block(1.9, -0.7, 0.25, 0.5, [210, 210, 215]),
-                block(1.6, 0.9, 0.3, 0.8, [30, 60, 200]),
-            ],
-        },
-        Frame {
-            name: "robots_1440x1088",
-            camera: "blackfly_wide.yaml",
-            pose: (0.6, 10.0, 35.0, -3.0),
-            robot_at: (-2.0, -0.5),
-            blocks: vec![
-                block(0.9, 0.2, 0.3, 0.7, [20, 20, 25]),
-                block(1.7, 0.9, 0.35, 0.9, [220, 220, 225]),
-                block(2.3, -0.4, 0.12, 0.12, [235, 235, 235]),
-            ],
-        },
-    ];
     let dir = fixture("frames");
     std::fs::create_dir_all(&dir)?;
-    for frame in frames {
-        let (h, yaw, pitch, roll) = frame.pose;
-        let geometry = CameraGeometry::new(camera(frame.camera), pose_deg(h, yaw, pitch, roll));
-        let scene = Scene {
-            markings: field_markings(frame.robot_at.0, frame.robot_at.1),
-            blocks: frame.blocks.clone(),
-        };
-        let i = geometry.model().intrinsics();
-        save_rgb(
-            &dir.join(format!("{}.png", frame.name)),
-            i.width,
-            i.height,
-            scene.render(&geometry),
-        )?;
-        let pose = serde_json::json!({"height_m": h, "pitch_deg": pitch, "roll_deg": roll, "yaw_deg": yaw});
-        write(&dir.join(format!("{}.pose.json", frame.name)), &pose)?;
-        let truth: Vec<_> = frame
-            .blocks
-            .iter()
-            .map(|b| serde_json::json!({"x_min": b.x_min, "x_max": b.x_max, "y_min": b.y_min, "y_max": b.y_max, "height_m": b.height}))
-            .collect();
-        let truth = serde_json::json!({"camera": frame.camera, "robot_on_field": [frame.robot_at.0, frame.robot_at.1], "obstacles": truth});
-        write(&dir.join(format!("{}.truth.json", frame.name)), &truth)?;
-        println!("{}", frame.name);
+    for (suffix, camera_file) in [
+        ("640x480", "wide_640x480.yaml"),
+        ("1440x1088", "blackfly_wide.yaml"),
+    ] {
+        let model = camera(camera_file);
+        let setup = RenderSetup::new(
+            &CameraGeometry::new(model, pose_deg(0.5, 0.0, 30.0, 0.0)),
+            2,
+            &field_markings(),
+        );
+        for scenario in scenarios() {
+            if suffix == "1440x1088" && !scenario.full_size {
+                continue;
+            }
+            let mut rng = Rng::new(2026);
+            let mut objects = goals();
+            objects.extend((scenario.objects)(&mut rng));
+            let scene = Scene {
+                markings: field_markings(),
+                objects,
+                look: (scenario.look)(),
+            };
+            let (h, yaw, pitch, roll) = scenario.pose;
+            let geometry = CameraGeometry::new(model, pose_deg(h, yaw, pitch, roll));
+            let (x, y, heading) = scenario.robot;
+            let name = format!("{}_{suffix}", scenario.name);
+            let frame = render_scene(
+                &name,
+                geometry,
+                (x, y, heading.to_radians()),
+                scene,
+                &setup,
+                2,
+            );
+            write_flat(&dir, &frame)?;
+            println!("{name}");
+        }
     }
-    Ok(())
-}
-
-fn write(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
-    std::fs::write(path, serde_json::to_string_pretty(value)? + "\n")?;
     Ok(())
 }

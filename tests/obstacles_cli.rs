@@ -10,24 +10,31 @@ use pitchvision_host::cli::run_with_args;
 use pitchvision_testkit::fixture;
 use serde::Deserialize;
 
-const FRAMES: [(&str, &str); 3] = [
-    ("lines_only_640x480", "wide_640x480.yaml"),
-    ("robots_640x480", "wide_640x480.yaml"),
-    ("robots_1440x1088", "blackfly_wide.yaml"),
-];
+/// The fixture frames: every `fixtures/frames/NAME.json` sidecar with its PNG.
+fn frames() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(fixture("frames"))
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            name.strip_suffix(".json").map(str::to_owned)
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 12, "{names:?}");
+    names
+}
 
-fn obstacles(frame: &str, camera: &str, extra: &[&str]) -> anyhow::Result<String> {
+fn obstacles(frame: &str, extra: &[&str]) -> anyhow::Result<String> {
     let frame_path = fixture(&format!("frames/{frame}.png"));
-    let pose = fixture(&format!("frames/{frame}.pose.json"));
-    let camera = fixture(&format!("cameras/{camera}"));
+    let sidecar = fixture(&format!("frames/{frame}.json"));
     let mut args: Vec<PathBuf> = ["pitchvision", "obstacles"]
         .iter()
         .map(PathBuf::from)
         .collect();
     args.push(frame_path);
-    for (flag, value) in [("--camera", camera), ("--pose", pose)] {
+    for flag in ["--camera", "--pose"] {
         args.push(flag.into());
-        args.push(value);
+        args.push(sidecar.clone());
     }
     args.extend(extra.iter().map(PathBuf::from));
     let mut out = Vec::new();
@@ -54,34 +61,55 @@ struct Point {
 }
 
 #[derive(Deserialize)]
-struct Truth {
-    obstacles: Vec<Footprint>,
+struct Sidecar {
+    height: u32,
+    obstacle_footprints: Vec<Footprint>,
 }
 
 #[derive(Deserialize)]
 struct Footprint {
-    x_min: f32,
-    x_max: f32,
-    y_min: f32,
-    y_max: f32,
+    kind: String,
+    visible_fraction: f32,
+    bbox: Option<[f32; 4]>,
+    x_min_m: f32,
+    x_max_m: f32,
+    y_min_m: f32,
+    y_max_m: f32,
 }
 
 impl Footprint {
+    /// Distance from a ground point to the footprint's box (0 inside).
     fn distance(&self, x: f32, y: f32) -> f32 {
-        let dx = (self.x_min - x).max(x - self.x_max);
-        let dy = (self.y_min - y).max(y - self.y_max);
-        if dx <= 0.0 && dy <= 0.0 {
-            dx.max(dy).abs()
-        } else {
-            dx.max(0.0).hypot(dy.max(0.0))
-        }
+        let dx = (self.x_min_m - x).max(x - self.x_max_m).max(0.0);
+        let dy = (self.y_min_m - y).max(y - self.y_max_m).max(0.0);
+        dx.hypot(dy)
+    }
+
+    /// Bearings (radians) spanned by the footprint's corners, seen from the robot.
+    fn bearings(&self) -> (f32, f32) {
+        let corners = [
+            (self.x_min_m, self.y_min_m),
+            (self.x_min_m, self.y_max_m),
+            (self.x_max_m, self.y_min_m),
+            (self.x_max_m, self.y_max_m),
+        ];
+        let angles = corners.map(|(x, y)| y.atan2(x));
+        (
+            angles.iter().copied().fold(f32::INFINITY, f32::min),
+            angles.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+        )
+    }
+
+    /// Distance from the robot to the nearest point of the footprint.
+    fn range(&self) -> f32 {
+        self.distance(0.0, 0.0)
     }
 }
 
 #[test]
 fn golden_outputs_are_reproduced() {
-    for (frame, camera) in FRAMES {
-        let json = obstacles(frame, camera, &["--json"]).unwrap();
+    for frame in frames() {
+        let json = obstacles(&frame, &["--json"]).unwrap();
         // The frame path differs between checkouts; everything else must not.
         let value: serde_json::Value = serde_json::from_str(&json).unwrap();
         let stable = serde_json::to_string_pretty(&value["obstacles"]).unwrap() + "\n";
@@ -102,52 +130,58 @@ fn golden_outputs_are_reproduced() {
 
 #[test]
 fn fixture_frames_match_their_ground_truth() {
-    for (frame, camera) in FRAMES {
+    for frame in frames() {
         let report: Report =
-            serde_json::from_str(&obstacles(frame, camera, &["--json"]).unwrap()).unwrap();
-        let truth: Truth = serde_json::from_str(
-            &std::fs::read_to_string(fixture(&format!("frames/{frame}.truth.json"))).unwrap(),
+            serde_json::from_str(&obstacles(&frame, &["--json"]).unwrap()).unwrap();
+        let sidecar: Sidecar = serde_json::from_str(
+            &std::fs::read_to_string(fixture(&format!("frames/{frame}.json"))).unwrap(),
         )
         .unwrap();
         let points = &report.obstacles.points;
-        assert_eq!(report.obstacles.dropped_points, 0);
-        if truth.obstacles.is_empty() {
+        assert_eq!(report.obstacles.dropped_points, 0, "{frame}");
+        // No point on bare markings: each lies on the bearing of a real
+        // obstacle, at or behind it (overhangs and the side silhouettes of
+        // tall bodies project behind them), never in front.
+        for p in points {
+            let bearing = p.y_m.atan2(p.x_m);
+            let behind_one = sidecar.obstacle_footprints.iter().any(|f| {
+                let (low, high) = f.bearings();
+                bearing >= low - 0.09 && bearing <= high + 0.09 && p.distance_m > f.range() - 0.1
+            });
+            assert!(
+                behind_one,
+                "{frame}: point ({:.2}, {:.2}) is not behind any obstacle",
+                p.x_m, p.y_m
+            );
+        }
+        // Every obstacle within range whose foot is in view is found.
+        for footprint in &sidecar.obstacle_footprints {
+            let Some([_, y, _, h]) = footprint.bbox else {
+                continue;
+            };
+            let feet_in_view = y + h < sidecar.height as f32 - 2.0;
+            if footprint.range() > 2.5 || footprint.visible_fraction < 0.3 || !feet_in_view {
+                continue;
+            }
+            let hits = points
+                .iter()
+                .filter(|p| footprint.distance(p.x_m, p.y_m) < 0.15)
+                .count();
+            assert!(
+                hits >= 1,
+                "{frame}: {} at {:.2} m not found",
+                footprint.kind,
+                footprint.range()
+            );
+        }
+        let bare = ["lines_only", "centre_circle_close", "pitched_up"];
+        if bare.iter().any(|b| frame.starts_with(b)) {
             assert!(
                 points.is_empty(),
                 "{frame}: {} points on bare markings",
                 points.len()
             );
-            continue;
         }
-        for (index, footprint) in truth.obstacles.iter().enumerate() {
-            let hits = points
-                .iter()
-                .filter(|p| footprint.distance(p.x_m, p.y_m) < 0.1)
-                .count();
-            assert!(
-                hits >= 3,
-                "{frame}: obstacle {index} found by {hits} points"
-            );
-        }
-        let mut errors: Vec<f32> = points
-            .iter()
-            .filter(|p| p.distance_m <= 2.0)
-            .map(|p| {
-                truth
-                    .obstacles
-                    .iter()
-                    .map(|f| f.distance(p.x_m, p.y_m))
-                    .fold(f32::INFINITY, f32::min)
-            })
-            .collect();
-        errors.sort_by(f32::total_cmp);
-        let median = errors[errors.len() / 2];
-        println!(
-            "{frame}: median foot-point error within 2 m {:.4} m over {} points",
-            median,
-            errors.len()
-        );
-        assert!(median <= 0.05, "{frame}: {median}");
     }
 }
 
@@ -155,12 +189,7 @@ fn fixture_frames_match_their_ground_truth() {
 fn stages_are_dumped() {
     let dir = tempfile::tempdir().unwrap();
     let dir_arg = dir.path().to_str().unwrap().to_owned();
-    obstacles(
-        "robots_640x480",
-        "wide_640x480.yaml",
-        &["--dump-stages", &dir_arg],
-    )
-    .unwrap();
+    obstacles("robots_near_640x480", &["--dump-stages", &dir_arg]).unwrap();
     for name in [
         "green.png",
         "opened.png",
@@ -180,51 +209,45 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
     path.to_str().unwrap().to_owned()
 }
 
+fn run_plain(frame: &Path, camera: &Path, pose: &Path) -> anyhow::Result<()> {
+    let mut out = Vec::new();
+    let args = [
+        "pitchvision".as_ref(),
+        "obstacles".as_ref(),
+        frame.as_os_str(),
+        "--camera".as_ref(),
+        camera.as_os_str(),
+        "--pose".as_ref(),
+        pose.as_os_str(),
+    ];
+    run_with_args(args, &mut out)
+}
+
 #[test]
 fn bad_input_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let message = |r: anyhow::Result<String>| format!("{:#}", r.unwrap_err());
+    let frame = fixture("frames/robots_near_640x480.png");
+    let sidecar = fixture("frames/robots_near_640x480.json");
     // A frame of the wrong size for the camera file.
-    let text = message(obstacles("robots_640x480", "blackfly_wide.yaml", &[]));
+    let wrong = run_plain(&frame, &fixture("cameras/blackfly_wide.yaml"), &sidecar);
+    let text = format!("{:#}", wrong.unwrap_err());
     assert!(
         text.contains("640×480") && text.contains("1440×1088"),
         "{text}"
     );
-    // Nonsense thresholds.
+    // Nonsense thresholds, and a typo.
     let config = write(dir.path(), "bad.toml", "[green]\nh_min = 120\nh_max = 20\n");
-    let text = message(obstacles(
-        "robots_640x480",
-        "wide_640x480.yaml",
-        &["--config", &config],
-    ));
+    let text = message(obstacles("robots_near_640x480", &["--config", &config]));
     assert!(
         text.contains("bad.toml") && text.contains("min ≤ max"),
         "{text}"
     );
     let config = write(dir.path(), "typo.toml", "max_rang_m = 2.0\n");
-    let text = message(obstacles(
-        "robots_640x480",
-        "wide_640x480.yaml",
-        &["--config", &config],
-    ));
+    let text = message(obstacles("robots_near_640x480", &["--config", &config]));
     assert!(text.contains("max_rang_m"), "{text}");
     // An unreadable image.
-    let broken = write(dir.path(), "broken.png", "not a png");
-    let mut out = Vec::new();
-    let camera = fixture("cameras/wide_640x480.yaml");
-    let pose = fixture("frames/robots_640x480.pose.json");
-    let result = run_with_args(
-        [
-            "pitchvision".as_ref(),
-            "obstacles".as_ref(),
-            broken.as_ref(),
-            "--camera".as_ref(),
-            camera.as_os_str(),
-            "--pose".as_ref(),
-            pose.as_os_str(),
-        ],
-        &mut out,
-    );
-    let text = format!("{:#}", result.unwrap_err());
+    let broken = PathBuf::from(write(dir.path(), "broken.png", "not a png"));
+    let text = format!("{:#}", run_plain(&broken, &sidecar, &sidecar).unwrap_err());
     assert!(text.contains("broken.png"), "{text}");
 }

@@ -6,12 +6,12 @@ use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, Image};
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
 use pitchvision_testkit::geometry;
-use pitchvision_testkit::scene::{field_markings, Block, Scene};
+use pitchvision_testkit::scene::{render_blocks, Block};
 
 const CAMERA: &str = "wide_640x480.yaml";
 
-fn run(scene: &Scene, geometry: &CameraGeometry) -> HostObstacles {
-    let frame = scene.render(geometry);
+fn run(geometry: &CameraGeometry, robot_x: f32, robot_y: f32, blocks: &[Block]) -> HostObstacles {
+    let frame = render_blocks(geometry, robot_x, robot_y, blocks);
     let i = geometry.model().intrinsics();
     let image = Image::with_layout(&frame[..], i.width, i.height, 3, i.width as usize * 3).unwrap();
     let mut runner = ObstacleRunner::new(i.width, i.height);
@@ -21,25 +21,14 @@ fn run(scene: &Scene, geometry: &CameraGeometry) -> HostObstacles {
 }
 
 fn robot(x: f32, y: f32, size: f32, height: f32, colour: [u8; 3]) -> Block {
-    Block {
-        x_min: x - size / 2.0,
-        x_max: x + size / 2.0,
-        y_min: y - size / 2.0,
-        y_max: y + size / 2.0,
-        height,
-        colour,
-    }
+    Block::square(x, y, size, height, colour)
 }
 
 #[test]
 fn bare_lines_circle_and_penalty_mark_give_no_obstacle() {
-    for (robot_x, robot_y, pitch) in [(-1.6, 0.2, 30.0), (1.6, -0.1, 25.0), (-0.3, 2.5, 40.0)] {
-        let scene = Scene {
-            markings: field_markings(robot_x, robot_y),
-            blocks: vec![],
-        };
+    for (robot_x, robot_y, pitch) in [(-1.6, 0.2, 30.0), (1.6, -0.1, 25.0), (-0.3, 0.8, 40.0)] {
         let geometry = geometry(CAMERA, 0.55, 0.0, pitch, 2.0);
-        let found = run(&scene, &geometry);
+        let found = run(&geometry, robot_x, robot_y, &[]);
         assert!(
             found.points.is_empty(),
             "robot at ({robot_x}, {robot_y}): {} points, first {:?}",
@@ -57,12 +46,8 @@ fn robots_are_found_and_their_feet_are_where_they_stand() {
         // Standing on the halfway line.
         robot(1.6, 0.9, 0.3, 0.8, [30, 60, 200]),
     ];
-    let scene = Scene {
-        markings: field_markings(-1.6, 0.2),
-        blocks: blocks.clone(),
-    };
     let geometry = geometry(CAMERA, 0.55, 0.0, 30.0, 2.0);
-    let found = run(&scene, &geometry);
+    let found = run(&geometry, -1.6, 0.2, &blocks);
     assert_eq!(found.dropped_points, 0);
     let mut errors = Vec::new();
     for (index, block) in blocks.iter().enumerate() {

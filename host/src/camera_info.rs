@@ -84,9 +84,15 @@ pub struct CameraInfo {
 }
 
 impl CameraInfo {
-    /// Parses YAML text.
+    /// Parses YAML text (or JSON, which YAML reads too). A frame sidecar
+    /// with a `camera` member, as `pitchvision synth` writes, is read through
+    /// that member.
     pub fn from_yaml(text: &str) -> Result<Self, CameraInfoError> {
-        Ok(serde_yaml::from_str(text)?)
+        let value: serde_yaml::Value = serde_yaml::from_str(text)?;
+        match value.get("camera") {
+            Some(camera) if camera.is_mapping() => Ok(serde_yaml::from_value(camera.clone())?),
+            _ => Ok(serde_yaml::from_value(value)?),
+        }
     }
 
     /// Reads a file.
@@ -256,6 +262,17 @@ projection_matrix:
             .to_model()
             .unwrap();
         assert_eq!(model, again);
+    }
+
+    #[test]
+    fn a_sidecar_is_read_through_its_camera() {
+        let model = CameraInfo::from_yaml(BLACKFLY).unwrap().to_model().unwrap();
+        let info = serde_json::to_value(CameraInfo::from_model(&model, "x")).unwrap();
+        let sidecar = serde_json::json!({"image": "a.png", "camera": info}).to_string();
+        assert_eq!(
+            CameraInfo::from_yaml(&sidecar).unwrap().to_model().unwrap(),
+            model
+        );
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! opening_radius = 1
 //! line_width_m = 0.05
 //! line_margin_px = 1.5
+//! junction_factor = 1.41421356 # √2: line crossings
 //! max_range_m = 3.0
 //! column_step = 1
 //! [green]
@@ -15,7 +16,7 @@
 //! h_max = 85
 //! s_min = 60
 //! s_max = 255
-//! v_min = 40
+//! v_min = 20
 //! v_max = 255
 //! ```
 
@@ -35,6 +36,7 @@ struct File {
     opening_radius: Option<u32>,
     line_width_m: Option<f32>,
     line_margin_px: Option<f32>,
+    junction_factor: Option<f32>,
     max_range_m: Option<f32>,
     column_step: Option<u32>,
     green: Option<Green>,
@@ -90,6 +92,7 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
         opening_radius: file.opening_radius.unwrap_or(defaults.opening_radius),
         line_width_m: file.line_width_m.unwrap_or(defaults.line_width_m),
         line_margin_px: file.line_margin_px.unwrap_or(defaults.line_margin_px),
+        junction_factor: file.junction_factor.unwrap_or(defaults.junction_factor),
         max_range_m: file.max_range_m.unwrap_or(defaults.max_range_m),
         column_step: file.column_step.unwrap_or(defaults.column_step),
     };
@@ -107,6 +110,10 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
         "line_margin_px must be between 0 and 512"
     );
     anyhow::ensure!(config.column_step >= 1, "column_step must be at least 1");
+    anyhow::ensure!(
+        config.junction_factor.is_finite() && (1.0..=4.0).contains(&config.junction_factor),
+        "junction_factor must be between 1 and 4"
+    );
     anyhow::ensure!(
         config.opening_radius <= 64,
         "opening_radius must be at most 64"

@@ -67,7 +67,12 @@ pub enum PoseSpec {
 impl PoseSpec {
     /// Parses either form; the presence of `camera_to_ground` selects the
     /// matrix form, so error messages name the fields of the intended form.
+    /// A frame sidecar (an object with a `pose` member, as `pitchvision
+    /// synth` writes) is read through that member.
     pub fn from_value(value: serde_json::Value) -> Result<Self, serde_json::Error> {
+        if let Some(pose) = value.get("pose").filter(|p| p.is_object()) {
+            return Self::from_value(pose.clone());
+        }
         if value.get("camera_to_ground").is_some() {
             Ok(Self::Matrix(serde_json::from_value(value)?))
         } else {
@@ -127,6 +132,13 @@ mod tests {
         }))
         .unwrap();
         assert_eq!(parse_pose(&rows).unwrap(), angles);
+    }
+
+    #[test]
+    fn a_sidecar_is_read_through_its_pose() {
+        let sidecar = r#"{"image": "a.png", "pose": {"height_m": 0.5, "pitch_deg": 30, "roll_deg": 1, "yaw_deg": 2}}"#;
+        let direct = r#"{"height_m": 0.5, "pitch_deg": 30, "roll_deg": 1, "yaw_deg": 2}"#;
+        assert_eq!(parse_pose(sidecar).unwrap(), parse_pose(direct).unwrap());
     }
 
     #[test]

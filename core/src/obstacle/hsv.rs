@@ -98,14 +98,15 @@ pub struct GreenThresholds {
 
 impl Default for GreenThresholds {
     /// Field green under typical hall lighting: hue 35..85 (70°..170°),
-    /// saturation at least 60, value 40..255.
+    /// saturation at least 60, value 20..255 (dark enough for a badly lit
+    /// hall; greys and black robots fail the saturation bound instead).
     fn default() -> Self {
         Self {
             h_min: 35,
             h_max: 85,
             s_min: 60,
             s_max: 255,
-            v_min: 40,
+            v_min: 20,
             v_max: 255,
         }
     }

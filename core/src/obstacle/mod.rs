@@ -9,7 +9,8 @@
 //! 3. [`distance`]: two-pass 5-7-11 chamfer distance from every non-green
 //!    pixel to the nearest green one;
 //! 4. line removal: a non-green pixel survives when its distance exceeds
-//!    `L/2 + margin`, where `L` is the line-width map of the geometry core, so
+//!    `√2 · L/2 + margin` (√2 for line crossings), where `L` is the
+//!    line-width map of the geometry core, so
 //!    field lines of any orientation and distance vanish while thicker things
 //!    stay; pixels above the horizon never survive;
 //! 5. [`clusters`]: 8-connected clusters of the survivors, and for each
@@ -61,6 +62,10 @@ pub struct ObstacleConfig {
     /// Extra distance beyond half the line width that a pixel needs to
     /// survive, pixels: covers blur, anti-aliasing and worn line edges.
     pub line_margin_px: f32,
+    /// Factor on the half line width: where two lines cross at right angles
+    /// (the penalty mark, area corners, the halfway line through the circle)
+    /// the pixel farthest from green is `√2 · w/2` away, not `w/2`.
+    pub junction_factor: f32,
     /// Obstacles farther than this from the robot are dropped, metres.
     pub max_range_m: f32,
     /// Scan every n-th image column in the boundary scan.
@@ -76,6 +81,7 @@ impl Default for ObstacleConfig {
             opening_radius: 1,
             line_width_m: 0.05,
             line_margin_px: 1.5,
+            junction_factor: core::f32::consts::SQRT_2,
             max_range_m: 3.0,
             column_step: 1,
         }
@@ -89,6 +95,8 @@ impl ObstacleConfig {
             && self.line_width_m > 0.0
             && self.line_margin_px.is_finite()
             && (0.0..=512.0).contains(&self.line_margin_px)
+            && self.junction_factor.is_finite()
+            && (1.0..=4.0).contains(&self.junction_factor)
             && self.max_range_m.is_finite()
             && self.max_range_m > 0.0
             && self.column_step >= 1
@@ -408,15 +416,19 @@ where
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     grid.fill_line_width(&mut labels)?;
     stage_done(Stage::LineWidthMap);
-    // Survive when 128·d > 5·(L_q6 + 2·margin_q6), i.e. d/5 px > L/2 + margin.
+    // Survive when d/5 px > factor · L/2 + margin (d in 1/5 px, L in Q10.6).
     // The labelling hands over L at each pixel before overwriting it.
     let margin_q6 = (config.line_margin_px * 64.0) as u32;
+    // The junction factor in Q8; with it the test reads
+    // 128·256·d > 5·(factor_q8·L_q6 + 512·margin_q6), all within u32.
+    let factor_q8 = (config.junction_factor * 256.0) as u32;
     let distances = distance.as_slice();
     let w = width as usize;
     let clusters = label_clusters(&mut labels, parents, |line_width_q6, x, y| {
         line_width_q6 != NO_GROUND_LINE_WIDTH
             && distances.get(y as usize * w + x as usize).is_some_and(|d| {
-                128 * *d as u32 > UNITS_PER_PX as u32 * (line_width_q6 as u32 + 2 * margin_q6)
+                128 * 256 * *d as u32
+                    > UNITS_PER_PX as u32 * (factor_q8 * line_width_q6 as u32 + 512 * margin_q6)
             })
     })
     .map_err(
@@ -733,6 +745,7 @@ mod tests {
                 opening_radius,
                 line_width_m: 0.05,
                 line_margin_px: margin,
+                junction_factor: 1.0 + (opening_radius % 4) as f32,
                 max_range_m: range,
                 column_step,
             };

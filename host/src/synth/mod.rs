@@ -118,6 +118,9 @@ struct ObjectJson {
 #[derive(Serialize)]
 struct FootprintJson {
     kind: String,
+    /// The object's visible fraction and COCO box (null when not in view).
+    visible_fraction: f32,
+    bbox: Option<[f32; 4]>,
     /// Axis-aligned extent in the robot's ground frame, metres.
     x_min_m: f32,
     x_max_m: f32,
@@ -154,6 +157,51 @@ pub struct SynthFrame {
 
 fn field_to_robot(robot: (f32, f32, f32), point: Vec3) -> Vec3 {
     Mat3::from_rotation_z(-robot.2) * (point - Vec3::new(robot.0, robot.1, 0.0))
+}
+
+/// Renders a given scene (the fixtures' hand-placed ones).
+pub fn render_scene(
+    name: &str,
+    geometry: CameraGeometry,
+    robot: (f32, f32, f32),
+    scene: Scene,
+    setup: &RenderSetup,
+    threads: usize,
+) -> SynthFrame {
+    let rendered = render(&scene, &geometry, robot, setup, 1, threads);
+    SynthFrame {
+        name: name.to_owned(),
+        geometry,
+        rendered,
+        scene,
+        robot,
+    }
+}
+
+/// Writes a frame flat into `dir`: `NAME.png`, `NAME.json` (sidecar),
+/// `NAME.labels.png` and `NAME.txt` (YOLO).
+pub fn write_flat(dir: &std::path::Path, frame: &SynthFrame) -> anyhow::Result<()> {
+    let r = &frame.rendered;
+    let name = &frame.name;
+    save_rgb(
+        &dir.join(format!("{name}.png")),
+        r.width,
+        r.height,
+        encode_look(frame)?,
+    )?;
+    save_grey(
+        &dir.join(format!("{name}.labels.png")),
+        r.width,
+        r.height,
+        r.semantic.clone(),
+    )?;
+    std::fs::write(dir.join(format!("{name}.txt")), yolo_lines(frame))?;
+    let sidecar = frame.json(format!("{name}.png"), format!("{name}.labels.png"));
+    std::fs::write(
+        dir.join(format!("{name}.json")),
+        serde_json::to_string_pretty(&sidecar)? + "\n",
+    )?;
+    Ok(())
 }
 
 /// Samples the pose and scene of frame `index` and renders it.
@@ -234,7 +282,7 @@ impl SynthFrame {
             .collect()
     }
 
-    fn json(&self, split: &str) -> FrameJson {
+    fn json(&self, image: String, label_image: String) -> FrameJson {
         let pose = self.geometry.pose();
         let (yaw, pitch, roll) = head_angles(pose);
         let boxes = self.boxes();
@@ -257,7 +305,7 @@ impl SynthFrame {
             })
             .collect();
         FrameJson {
-            image: format!("images/{split}/{}.png", self.name),
+            image,
             width: self.rendered.width,
             height: self.rendered.height,
             camera: CameraInfo::from_model(self.geometry.model(), "synth"),
@@ -277,10 +325,11 @@ impl SynthFrame {
                 .scene
                 .objects
                 .iter()
-                .filter(|o| o.obstacle)
-                .map(|o| footprint(self.robot, o))
+                .enumerate()
+                .filter(|(_, o)| o.obstacle)
+                .map(|(k, o)| footprint(self.robot, o, fractions[k], boxes[k]))
                 .collect(),
-            label_image: format!("meta/{split}/{}.labels.png", self.name),
+            label_image,
         }
     }
 }
@@ -300,7 +349,12 @@ pub fn head_angles(pose: &CameraPose) -> (f32, f32, f32) {
     (yaw, pitch, roll)
 }
 
-fn footprint(robot: (f32, f32, f32), object: &Object) -> FootprintJson {
+fn footprint(
+    robot: (f32, f32, f32),
+    object: &Object,
+    visible_fraction: f32,
+    bbox: Option<[f32; 4]>,
+) -> FootprintJson {
     let (mut x_min, mut x_max, mut y_min, mut y_max) = (
         f32::INFINITY,
         f32::NEG_INFINITY,
@@ -326,6 +380,8 @@ fn footprint(robot: (f32, f32, f32), object: &Object) -> FootprintJson {
     }
     FootprintJson {
         kind: object.kind.clone(),
+        visible_fraction,
+        bbox,
         x_min_m: x_min,
         x_max_m: x_max,
         y_min_m: y_min,
@@ -417,7 +473,11 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
             r.height,
             r.semantic.clone(),
         )?;
-        let json = serde_json::to_string_pretty(&frame.json(split))? + "\n";
+        let sidecar = frame.json(
+            format!("images/{split}/{}.png", frame.name),
+            format!("meta/{split}/{}.labels.png", frame.name),
+        );
+        let json = serde_json::to_string_pretty(&sidecar)? + "\n";
         std::fs::write(dirs[2].join(format!("{}.json", frame.name)), json)?;
         let image_id = index as u64 + 1;
         coco_images.push(serde_json::json!({

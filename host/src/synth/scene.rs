@@ -279,7 +279,7 @@ fn cuboid(centre: Vec3, axes: Mat3, half: Vec3, material: Material) -> Part {
 }
 
 /// The two goals: four labelled posts and two unlabelled crossbars.
-fn goals() -> Vec<Object> {
+pub fn goals() -> Vec<Object> {
     let white = Material::Solid(colour(240, 240, 240));
     let r = POST_DIAMETER_M / 2.0;
     let mut objects = Vec::new();
@@ -344,7 +344,9 @@ fn humanoid(rng: &mut Rng, spec: Humanoid) -> Vec<Part> {
     let (leg, torso_h) = (0.45 * height, 0.3 * height);
     let width = rng.range(0.24, 0.34) * height;
     let depth = rng.range(0.12, 0.18) * height;
-    let limb = rng.range(0.045, 0.065) * height;
+    // KidSize legs are 8–10 cm thick; thinner than about 7 cm they would be
+    // indistinguishable from a 5 cm line with crossings (see the detector).
+    let limb = (rng.range(0.045, 0.065) * height).max(0.045);
     let head = rng.range(0.08, 0.11) * height;
     let stride = if state == 1 {
         rng.range(0.05, 0.12) * height
@@ -421,6 +423,94 @@ fn place(rng: &mut Rng, look_at: Option<(f32, f32)>) -> (f32, f32) {
             (y + rng.normal() * 1.2).clamp(-hy - 0.5, hy + 0.5),
         ),
         _ => (rng.range(-hx, hx), rng.range(-hy, hy)),
+    }
+}
+
+/// The match ball at field point `(x, y)`.
+pub fn ball(x: f32, y: f32) -> Object {
+    let part = Part {
+        shape: Shape::Sphere {
+            centre: Vec3::new(x, y, BALL_RADIUS_M),
+            radius: BALL_RADIUS_M,
+        },
+        material: Material::Football,
+    };
+    Object::new(Some(Class::Ball), Semantic::Ball, "ball", vec![part], true)
+}
+
+/// A labelled robot: `state` 0 standing, 1 walking, 2 fallen; proportions
+/// drawn from `rng`.
+#[allow(clippy::too_many_arguments)]
+pub fn robot(
+    rng: &mut Rng,
+    x: f32,
+    y: f32,
+    heading: f32,
+    height: f32,
+    body: [f32; 3],
+    jersey: [f32; 3],
+    state: u32,
+) -> Object {
+    let spec = Humanoid {
+        x,
+        y,
+        heading,
+        height,
+        body,
+        jersey,
+        state,
+    };
+    let parts = humanoid(rng, spec);
+    let kind = ["robot standing", "robot walking", "robot fallen"][state.min(2) as usize];
+    Object::new(Some(Class::Robot), Semantic::Robot, kind, parts, true)
+}
+
+/// A human referee (unlabelled obstacle).
+pub fn referee(
+    rng: &mut Rng,
+    x: f32,
+    y: f32,
+    heading: f32,
+    height: f32,
+    clothes: [f32; 3],
+) -> Object {
+    let skin = colour(200, 150, 120);
+    let spec = Humanoid {
+        x,
+        y,
+        heading,
+        height,
+        body: skin,
+        jersey: clothes,
+        state: 0,
+    };
+    let mut parts = humanoid(rng, spec);
+    for part in parts.iter_mut().skip(2) {
+        part.material = Material::Solid(clothes);
+    }
+    Object::new(None, Semantic::OtherObstacle, "referee", parts, true)
+}
+
+/// An 8-bit sRGB colour as the renderer's 0..1 triple.
+pub fn rgb(r: u8, g: u8, b: u8) -> [f32; 3] {
+    colour(r, g, b)
+}
+
+impl Look {
+    /// Even hall lighting, little noise, no blur or JPEG: the fixtures' look.
+    pub fn plain() -> Self {
+        Self {
+            exposure: 1.0,
+            white_balance: [1.0; 3],
+            light_direction: Vec3::new(0.3, 0.2, 0.93).normalize(),
+            ambient: 0.55,
+            noise_sigma: 1.0,
+            vignetting: 0.1,
+            motion_blur_px: 0,
+            jpeg_quality: None,
+            carpet_tint: [1.0; 3],
+            texture_seed: 11,
+        }
     }
 }
 
@@ -505,24 +595,7 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
             body
         };
         let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
-        let spec = Humanoid {
-            x,
-            y,
-            heading,
-            height,
-            body,
-            jersey,
-            state,
-        };
-        let parts = humanoid(rng, spec);
-        let kind = ["robot standing", "robot walking", "robot fallen"][state as usize];
-        objects.push(Object::new(
-            Some(Class::Robot),
-            Semantic::Robot,
-            kind,
-            parts,
-            true,
-        ));
+        objects.push(robot(rng, x, y, heading, height, body, jersey, state));
     }
     if rng.chance(0.3) {
         let (x, y) = place(rng, look_at);
@@ -532,28 +605,8 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
         } else {
             colour(230, 200, 40)
         };
-        let skin = colour(200, 150, 120);
         let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
-        let spec = Humanoid {
-            x,
-            y,
-            heading,
-            height,
-            body: skin,
-            jersey: clothes,
-            state: 0,
-        };
-        let mut parts = humanoid(rng, spec);
-        for part in parts.iter_mut().skip(2) {
-            part.material = Material::Solid(clothes);
-        }
-        objects.push(Object::new(
-            None,
-            Semantic::OtherObstacle,
-            "referee",
-            parts,
-            true,
-        ));
+        objects.push(referee(rng, x, y, heading, height, clothes));
     }
     // People around the hall, outside the carpet.
     for _ in 0..rng.below(6) {
