@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test setup bench accuracy
+.PHONY: demo test setup bench accuracy fixtures
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -7,17 +7,15 @@ POSE ?= fixtures/poses/walking.json
 setup:
 	scripts/setup
 
-FRAMES := lines_only_640x480:wide_640x480 robots_640x480:wide_640x480 robots_1440x1088:blackfly_wide
-
 # The main job on bundled data: the obstacle detector on every fixture frame
-# (JSON and stage images into out/), then the S and L maps of the Blackfly camera.
+# (each frame's sidecar JSON is its camera and pose file; JSON results and
+# stage images into out/), then the S and L maps of the Blackfly camera.
 demo: setup
 	mkdir -p out
 	cargo build --release
-	@for pair in $(FRAMES); do \
-	  frame=$${pair%%:*}; camera=$${pair##*:}; \
-	  ./target/release/pitchvision obstacles fixtures/frames/$$frame.png \
-	    --camera fixtures/cameras/$$camera.yaml --pose fixtures/frames/$$frame.pose.json \
+	@for sidecar in fixtures/frames/*.json; do \
+	  frame=$$(basename $$sidecar .json); \
+	  ./target/release/pitchvision obstacles fixtures/frames/$$frame.png --camera $$sidecar --pose $$sidecar \
 	    --json --dump-stages out/$$frame > out/$$frame.obstacles.json || exit 1; \
 	  echo "$$frame: $$(grep -o '"x_m"' out/$$frame.obstacles.json | wc -l) obstacle points -> out/$$frame.obstacles.json, out/$$frame/overlay.png"; \
 	done
@@ -33,3 +31,8 @@ bench:
 
 accuracy:
 	cargo run --release --example scale_accuracy
+
+# Regenerates fixtures/frames and the golden outputs (read the diff after).
+fixtures:
+	cargo run --release --example make_fixture_frames
+	REGENERATE=1 cargo test --test obstacles_cli golden_outputs_are_reproduced

@@ -6,7 +6,7 @@
 
 OpenCV runs single-threaded (cv2.setNumThreads(1)): cvtColor(RGB2HSV) +
 inRange + erode + dilate (3x3) + distanceTransform(DIST_L2, 3) + compare with
-the per-pixel half line width (L from `pitchvision scale-map`, outside the
+the per-pixel threshold √2·L/2 + 1.5 px (L from `pitchvision scale-map`, outside the
 timing) + findContours. The median over the iterations is compared with the
 median total of `pitchvision bench` and the ratio printed.
 """
@@ -25,9 +25,9 @@ FRAME, CAMERA, POSE = (
     sys.argv[1:4]
     if len(sys.argv) >= 4
     else (
-        "fixtures/frames/robots_1440x1088.png",
-        "fixtures/cameras/blackfly_wide.yaml",
-        "fixtures/frames/robots_1440x1088.pose.json",
+        "fixtures/frames/robots_near_1440x1088.png",
+        "fixtures/frames/robots_near_1440x1088.json",
+        "fixtures/frames/robots_near_1440x1088.json",
     )
 )
 ITERATIONS = 30
@@ -41,7 +41,7 @@ def pitchvision(*args):
 with tempfile.TemporaryDirectory() as tmp:
     pitchvision("scale-map", "--camera", CAMERA, "--pose", POSE, "--out", f"{tmp}/S.npy", "--line-width-out", f"{tmp}/L.npy")
     line_width = np.load(f"{tmp}/L.npy")
-half_line = np.where(np.isnan(line_width), np.inf, line_width / 2 + 1.5).astype(np.float32)
+half_line = np.where(np.isnan(line_width), np.inf, line_width / 2 * np.sqrt(2) + 1.5).astype(np.float32)
 
 cv2.setNumThreads(1)
 rgb = cv2.cvtColor(cv2.imread(str(ROOT / FRAME)), cv2.COLOR_BGR2RGB)

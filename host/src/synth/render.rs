@@ -187,6 +187,10 @@ const HALL_Z: f32 = 4.0;
 struct Tracer<'a> {
     scene: &'a Scene,
     markings: &'a MarkingGrid,
+    /// Objects whose bounding sphere is not wholly behind the camera.
+    in_view: Vec<usize>,
+    /// Per object: its shadow disc on the ground (centre x, y and radius).
+    shadows: Vec<(usize, f32, f32, f32)>,
 }
 
 impl<'a> Tracer<'a> {
@@ -198,7 +202,8 @@ impl<'a> Tracer<'a> {
     ) -> Option<(f32, usize, Vec3, Material)> {
         let mut best: Option<(f32, usize, Vec3, Material)> = None;
         let mut silhouettes = silhouettes;
-        for (index, object) in self.scene.objects.iter().enumerate() {
+        for &index in &self.in_view {
+            let object = &self.scene.objects[index];
             let (centre, radius) = object.bounds;
             if !may_hit(ray, centre, radius) {
                 continue;
@@ -221,15 +226,26 @@ impl<'a> Tracer<'a> {
         best
     }
 
+    /// Whether a shadow ray from ground point `ray.origin` towards the light
+    /// meets an object. Objects are first culled by their shadow disc: the
+    /// bounding sphere's centre slid along the light to the ground, widened
+    /// for the light's jitter.
     fn occluded(&self, ray: &Ray) -> bool {
-        self.scene.objects.iter().any(|object| {
-            let (centre, radius) = object.bounds;
-            may_hit(ray, centre, radius)
-                && object
-                    .parts
-                    .iter()
-                    .any(|p| p.shape.intersect(ray).is_some())
-        })
+        self.shadows
+            .iter()
+            .any(|&(index, shadow_x, shadow_y, reach)| {
+                let (dx, dy) = (ray.origin.x - shadow_x, ray.origin.y - shadow_y);
+                if dx * dx + dy * dy > reach * reach {
+                    return false;
+                }
+                let object = &self.scene.objects[index];
+                let (centre, radius) = object.bounds;
+                may_hit(ray, centre, radius)
+                    && object
+                        .parts
+                        .iter()
+                        .any(|p| p.shape.intersect(ray).is_some())
+            })
     }
 
     fn shade_object(
@@ -425,9 +441,33 @@ pub fn render(
     let robot_to_field = Mat3::from_rotation_z(robot.2);
     let rotation = robot_to_field * camera_to_ground.rotation();
     let origin = robot_to_field * camera_to_ground.translation() + Vec3::new(robot.0, robot.1, 0.0);
+    let forward = rotation * Vec3::Z;
+    let in_view = (0..scene.objects.len())
+        .filter(|&k| {
+            let (centre, radius) = scene.objects[k].bounds;
+            (centre - origin).dot(forward) > -radius
+        })
+        .collect();
+    let light = scene.look.light_direction;
+    let shadows = (0..scene.objects.len())
+        .map(|k| {
+            let (centre, radius) = scene.objects[k].bounds;
+            let elevation = light.z.max(0.2);
+            let slide = centre.z / elevation;
+            let reach = radius / elevation + (centre.z + radius) * 0.15 / elevation + 0.05;
+            (
+                k,
+                centre.x - light.x * slide,
+                centre.y - light.y * slide,
+                reach,
+            )
+        })
+        .collect();
     let tracer = Tracer {
         scene,
         markings: &table.markings,
+        in_view,
+        shadows,
     };
     let (width, height, s) = (table.width, table.height, table.supersample);
     let objects = scene.objects.len();
