@@ -4,32 +4,7 @@ use std::path::Path;
 
 use pitchvision_core::{Pixel, Point2};
 use pitchvision_host::cli::run_with_args;
-use pitchvision_testkit::{fixture, geometry};
-
-/// Reads a float32 `.npy` written by the CLI: (height, width, values).
-fn read_npy(path: &Path) -> (usize, usize, Vec<f32>) {
-    let bytes = std::fs::read(path).unwrap();
-    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
-    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
-    let shape = header
-        .split("'shape': (")
-        .nth(1)
-        .unwrap()
-        .split(')')
-        .next()
-        .unwrap();
-    let dims: Vec<usize> = shape
-        .split(',')
-        .map(|d| d.trim().parse().unwrap())
-        .collect();
-    let values = bytes[10 + header_len..]
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect::<Vec<_>>();
-    assert_eq!(values.len(), dims[0] * dims[1]);
-    (dims[0], dims[1], values)
-}
+use pitchvision_testkit::{fixture, geometry, read_npy_f32 as read_npy};
 
 fn scale_map(camera: &str, pose: &Path, dir: &Path) -> anyhow::Result<String> {
     let mut report = Vec::new();

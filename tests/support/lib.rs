@@ -46,16 +46,26 @@ pub fn geometry(
     )
 }
 
-/// Reads a 2D `uint8` `.npy` file (version 1.0, C order): `(rows, columns, data)`.
-pub fn read_npy_u8(path: &std::path::Path) -> (usize, usize, Vec<u8>) {
+/// Reads a 2D `.npy` file (version 1.0, C order): `(descr, rows, columns, data bytes)`.
+pub fn read_npy(path: &std::path::Path) -> (String, usize, usize, Vec<u8>) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(&bytes[..6], b"\x93NUMPY", "{}: not .npy", path.display());
+    assert_eq!(
+        &bytes[..8],
+        b"\x93NUMPY\x01\x00",
+        "{}: not .npy 1.0",
+        path.display()
+    );
     let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
-    assert!(
-        header.contains("'descr': '|u1'") && header.contains("'fortran_order': False"),
-        "{header}"
-    );
+    assert!(header.contains("'fortran_order': False"), "{header}");
+    let descr = header
+        .split("'descr': '")
+        .nth(1)
+        .unwrap()
+        .split('\'')
+        .next()
+        .unwrap()
+        .to_owned();
     let shape = header
         .split("'shape': (")
         .nth(1)
@@ -68,7 +78,25 @@ pub fn read_npy_u8(path: &std::path::Path) -> (usize, usize, Vec<u8>) {
         .filter(|d| !d.trim().is_empty())
         .map(|d| d.trim().parse().unwrap())
         .collect();
-    let data = bytes[10 + header_len..].to_vec();
-    assert_eq!(data.len(), dims[0] * dims[1]);
-    (dims[0], dims[1], data)
+    (descr, dims[0], dims[1], bytes[10 + header_len..].to_vec())
+}
+
+/// Reads a 2D `uint8` `.npy` file: `(rows, columns, data)`.
+pub fn read_npy_u8(path: &std::path::Path) -> (usize, usize, Vec<u8>) {
+    let (descr, rows, columns, data) = read_npy(path);
+    assert_eq!(descr, "|u1");
+    assert_eq!(data.len(), rows * columns);
+    (rows, columns, data)
+}
+
+/// Reads a 2D little-endian `float32` `.npy` file: `(rows, columns, values)`.
+pub fn read_npy_f32(path: &std::path::Path) -> (usize, usize, Vec<f32>) {
+    let (descr, rows, columns, data) = read_npy(path);
+    assert_eq!(descr, "<f4");
+    let values: Vec<f32> = data
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(values.len(), rows * columns);
+    (rows, columns, values)
 }

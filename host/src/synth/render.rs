@@ -187,8 +187,6 @@ const HALL_Z: f32 = 4.0;
 struct Tracer<'a> {
     scene: &'a Scene,
     markings: &'a MarkingGrid,
-    /// Objects whose bounding sphere is not wholly behind the camera.
-    in_view: Vec<usize>,
     /// Per object: its shadow disc on the ground (centre x, y and radius).
     shadows: Vec<(usize, f32, f32, f32)>,
 }
@@ -197,12 +195,13 @@ impl<'a> Tracer<'a> {
     fn nearest_object(
         &self,
         ray: &Ray,
+        candidates: &[usize],
         limit: f32,
         silhouettes: Option<&mut [u32]>,
     ) -> Option<(f32, usize, Vec3, Material)> {
         let mut best: Option<(f32, usize, Vec3, Material)> = None;
         let mut silhouettes = silhouettes;
-        for &index in &self.in_view {
+        for &index in candidates {
             let object = &self.scene.objects[index];
             let (centre, radius) = object.bounds;
             if !may_hit(ray, centre, radius) {
@@ -365,7 +364,13 @@ impl<'a> Tracer<'a> {
         (colour, Semantic::Background)
     }
 
-    fn trace(&self, ray: &Ray, sample_key: (u32, u32), silhouettes: Option<&mut [u32]>) -> Surface {
+    fn trace(
+        &self,
+        ray: &Ray,
+        candidates: &[usize],
+        sample_key: (u32, u32),
+        silhouettes: Option<&mut [u32]>,
+    ) -> Surface {
         let look = &self.scene.look;
         let light = look.light_direction;
         let ground_t = if ray.direction.z < -1e-9 {
@@ -373,7 +378,8 @@ impl<'a> Tracer<'a> {
         } else {
             f32::INFINITY
         };
-        if let Some((_t, index, normal, material)) = self.nearest_object(ray, ground_t, silhouettes)
+        if let Some((_t, index, normal, material)) =
+            self.nearest_object(ray, candidates, ground_t, silhouettes)
         {
             let object: &Object = &self.scene.objects[index];
             return Surface {
@@ -441,13 +447,6 @@ pub fn render(
     let robot_to_field = Mat3::from_rotation_z(robot.2);
     let rotation = robot_to_field * camera_to_ground.rotation();
     let origin = robot_to_field * camera_to_ground.translation() + Vec3::new(robot.0, robot.1, 0.0);
-    let forward = rotation * Vec3::Z;
-    let in_view = (0..scene.objects.len())
-        .filter(|&k| {
-            let (centre, radius) = scene.objects[k].bounds;
-            (centre - origin).dot(forward) > -radius
-        })
-        .collect();
     let light = scene.look.light_direction;
     let shadows = (0..scene.objects.len())
         .map(|k| {
@@ -466,7 +465,6 @@ pub fn render(
     let tracer = Tracer {
         scene,
         markings: &table.markings,
-        in_view,
         shadows,
     };
     let (width, height, s) = (table.width, table.height, table.supersample);
@@ -490,13 +488,32 @@ pub fn render(
                 let mut silhouette = vec![0u32; objects];
                 let mut extent: Vec<Option<[f32; 4]>> = vec![None; objects];
                 let first_row = chunk * rows_per_thread;
+                let last_row = (first_row + rows_per_thread).min(height as usize) as u32;
+                let mut tiles: Vec<Vec<usize>> = Vec::new();
                 for (row_in_chunk, (row_colours, row_labels)) in colours
                     .chunks_mut(width as usize * 3)
                     .zip(labels.chunks_mut(width as usize))
                     .enumerate()
                 {
                     let v = (first_row + row_in_chunk) as u32;
+                    if row_in_chunk == 0 || v % TILE == 0 {
+                        let band = v..(v - v % TILE + TILE).min(last_row);
+                        tiles = (0..width.div_ceil(TILE))
+                            .map(|t| {
+                                let columns = t * TILE..((t + 1) * TILE).min(width);
+                                tile_candidates(
+                                    table,
+                                    rotation,
+                                    origin,
+                                    &scene.objects,
+                                    columns,
+                                    band.clone(),
+                                )
+                            })
+                            .collect();
+                    }
                     for u in 0..width {
+                        let candidates = &tiles[(u / TILE) as usize];
                         let mut sum = [0f32; 3];
                         let base = ((v * width + u) * s * s) as usize;
                         for j in 0..s {
@@ -509,6 +526,7 @@ pub fn render(
                                             origin,
                                             direction: rotation * direction,
                                         },
+                                        candidates,
                                         key,
                                         Some(&mut silhouette),
                                     ),
@@ -580,6 +598,55 @@ pub fn render(
         silhouette_samples,
         visible_extent,
     }
+}
+
+/// Side of the square pixel tiles whose rays are culled against objects together.
+const TILE: u32 = 16;
+
+/// The objects that any sample ray of the pixels `columns × rows` can meet:
+/// the rays form a cone around their mean direction, and a bounding sphere
+/// outside the cone (with a small margin) is dropped. Conservative, so the
+/// image is the same as without culling.
+fn tile_candidates(
+    table: &RenderSetup,
+    rotation: Mat3,
+    origin: Vec3,
+    objects: &[Object],
+    columns: std::ops::Range<u32>,
+    rows: std::ops::Range<u32>,
+) -> Vec<usize> {
+    let s = table.supersample;
+    let mut rays = Vec::new();
+    for v in rows {
+        for u in columns.clone() {
+            let base = ((v * table.width + u) * s * s) as usize;
+            rays.extend(
+                table.directions[base..base + (s * s) as usize]
+                    .iter()
+                    .flatten()
+                    .copied(),
+            );
+        }
+    }
+    if rays.is_empty() {
+        return Vec::new();
+    }
+    let axis = rays.iter().copied().sum::<Vec3>().normalize();
+    let cos_spread = rays.iter().map(|r| r.dot(axis)).fold(1.0f32, f32::min);
+    let spread = libm::acosf(cos_spread.clamp(-1.0, 1.0)) + 1e-3;
+    let axis = rotation * axis;
+    (0..objects.len())
+        .filter(|&k| {
+            let (centre, radius) = objects[k].bounds;
+            let to_centre = centre - origin;
+            let distance = to_centre.length();
+            if distance <= radius {
+                return true;
+            }
+            let angle = libm::acosf((to_centre.dot(axis) / distance).clamp(-1.0, 1.0));
+            angle - libm::asinf(radius / distance) <= spread
+        })
+        .collect()
 }
 
 /// The sensor: exposure and white balance, vignetting, motion blur, noise, 8 bits.
