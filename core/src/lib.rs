@@ -17,6 +17,7 @@
 //! - [`scale_map`]: the scale map S and line-width map L, computed exactly on a
 //!   stride-32 grid and expanded in fixed point into caller buffers;
 //! - [`image`]: the one image view type, generic over its container;
+//! - [`tensor`]: network input tensors (letterboxed RGB and the S channel);
 //! - [`obstacle`]: the classical obstacle detector (green filter, opening,
 //!   distance transform, line removal, boundary scan).
 //!
@@ -37,6 +38,7 @@ pub mod obstacle;
 pub mod pose;
 pub mod projection;
 pub mod scale_map;
+pub mod tensor;
 
 pub use camera::{CameraError, CameraModel, Distortion, Intrinsics};
 pub use frame::{Camera, Ground, Isometry, Pixel, Point2, Point3};

@@ -9,13 +9,14 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use pitchvision_core::obstacle::distance::UNITS_PER_PX;
-use pitchvision_core::obstacle::hsv::green_mask;
+use pitchvision_core::obstacle::hsv::{green_mask, ChannelOrder};
 use pitchvision_core::obstacle::{ObstacleConfig, Stage};
 use pitchvision_core::{
     CameraGeometry, CameraModel, CameraPose, HorizonCrossing, Image, ScaleGridConfig,
 };
 
 use crate::camera_info::load_camera;
+use crate::detector::{Detector, DetectorConfig};
 use crate::detector_config::load_detector_config;
 use crate::frame_file::{save_grey, save_rgb, RgbFrame};
 use crate::maps::ScaleMaps;
@@ -46,6 +47,33 @@ enum Command {
     /// Render synthetic RoboCup frames with exact ground truth (PNG, JSON
     /// sidecars, YOLO labels, COCO annotations, per-pixel class images).
     Synth(SynthArgs),
+    /// Detect balls, goal posts and robots with an ONNX model (RGB or RGB-S)
+    /// and place them on the field.
+    Detect(DetectArgs),
+}
+
+#[derive(Debug, Args)]
+struct DetectArgs {
+    /// The frame, PNG or JPEG.
+    frame: PathBuf,
+    /// The ONNX model (pitchvision metadata contract).
+    #[arg(long)]
+    model: PathBuf,
+    /// ROS camera_info YAML file (or a frame sidecar).
+    #[arg(long)]
+    camera: PathBuf,
+    /// POSE.json of the frame (or a frame sidecar).
+    #[arg(long)]
+    pose: PathBuf,
+    /// Minimum score.
+    #[arg(long, default_value_t = 0.25)]
+    confidence: f32,
+    /// ONNX Runtime threads.
+    #[arg(long, default_value_t = 4)]
+    threads: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -135,6 +163,9 @@ struct BenchArgs {
     /// Classify green with the HSV conversion instead of the lookup table.
     #[arg(long)]
     no_lut: bool,
+    /// Time this ONNX detector (per stage) instead of the obstacle pipeline.
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -192,6 +223,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Obstacles(args) => obstacles(&args, out),
         Command::Bench(args) => bench(&args, out),
         Command::Synth(args) => synth(&args, out),
+        Command::Detect(args) => detect(&args, out),
     }
 }
 
@@ -393,8 +425,131 @@ fn dump_stages(
     Ok(())
 }
 
+fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.confidence.is_finite() && (0.0..=1.0).contains(&args.confidence),
+        "--confidence must be between 0 and 1"
+    );
+    let geometry = load_geometry(&args.camera, &args.pose)?;
+    let frame = RgbFrame::load(&args.frame)?;
+    let config = DetectorConfig {
+        confidence: args.confidence,
+        threads: args.threads,
+        ..DetectorConfig::default()
+    };
+    let mut detector = Detector::load(&args.model, config)?;
+    let (detections, times) = detector
+        .detect(&frame.view()?, ChannelOrder::Rgb, &geometry)
+        .with_context(|| format!("detections in {}", args.frame.display()))?;
+    if args.json {
+        let json = serde_json::json!({
+            "frame": args.frame.display().to_string(),
+            "model": args.model.display().to_string(),
+            "detections": detections,
+            "timings": times,
+        });
+        writeln!(out, "{json}")?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{}: {} detections",
+        args.frame.display(),
+        detections.len()
+    )?;
+    for d in &detections {
+        let place = match (d.ground_m, d.distance_m, d.bearing_deg) {
+            (Some([x, y]), Some(r), Some(b)) => {
+                format!("ground ({x:6.3}, {y:6.3}) m, {r:5.2} m at {b:6.1}°")
+            }
+            _ => "above the horizon".to_owned(),
+        };
+        writeln!(
+            out,
+            "  {:9} {:.3}  box [{:7.1}, {:7.1}, {:7.1}, {:7.1}]  {place}",
+            d.class, d.score, d.bbox[0], d.bbox[1], d.bbox[2], d.bbox[3]
+        )?;
+    }
+    Ok(())
+}
+
+fn bench_detector(args: &BenchArgs, model: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
+    let geometry = load_geometry(&args.input.camera, &args.input.pose)?;
+    let frame = RgbFrame::load(&args.input.frame)?;
+    let view = frame.view()?;
+    let mut detector = Detector::load(model, DetectorConfig::default())?;
+    detector.detect(&view, ChannelOrder::Rgb, &geometry)?;
+    let mut samples: Vec<[f64; 6]> = Vec::new();
+    for _ in 0..args.iterations {
+        let start = Instant::now();
+        let (_, t) = detector.detect(&view, ChannelOrder::Rgb, &geometry)?;
+        let total = start.elapsed().as_secs_f64() * 1e3;
+        samples.push([
+            t.preprocess_ms,
+            t.s_channel_ms,
+            t.inference_ms,
+            t.decode_ms,
+            t.nms_ms,
+            total,
+        ]);
+    }
+    let names = [
+        "preprocess",
+        "s_channel",
+        "inference",
+        "decode",
+        "nms",
+        "total",
+    ];
+    let rows: Vec<(&str, f64)> = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let mut values: Vec<f64> = samples.iter().map(|s| s[k]).collect();
+            values.sort_by(f64::total_cmp);
+            (*name, values[values.len() / 2])
+        })
+        .collect();
+    write_bench_rows(
+        args,
+        &frame,
+        &rows,
+        &format!("model {}", model.display()),
+        out,
+    )
+}
+
+fn write_bench_rows(
+    args: &BenchArgs,
+    frame: &RgbFrame,
+    rows: &[(&str, f64)],
+    what: &str,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    if args.json {
+        let map: serde_json::Map<String, serde_json::Value> = rows
+            .iter()
+            .map(|(name, ms)| (format!("{name}_ms"), serde_json::json!(ms)))
+            .collect();
+        writeln!(out, "{}", serde_json::Value::Object(map))?;
+    } else {
+        writeln!(
+            out,
+            "{}×{}, {what}, {} iterations, median per stage:",
+            frame.width, frame.height, args.iterations
+        )?;
+        for (name, ms) in rows {
+            writeln!(out, "  {name:20} {ms:9.3} ms")?;
+        }
+    }
+    Ok(())
+}
+
 fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     anyhow::ensure!(args.iterations >= 1, "--iterations must be at least 1");
+    if let Some(model) = &args.model {
+        return bench_detector(args, model, out);
+    }
     let LoadedFrame {
         frame,
         geometry,
@@ -433,23 +588,13 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .map(|(k, s)| (s.name(), median(k)))
         .collect();
     rows.push(("total", median(6)));
-    if args.json {
-        let map: serde_json::Map<String, serde_json::Value> = rows
-            .iter()
-            .map(|(name, ms)| (format!("{name}_ms"), serde_json::json!(ms)))
-            .collect();
-        writeln!(out, "{}", serde_json::Value::Object(map))?;
-    } else {
-        writeln!(
-            out,
-            "{}×{}, {} iterations, median per stage (single thread):",
-            frame.width, frame.height, args.iterations
-        )?;
-        for (name, ms) in rows {
-            writeln!(out, "  {name:20} {ms:9.3} ms")?;
-        }
-    }
-    Ok(())
+    write_bench_rows(
+        args,
+        &frame,
+        &rows,
+        "obstacle pipeline (single thread)",
+        out,
+    )
 }
 
 fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {

@@ -9,6 +9,7 @@
 //! - [`npy`]: NumPy `.npy` output;
 //! - [`obstacles`]: the obstacle detector with host-sized buffers;
 //! - [`maps`]: full-resolution S and L maps through the core scale grid;
+//! - [`detector`]: the ONNX (RGB and RGB-S) detector through ONNX Runtime;
 //! - [`frame_file`]: PNG / JPEG frames in, debug PNGs out;
 //! - [`detector_config`]: the `DETECTOR.toml` settings file;
 //! - [`report`]: JSON of the results;
@@ -18,6 +19,7 @@
 
 pub mod camera_info;
 pub mod cli;
+pub mod detector;
 pub mod detector_config;
 pub mod frame_file;
 pub mod maps;

@@ -1,0 +1,311 @@
+//! Network input tensors: the camera frame letterboxed to the network's size
+//! as planar RGB `f32` in 0..1, and the S channel built directly at network
+//! resolution from the scale grid (never by resizing a full-resolution map).
+//!
+//! The letterbox keeps the aspect ratio: `scale = min(W_net / W, H_net / H)`,
+//! the resized image is centred and the rest padded with [`PAD_VALUE`]. Pixel
+//! centres map as `camera = (net - pad + 0.5) / scale - 0.5`. Resampling is
+//! bilinear in integer arithmetic (Q8 weights from per-row and per-column
+//! tables), so no float is computed per pixel except the final `/ 255`.
+
+use crate::image::Image;
+use crate::obstacle::hsv::ChannelOrder;
+use crate::scale_map::{s_channel_value, MapTransform, ScaleGrid, ScaleMapError};
+
+/// Value of padded pixels in every channel (114 / 255, the YOLO convention).
+pub const PAD_VALUE: f32 = 114.0 / 255.0;
+
+/// Why a tensor could not be filled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TensorError {
+    /// The output slice is shorter than `channels · width · height`.
+    OutputTooSmall {
+        /// Elements needed.
+        needed: usize,
+    },
+    /// The frame is not a 3-channel image.
+    NotRgb,
+    /// A size is zero.
+    ZeroSize,
+    /// The S grid failed.
+    ScaleMap(ScaleMapError),
+}
+
+impl core::fmt::Display for TensorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::OutputTooSmall { needed } => write!(f, "tensor buffer needs {needed} elements"),
+            Self::NotRgb => write!(f, "the frame must have 3 channels"),
+            Self::ZeroSize => write!(f, "sizes must be non-zero"),
+            Self::ScaleMap(e) => write!(f, "S channel: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for TensorError {}
+
+/// The letterbox from a camera image to a network input.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Letterbox {
+    /// Network pixels per camera pixel.
+    pub scale: f32,
+    /// Left padding, network pixels.
+    pub pad_x: u32,
+    /// Top padding, network pixels.
+    pub pad_y: u32,
+    /// Width of the resized image inside the network input.
+    pub inner_width: u32,
+    /// Height of the resized image inside the network input.
+    pub inner_height: u32,
+    /// Network input width.
+    pub width: u32,
+    /// Network input height.
+    pub height: u32,
+}
+
+impl Letterbox {
+    /// The letterbox of a `camera_width × camera_height` image into `width × height`.
+    pub fn new(
+        camera_width: u32,
+        camera_height: u32,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, TensorError> {
+        if camera_width == 0 || camera_height == 0 || width == 0 || height == 0 {
+            return Err(TensorError::ZeroSize);
+        }
+        let scale = (width as f32 / camera_width as f32).min(height as f32 / camera_height as f32);
+        let inner_width = ((camera_width as f32 * scale + 0.5) as u32).clamp(1, width);
+        let inner_height = ((camera_height as f32 * scale + 0.5) as u32).clamp(1, height);
+        Ok(Self {
+            scale,
+            pad_x: (width - inner_width) / 2,
+            pad_y: (height - inner_height) / 2,
+            inner_width,
+            inner_height,
+            width,
+            height,
+        })
+    }
+
+    /// A network pixel's camera pixel (centres at integers in both).
+    pub fn to_camera(&self, x: f32, y: f32) -> (f32, f32) {
+        (
+            (x - self.pad_x as f32 + 0.5) / self.scale - 0.5,
+            (y - self.pad_y as f32 + 0.5) / self.scale - 0.5,
+        )
+    }
+
+    /// The same mapping for the scale grid (`camera = net · s + offset`).
+    pub fn map_transform(&self) -> Result<MapTransform, TensorError> {
+        let s = 1.0 / self.scale;
+        let (offset_x, offset_y) = self.to_camera(0.0, 0.0);
+        MapTransform::new(s, offset_x, offset_y).map_err(TensorError::ScaleMap)
+    }
+}
+
+/// Source index and Q8 weight of the second neighbour for each output
+/// position along one axis of the resized area.
+fn axis_table(output: u32, input: u32, scale: f32, index: &mut [u32], weight: &mut [u16]) {
+    for (o, (i, w)) in index
+        .iter_mut()
+        .zip(weight.iter_mut())
+        .enumerate()
+        .take(output as usize)
+    {
+        let source = ((o as f32 + 0.5) / scale - 0.5).clamp(0.0, (input - 1) as f32);
+        let base = (source as u32).min(input - 1);
+        *i = base;
+        *w = ((source - base as f32) * 256.0 + 0.5) as u16;
+    }
+}
+
+/// Scratch of [`letterbox_rgb`]: per-axis tables, at least `width` and
+/// `height` entries of the network input.
+pub struct LetterboxScratch<'a> {
+    /// Source columns.
+    pub columns: &'a mut [u32],
+    /// Column weights, Q8.
+    pub column_weights: &'a mut [u16],
+    /// Source rows.
+    pub rows: &'a mut [u32],
+    /// Row weights, Q8.
+    pub row_weights: &'a mut [u16],
+}
+
+/// Writes the letterboxed frame as three planes (R, G, B) of `width · height`
+/// values in 0..1 into the front of `out`.
+pub fn letterbox_rgb<C: AsRef<[u8]>>(
+    frame: &Image<C, u8>,
+    order: ChannelOrder,
+    letterbox: &Letterbox,
+    scratch: LetterboxScratch<'_>,
+    out: &mut [f32],
+) -> Result<(), TensorError> {
+    if frame.channels() != 3 {
+        return Err(TensorError::NotRgb);
+    }
+    let plane = (letterbox.width * letterbox.height) as usize;
+    if out.len() < 3 * plane {
+        return Err(TensorError::OutputTooSmall { needed: 3 * plane });
+    }
+    let (iw, ih) = (
+        letterbox.inner_width as usize,
+        letterbox.inner_height as usize,
+    );
+    let LetterboxScratch {
+        columns,
+        column_weights,
+        rows,
+        row_weights,
+    } = scratch;
+    if columns.len() < iw || column_weights.len() < iw || rows.len() < ih || row_weights.len() < ih
+    {
+        return Err(TensorError::OutputTooSmall { needed: iw.max(ih) });
+    }
+    axis_table(
+        letterbox.inner_width,
+        frame.width(),
+        letterbox.scale,
+        columns,
+        column_weights,
+    );
+    axis_table(
+        letterbox.inner_height,
+        frame.height(),
+        letterbox.scale,
+        rows,
+        row_weights,
+    );
+    out[..3 * plane].fill(PAD_VALUE);
+    let (red, green, blue) = match order {
+        ChannelOrder::Rgb => (0, 1, 2),
+        ChannelOrder::Bgr => (2, 1, 0),
+    };
+    let last_column = frame.width() - 1;
+    let last_row = frame.height() - 1;
+    for y in 0..ih {
+        let (y0, wy) = (rows[y], row_weights[y] as u32);
+        let (top, bottom) = (frame.row(y0), frame.row((y0 + 1).min(last_row)));
+        let out_row =
+            (y + letterbox.pad_y as usize) * letterbox.width as usize + letterbox.pad_x as usize;
+        for x in 0..iw {
+            let (x0, wx) = (columns[x], column_weights[x] as u32);
+            let x1 = (x0 + 1).min(last_column);
+            let (a, b) = (x0 as usize * 3, x1 as usize * 3);
+            for (channel, source) in [(0usize, red), (1, green), (2, blue)] {
+                let lerp =
+                    |row: &[u8]| row[a + source] as u32 * (256 - wx) + row[b + source] as u32 * wx;
+                let value = lerp(top) * (256 - wy) + lerp(bottom) * wy;
+                // value is Q16 of 0..255.
+                out[channel * plane + out_row + x] = value as f32 * (1.0 / (65536.0 * 255.0));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes the S channel ([`s_channel_value`]) of a grid computed for this
+/// letterbox (`grid.compute(…, width, height, letterbox.map_transform()…)`)
+/// into `out` (`width · height` values); `scale_q16` is scratch of the same size.
+pub fn s_channel<const NODES: usize>(
+    grid: &ScaleGrid<NODES>,
+    letterbox: &Letterbox,
+    scale_q16: &mut [u32],
+    out: &mut [f32],
+) -> Result<(), TensorError> {
+    let plane = (letterbox.width * letterbox.height) as usize;
+    if out.len() < plane || scale_q16.len() < plane {
+        return Err(TensorError::OutputTooSmall { needed: plane });
+    }
+    let mut image = Image::new(&mut scale_q16[..plane], letterbox.width, letterbox.height)
+        .map_err(|_| TensorError::ZeroSize)?;
+    grid.fill_scale(&mut image).map_err(TensorError::ScaleMap)?;
+    for (value, raw) in out[..plane].iter_mut().zip(scale_q16.iter()) {
+        *value = s_channel_value(*raw);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::vec;
+
+    use super::*;
+
+    #[test]
+    fn letterbox_geometry() {
+        let l = Letterbox::new(1440, 1088, 416, 320).unwrap();
+        // 416/1440 = 0.2889 < 320/1088 = 0.2941: width-limited.
+        assert_eq!((l.inner_width, l.inner_height), (416, 314));
+        assert_eq!((l.pad_x, l.pad_y), (0, 3));
+        let (u, v) = l.to_camera(207.5, 159.5);
+        // The inner height rounds 314.3 down to 314: centred within a pixel.
+        assert!(
+            (u - 719.5).abs() < 1e-3 && (v - 543.5).abs() < 0.6,
+            "{u} {v}"
+        );
+    }
+
+    #[test]
+    fn uniform_frames_stay_uniform_and_padding_is_grey() {
+        let frame = vec![200u8; 40 * 30 * 3];
+        let image = Image::with_layout(&frame[..], 40, 30, 3, 120).unwrap();
+        let l = Letterbox::new(40, 30, 16, 16).unwrap();
+        let (mut c, mut cw, mut r, mut rw) = (
+            vec![0u32; 16],
+            vec![0u16; 16],
+            vec![0u32; 16],
+            vec![0u16; 16],
+        );
+        let mut out = vec![0f32; 3 * 256];
+        let scratch = LetterboxScratch {
+            columns: &mut c,
+            column_weights: &mut cw,
+            rows: &mut r,
+            row_weights: &mut rw,
+        };
+        letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
+        assert_eq!((l.inner_width, l.inner_height, l.pad_y), (16, 12, 2));
+        assert!((out[0] - PAD_VALUE).abs() < 1e-6);
+        assert!((out[3 * 16 + 5] - 200.0 / 255.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn bilinear_resampling_matches_a_float_reference() {
+        // A gradient frame; each output equals the float bilinear sample
+        // within the Q8 weight rounding (1/512 of the step).
+        let (w, h) = (37u32, 23u32);
+        let frame: std::vec::Vec<u8> = (0..w * h * 3)
+            .map(|i| ((i / 3 % w) * 5 + (i / 3 / w) * 2) as u8)
+            .collect();
+        let image = Image::with_layout(&frame[..], w, h, 3, (w * 3) as usize).unwrap();
+        let l = Letterbox::new(w, h, 20, 20).unwrap();
+        let (mut c, mut cw, mut r, mut rw) = (
+            vec![0u32; 20],
+            vec![0u16; 20],
+            vec![0u32; 20],
+            vec![0u16; 20],
+        );
+        let mut out = vec![0f32; 3 * 400];
+        let scratch = LetterboxScratch {
+            columns: &mut c,
+            column_weights: &mut cw,
+            rows: &mut r,
+            row_weights: &mut rw,
+        };
+        letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
+        for y in 0..l.inner_height {
+            for x in 0..l.inner_width {
+                let (u, v) = l.to_camera((x + l.pad_x) as f32, (y + l.pad_y) as f32);
+                let (u, v) = (u.clamp(0.0, (w - 1) as f32), v.clamp(0.0, (h - 1) as f32));
+                let expected = (u * 5.0 + v * 2.0) / 255.0;
+                let got = out[((y + l.pad_y) * 20 + x + l.pad_x) as usize];
+                assert!(
+                    (got - expected).abs() < 0.05 / 255.0,
+                    "({x}, {y}): {got} vs {expected}"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,222 @@
+//! Decoding of the YOLOv3 heads and per-class non-maximum suppression, in
+//! network-input pixels (edge coordinates: the input spans `0..W`).
+//!
+//! Head layout `[anchor][5 + classes][grid y][grid x]`: `x = (σ(tx) + gx)·stride`,
+//! `y = (σ(ty) + gy)·stride`, `w = anchor_w·exp(tw)`, `h = anchor_h·exp(th)`,
+//! objectness `σ(to)`, class probabilities `σ(tc)` (YOLOv3's independent
+//! logistic classifiers). A box's score is objectness × its best class.
+
+use super::contract::Head;
+
+/// A detection before or after NMS, network pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    /// Class id.
+    pub class: usize,
+    /// Objectness × class probability.
+    pub score: f32,
+    /// Left edge.
+    pub x0: f32,
+    /// Top edge.
+    pub y0: f32,
+    /// Right edge.
+    pub x1: f32,
+    /// Bottom edge.
+    pub y1: f32,
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// Appends the boxes of one head whose score reaches `threshold`.
+pub fn decode_head(
+    data: &[f32],
+    head: &Head,
+    classes: usize,
+    threshold: f32,
+    out: &mut Vec<Candidate>,
+) {
+    let (gw, gh) = (head.grid_width, head.grid_height);
+    let cells = gw * gh;
+    let per_anchor = 5 + classes;
+    if data.len() < 3 * per_anchor * cells {
+        return;
+    }
+    let at = |anchor: usize, k: usize, cell: usize| data[(anchor * per_anchor + k) * cells + cell];
+    for (anchor, &(anchor_w, anchor_h)) in head.anchors.iter().enumerate() {
+        for cell in 0..cells {
+            let objectness = sigmoid(at(anchor, 4, cell));
+            if objectness < threshold {
+                continue;
+            }
+            let (class, probability) = (0..classes)
+                .map(|c| (c, sigmoid(at(anchor, 5 + c, cell))))
+                .fold(
+                    (0, f32::NEG_INFINITY),
+                    |best, x| if x.1 > best.1 { x } else { best },
+                );
+            let score = objectness * probability;
+            if score < threshold {
+                continue;
+            }
+            let (gx, gy) = ((cell % gw) as f32, (cell / gw) as f32);
+            let stride = head.stride as f32;
+            let cx = (sigmoid(at(anchor, 0, cell)) + gx) * stride;
+            let cy = (sigmoid(at(anchor, 1, cell)) + gy) * stride;
+            let w = anchor_w * at(anchor, 2, cell).clamp(-20.0, 10.0).exp();
+            let h = anchor_h * at(anchor, 3, cell).clamp(-20.0, 10.0).exp();
+            out.push(Candidate {
+                class,
+                score,
+                x0: cx - w / 2.0,
+                y0: cy - h / 2.0,
+                x1: cx + w / 2.0,
+                y1: cy + h / 2.0,
+            });
+        }
+    }
+}
+
+/// Appends the rows of a decoded `[N, 5 + classes]` tensor whose score
+/// reaches `threshold` (centre, size, objectness, class scores; activated).
+pub fn decode_rows(data: &[f32], classes: usize, threshold: f32, out: &mut Vec<Candidate>) {
+    for row in data.chunks_exact(5 + classes) {
+        let (class, probability) =
+            row[5..]
+                .iter()
+                .enumerate()
+                .fold((0, f32::NEG_INFINITY), |best, (c, p)| {
+                    if *p > best.1 {
+                        (c, *p)
+                    } else {
+                        best
+                    }
+                });
+        let score = row[4] * probability;
+        if score >= threshold && row[..4].iter().all(|v| v.is_finite()) {
+            let (cx, cy, w, h) = (row[0], row[1], row[2], row[3]);
+            out.push(Candidate {
+                class,
+                score,
+                x0: cx - w / 2.0,
+                y0: cy - h / 2.0,
+                x1: cx + w / 2.0,
+                y1: cy + h / 2.0,
+            });
+        }
+    }
+}
+
+/// Intersection over union of two boxes.
+pub fn iou(a: &Candidate, b: &Candidate) -> f32 {
+    let w = (a.x1.min(b.x1) - a.x0.max(b.x0)).max(0.0);
+    let h = (a.y1.min(b.y1) - a.y0.max(b.y0)).max(0.0);
+    let intersection = w * h;
+    let area = |c: &Candidate| (c.x1 - c.x0).max(0.0) * (c.y1 - c.y0).max(0.0);
+    let union = area(a) + area(b) - intersection;
+    if union <= 0.0 {
+        0.0
+    } else {
+        intersection / union
+    }
+}
+
+/// Per-class greedy NMS: highest score first, dropping boxes of the same class
+/// that overlap a kept one by more than `iou_threshold`. Ties keep input order.
+pub fn non_maximum_suppression(candidates: &mut Vec<Candidate>, iou_threshold: f32) {
+    candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
+    let mut kept: Vec<Candidate> = Vec::with_capacity(candidates.len());
+    for candidate in candidates.drain(..) {
+        if kept
+            .iter()
+            .all(|k| k.class != candidate.class || iou(k, &candidate) <= iou_threshold)
+        {
+            kept.push(candidate);
+        }
+    }
+    *candidates = kept;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn head() -> Head {
+        Head {
+            output: "h".into(),
+            stride: 32,
+            anchors: [(10.0, 20.0), (40.0, 40.0), (100.0, 50.0)],
+            grid_width: 4,
+            grid_height: 3,
+        }
+    }
+
+    #[test]
+    fn one_confident_cell_decodes_to_its_box() {
+        let (classes, cells) = (3, 12);
+        let per_anchor = 5 + classes;
+        let mut data = vec![-10.0f32; 3 * per_anchor * cells];
+        // Anchor 1, cell (gx 2, gy 1): tx = ty = 0 (σ = 0.5), tw = ln 2, th = 0,
+        // objectness logit 4, class 2 logit 3.
+        let cell = 4 + 2;
+        let set = |data: &mut Vec<f32>, k: usize, v: f32| data[(per_anchor + k) * cells + cell] = v;
+        for (k, v) in [
+            (0, 0.0),
+            (1, 0.0),
+            (2, 2f32.ln()),
+            (3, 0.0),
+            (4, 4.0),
+            (7, 3.0),
+        ] {
+            set(&mut data, k, v);
+        }
+        let mut out = Vec::new();
+        decode_head(&data, &head(), classes, 0.25, &mut out);
+        assert_eq!(out.len(), 1);
+        let c = out[0];
+        assert_eq!(c.class, 2);
+        let expected_score = (1.0 / (1.0 + (-4f32).exp())) * (1.0 / (1.0 + (-3f32).exp()));
+        assert!((c.score - expected_score).abs() < 1e-6);
+        // Centre (2.5·32, 1.5·32) = (80, 48), size 80 × 40.
+        assert!((c.x0 - 40.0).abs() < 1e-4 && (c.x1 - 120.0).abs() < 1e-4);
+        assert!((c.y0 - 28.0).abs() < 1e-4 && (c.y1 - 68.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn nms_is_per_class() {
+        let b = |class, score, x0: f32| Candidate {
+            class,
+            score,
+            x0,
+            y0: 0.0,
+            x1: x0 + 10.0,
+            y1: 10.0,
+        };
+        let mut boxes = vec![
+            b(0, 0.6, 1.0),
+            b(0, 0.9, 0.0),
+            b(1, 0.8, 0.0),
+            b(0, 0.5, 50.0),
+        ];
+        non_maximum_suppression(&mut boxes, 0.45);
+        assert_eq!(boxes, vec![b(0, 0.9, 0.0), b(1, 0.8, 0.0), b(0, 0.5, 50.0)]);
+        assert!((iou(&b(0, 1.0, 0.0), &b(0, 1.0, 5.0)) - 50.0 / 150.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn decoded_rows() {
+        let mut out = Vec::new();
+        decode_rows(
+            &[
+                50.0, 60.0, 20.0, 10.0, 0.9, 0.1, 0.8, 0.2, 1.0, 1.0, 1.0, 1.0, 0.1, 0.9, 0.9, 0.9,
+            ],
+            3,
+            0.25,
+            &mut out,
+        );
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].class, 1);
+        assert!((out[0].x0 - 40.0).abs() < 1e-6 && (out[0].y1 - 65.0).abs() < 1e-6);
+    }
+}

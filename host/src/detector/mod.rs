@@ -1,0 +1,313 @@
+//! The ONNX detector: YOLOv3-tiny with RGB or RGB-S input through ONNX
+//! Runtime (the paper's second method).
+//!
+//! Per frame: letterbox the camera frame into the preallocated input tensor
+//! (core [`letterbox_rgb`]); for RGB-S models build S at network resolution
+//! from the core scale grid with the letterbox's transform (core
+//! [`s_channel`]); run the session; decode the heads ([`decode`]); per-class
+//! NMS; map boxes back to camera pixels and put each on the field: the ball
+//! where the ray through its box centre meets the plane z = ball radius,
+//! robots and posts at the bottom-centre of their box on the ground.
+
+pub mod contract;
+pub mod decode;
+pub mod runtime;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use pitchvision_core::obstacle::hsv::ChannelOrder;
+use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
+use pitchvision_core::{CameraGeometry, Image, Point2, ScaleGridConfig};
+use serde::Serialize;
+
+use crate::maps::HostScaleGrid;
+use contract::{ModelContract, OutputLayout};
+use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
+
+/// Settings of the detector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DetectorConfig {
+    /// Minimum objectness × class probability.
+    pub confidence: f32,
+    /// NMS overlap above which the weaker box of a class is dropped.
+    pub iou: f32,
+    /// ONNX Runtime intra-op threads (the NUC's i5 has 4).
+    pub threads: usize,
+    /// Ball radius for placing balls on the field, metres.
+    pub ball_radius_m: f32,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            confidence: 0.25,
+            iou: 0.45,
+            threads: 4,
+            ball_radius_m: 0.11,
+        }
+    }
+}
+
+/// One detection.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Detection {
+    /// Class name.
+    pub class: String,
+    /// Class id.
+    pub class_id: usize,
+    /// Objectness × class probability.
+    pub score: f32,
+    /// Box in camera pixels, edge coordinates `[x0, y0, x1, y1]`.
+    pub bbox: [f32; 4],
+    /// Ground position (robot frame, metres), if the box's reference pixel
+    /// is below the horizon.
+    pub ground_m: Option<[f32; 2]>,
+    /// Distance from the robot, metres.
+    pub distance_m: Option<f32>,
+    /// Bearing, degrees, counter-clockwise from forward.
+    pub bearing_deg: Option<f32>,
+}
+
+/// Milliseconds per stage of one frame.
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
+pub struct StageTimes {
+    /// Letterbox into the input tensor.
+    pub preprocess_ms: f64,
+    /// S channel (RGB-S models).
+    pub s_channel_ms: f64,
+    /// ONNX Runtime.
+    pub inference_ms: f64,
+    /// Head decoding.
+    pub decode_ms: f64,
+    /// Non-maximum suppression and placing on the field.
+    pub nms_ms: f64,
+}
+
+/// A loaded model with its buffers, reused frame after frame.
+pub struct Detector {
+    session: ort::session::Session,
+    contract: ModelContract,
+    config: DetectorConfig,
+    input: Vec<f32>,
+    scale_scratch: Vec<u32>,
+    columns: Vec<u32>,
+    column_weights: Vec<u16>,
+    rows: Vec<u32>,
+    row_weights: Vec<u16>,
+    grid: Box<HostScaleGrid>,
+    candidates: Vec<Candidate>,
+}
+
+fn shape_of(dtype: &ort::value::ValueType) -> Vec<i64> {
+    match dtype {
+        ort::value::ValueType::Tensor { shape, .. } => shape.to_vec(),
+        _ => Vec::new(),
+    }
+}
+
+impl Detector {
+    /// Loads and checks a model; a model that breaks the contract is refused.
+    pub fn load(path: &Path, config: DetectorConfig) -> anyhow::Result<Self> {
+        anyhow::ensure!(
+            path.is_file(),
+            "model file {} does not exist",
+            path.display()
+        );
+        let environment = runtime::environment()?;
+        let session = ort::session::Session::builder(environment)
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .with_intra_threads(config.threads.max(1))
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .commit_from_file(path)
+            .map_err(|e| anyhow::anyhow!("cannot load model {}: {e}", path.display()))?;
+        let metadata = session.metadata().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut props = HashMap::new();
+        for key in metadata.custom_keys().map_err(|e| anyhow::anyhow!("{e}"))? {
+            if let Some(value) = metadata.custom(&key) {
+                props.insert(key, value);
+            }
+        }
+        drop(metadata);
+        let inputs: Vec<contract::TensorInfo> = session
+            .inputs()
+            .iter()
+            .map(|o| (o.name().to_owned(), shape_of(o.dtype())))
+            .collect();
+        let outputs: Vec<contract::TensorInfo> = session
+            .outputs()
+            .iter()
+            .map(|o| (o.name().to_owned(), shape_of(o.dtype())))
+            .collect();
+        let contract = ModelContract::check(&props, &inputs, &outputs)
+            .with_context(|| format!("model {}", path.display()))?;
+        let plane = contract.width * contract.height;
+        Ok(Self {
+            session,
+            input: vec![0.0; contract.channels * plane],
+            scale_scratch: vec![0; plane],
+            columns: vec![0; contract.width],
+            column_weights: vec![0; contract.width],
+            rows: vec![0; contract.height],
+            row_weights: vec![0; contract.height],
+            grid: Box::default(),
+            candidates: Vec::new(),
+            contract,
+            config,
+        })
+    }
+
+    /// The model's contract.
+    pub fn contract(&self) -> &ModelContract {
+        &self.contract
+    }
+
+    /// Runs the network on an input tensor (`channels · height · width`,
+    /// planar); returns each output's values in output order.
+    pub fn infer(&mut self, input: &[f32]) -> anyhow::Result<Vec<Vec<f32>>> {
+        let c = &self.contract;
+        let tensor = ort::value::TensorRef::from_array_view((
+            [1usize, c.channels, c.height, c.width],
+            input,
+        ))
+        .map_err(|e| anyhow::anyhow!("input tensor: {e}"))?;
+        let names: Vec<String> = match &c.layout {
+            OutputLayout::Heads(heads) => heads.iter().map(|h| h.output.clone()).collect(),
+            OutputLayout::Decoded(name) => vec![name.clone()],
+        };
+        let outputs = self
+            .session
+            .run(ort::inputs!["images" => tensor])
+            .map_err(|e| anyhow::anyhow!("inference: {e}"))?;
+        names
+            .iter()
+            .map(|name| {
+                let value = outputs
+                    .get(name.as_str())
+                    .with_context(|| format!("output {name} missing"))?;
+                let (_, data) = value
+                    .try_extract_tensor::<f32>()
+                    .map_err(|e| anyhow::anyhow!("output {name}: {e}"))?;
+                Ok(data.to_vec())
+            })
+            .collect()
+    }
+
+    /// Detects objects in one frame seen with `geometry`.
+    pub fn detect<C: AsRef<[u8]>>(
+        &mut self,
+        frame: &Image<C, u8>,
+        order: ChannelOrder,
+        geometry: &CameraGeometry,
+    ) -> anyhow::Result<(Vec<Detection>, StageTimes)> {
+        let mut times = StageTimes::default();
+        let (cw, ch) = (self.contract.width as u32, self.contract.height as u32);
+        let letterbox = Letterbox::new(frame.width(), frame.height(), cw, ch)?;
+        let start = Instant::now();
+        let scratch = LetterboxScratch {
+            columns: &mut self.columns,
+            column_weights: &mut self.column_weights,
+            rows: &mut self.rows,
+            row_weights: &mut self.row_weights,
+        };
+        letterbox_rgb(frame, order, &letterbox, scratch, &mut self.input)?;
+        times.preprocess_ms = start.elapsed().as_secs_f64() * 1e3;
+        if self.contract.channels == 4 {
+            let start = Instant::now();
+            self.grid.compute(
+                geometry,
+                cw,
+                ch,
+                letterbox.map_transform()?,
+                ScaleGridConfig::default(),
+            )?;
+            let plane = (cw * ch) as usize;
+            s_channel(
+                &self.grid,
+                &letterbox,
+                &mut self.scale_scratch,
+                &mut self.input[3 * plane..4 * plane],
+            )?;
+            times.s_channel_ms = start.elapsed().as_secs_f64() * 1e3;
+        }
+        let start = Instant::now();
+        let input = std::mem::take(&mut self.input);
+        let outputs = self.infer(&input);
+        self.input = input;
+        let outputs = outputs?;
+        times.inference_ms = start.elapsed().as_secs_f64() * 1e3;
+        let start = Instant::now();
+        self.candidates.clear();
+        let classes = self.contract.classes.len();
+        match &self.contract.layout {
+            OutputLayout::Heads(heads) => {
+                for (head, data) in heads.iter().zip(&outputs) {
+                    decode_head(
+                        data,
+                        head,
+                        classes,
+                        self.config.confidence,
+                        &mut self.candidates,
+                    );
+                }
+            }
+            OutputLayout::Decoded(_) => decode_rows(
+                &outputs[0],
+                classes,
+                self.config.confidence,
+                &mut self.candidates,
+            ),
+        }
+        times.decode_ms = start.elapsed().as_secs_f64() * 1e3;
+        let start = Instant::now();
+        non_maximum_suppression(&mut self.candidates, self.config.iou);
+        let detections = self
+            .candidates
+            .iter()
+            .map(|c| self.place(c, &letterbox, geometry))
+            .collect();
+        times.nms_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok((detections, times))
+    }
+
+    fn place(
+        &self,
+        candidate: &Candidate,
+        letterbox: &Letterbox,
+        geometry: &CameraGeometry,
+    ) -> Detection {
+        // Network edge coordinates → camera edge coordinates.
+        let to_camera = |x: f32, pad: u32| (x - pad as f32) / letterbox.scale;
+        let bbox = [
+            to_camera(candidate.x0, letterbox.pad_x),
+            to_camera(candidate.y0, letterbox.pad_y),
+            to_camera(candidate.x1, letterbox.pad_x),
+            to_camera(candidate.y1, letterbox.pad_y),
+        ];
+        let class = self.contract.classes[candidate.class].clone();
+        // Pixel-centre coordinates are edge coordinates − 0.5.
+        let centre_u = (bbox[0] + bbox[2]) / 2.0 - 0.5;
+        let ground = if class == "ball" {
+            let centre = Point2::new(centre_u, (bbox[1] + bbox[3]) / 2.0 - 0.5);
+            geometry
+                .pixel_to_plane(centre, self.config.ball_radius_m)
+                .ok()
+        } else {
+            geometry
+                .pixel_to_ground(Point2::new(centre_u, bbox[3] - 0.5))
+                .ok()
+        };
+        let ground_m = ground.map(|g| [g.x(), g.y()]);
+        Detection {
+            class,
+            class_id: candidate.class,
+            score: candidate.score,
+            bbox,
+            distance_m: ground_m.map(|[x, y]| x.hypot(y)),
+            bearing_deg: ground_m.map(|[x, y]| y.atan2(x).to_degrees()),
+            ground_m,
+        }
+    }
+}

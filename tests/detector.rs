@@ -1,0 +1,116 @@
+//! The ONNX detector against ONNX Runtime's Python API (same models, same
+//! input; reference outputs written by `fixtures/models/make_test_models.py`),
+//! the model contract on bad models, and a whole frame end to end.
+
+use pitchvision_core::obstacle::hsv::ChannelOrder;
+use pitchvision_core::{CameraGeometry, Ground, Point3};
+use pitchvision_host::camera_info::load_camera;
+use pitchvision_host::detector::{Detector, DetectorConfig};
+use pitchvision_host::frame_file::RgbFrame;
+use pitchvision_host::pose_file::load_pose;
+use pitchvision_testkit::{fixture, read_npy_f32};
+
+/// The reference input of the script: ((7c + 13y + 3x) mod 256) / 255.
+fn reference_input(channels: usize) -> Vec<f32> {
+    let (h, w) = (320, 416);
+    let mut input = Vec::with_capacity(channels * h * w);
+    for c in 0..channels {
+        for y in 0..h {
+            for x in 0..w {
+                input.push(((7 * c + 13 * y + 3 * x) % 256) as f32 / 255.0);
+            }
+        }
+    }
+    input
+}
+
+#[test]
+fn raw_outputs_equal_onnx_runtime_python() {
+    for (name, channels) in [("test_rgb", 3), ("test_rgbs", 4)] {
+        let mut detector = Detector::load(
+            &fixture(&format!("models/{name}.onnx")),
+            DetectorConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(detector.contract().channels, channels);
+        let outputs = detector.infer(&reference_input(channels)).unwrap();
+        for (output, stride) in outputs.iter().zip([32, 16]) {
+            let (rows, columns, expected) =
+                read_npy_f32(&fixture(&format!("reference/ort_{name}_head_{stride}.npy")));
+            assert_eq!(output.len(), rows * columns);
+            for (got, want) in output.iter().zip(&expected) {
+                assert!(
+                    (got - want).abs() <= 1e-5 * want.abs().max(1.0),
+                    "{name} head {stride}: {got} vs {want}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn models_that_break_the_contract_are_refused() {
+    let message = |name: &str| {
+        let error = Detector::load(
+            &fixture(&format!("models/{name}.onnx")),
+            DetectorConfig::default(),
+        )
+        .err()
+        .unwrap();
+        format!("{error:#}")
+    };
+    let text = message("bad_channels");
+    assert!(
+        text.contains("bad_channels.onnx") && text.contains("3 or 4"),
+        "{text}"
+    );
+    let text = message("bad_metadata");
+    assert!(text.contains("pitchvision.version"), "{text}");
+    let text = message("bad_output");
+    assert!(
+        text.contains("head_32") && text.contains("[1, 24, 10, 13]"),
+        "{text}"
+    );
+    let text = message("does_not_exist");
+    assert!(
+        text.contains("does_not_exist.onnx") && text.contains("does not exist"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_frame_end_to_end() {
+    let sidecar = fixture("frames/robots_near_640x480.json");
+    let geometry =
+        CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+    let frame = RgbFrame::load(&fixture("frames/robots_near_640x480.png")).unwrap();
+    for name in ["test_rgb", "test_rgbs"] {
+        let config = DetectorConfig {
+            confidence: 0.05,
+            ..DetectorConfig::default()
+        };
+        let mut detector =
+            Detector::load(&fixture(&format!("models/{name}.onnx")), config).unwrap();
+        let (detections, times) = detector
+            .detect(&frame.view().unwrap(), ChannelOrder::Rgb, &geometry)
+            .unwrap();
+        assert!(times.inference_ms > 0.0);
+        assert!(
+            !detections.is_empty(),
+            "{name}: the untrained test model finds nothing at 0.05"
+        );
+        for d in &detections {
+            assert!(d.score >= 0.05 && d.bbox[0] < d.bbox[2] && d.bbox[1] < d.bbox[3]);
+            // Non-ball detections stand where their box's bottom-centre meets the ground.
+            if let (Some([x, y]), false) = (d.ground_m, d.class == "ball") {
+                let point: Point3<Ground> = Point3::new(x, y, 0.0);
+                let pixel = geometry.ground_to_pixel(point).unwrap();
+                let bottom_centre = ((d.bbox[0] + d.bbox[2]) / 2.0 - 0.5, d.bbox[3] - 0.5);
+                assert!(
+                    (pixel.x() - bottom_centre.0).abs() < 0.05
+                        && (pixel.y() - bottom_centre.1).abs() < 0.05
+                );
+            }
+        }
+    }
+}
