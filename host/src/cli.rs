@@ -68,9 +68,9 @@ struct DetectArgs {
     /// Minimum score.
     #[arg(long, default_value_t = 0.25)]
     confidence: f32,
-    /// ONNX Runtime threads.
-    #[arg(long, default_value_t = 4)]
-    threads: usize,
+    /// ONNX Runtime threads (default: the machine's cores).
+    #[arg(long)]
+    threads: Option<usize>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -432,10 +432,11 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     );
     let geometry = load_geometry(&args.camera, &args.pose)?;
     let frame = RgbFrame::load(&args.frame)?;
+    let defaults = DetectorConfig::default();
     let config = DetectorConfig {
         confidence: args.confidence,
-        threads: args.threads,
-        ..DetectorConfig::default()
+        threads: args.threads.unwrap_or(defaults.threads),
+        ..defaults
     };
     let mut detector = Detector::load(&args.model, config)?;
     let (detections, times) = detector

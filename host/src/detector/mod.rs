@@ -27,6 +27,11 @@ use crate::maps::HostScaleGrid;
 use contract::{ModelContract, OutputLayout};
 use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 
+/// Refinement tolerance of the S channel's grid: 3 % of S, a small error
+/// next to what a network resolves (the same in training and inference, which
+/// both use this code path).
+pub const S_CHANNEL_TOLERANCE: f32 = 0.03;
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DetectorConfig {
@@ -34,7 +39,7 @@ pub struct DetectorConfig {
     pub confidence: f32,
     /// NMS overlap above which the weaker box of a class is dropped.
     pub iou: f32,
-    /// ONNX Runtime intra-op threads (the NUC's i5 has 4).
+    /// ONNX Runtime intra-op threads (default: the machine's cores).
     pub threads: usize,
     /// Ball radius for placing balls on the field, metres.
     pub ball_radius_m: f32,
@@ -45,7 +50,7 @@ impl Default for DetectorConfig {
         Self {
             confidence: 0.25,
             iou: 0.45,
-            threads: 4,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             ball_radius_m: 0.11,
         }
     }
@@ -120,6 +125,10 @@ impl Detector {
         let session = ort::session::Session::builder(environment)
             .map_err(|e| anyhow::anyhow!("{e}"))?
             .with_intra_threads(config.threads.max(1))
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            // Idle ORT threads would otherwise spin after each run and steal
+            // the cores from the next frame's pre-processing.
+            .with_intra_op_spinning(false)
             .map_err(|e| anyhow::anyhow!("{e}"))?
             .commit_from_file(path)
             .map_err(|e| anyhow::anyhow!("cannot load model {}: {e}", path.display()))?;
