@@ -7,18 +7,14 @@ POSE ?= fixtures/poses/walking.json
 setup:
 	scripts/setup
 
-# The main job on bundled data: the obstacle detector on every fixture frame
-# (each frame's sidecar JSON is its camera and pose file; JSON results and
-# stage images into out/), then the S and L maps of the Blackfly camera.
+# The main job on bundled data: `pitchvision run` replays every fixture frame
+# (camera and pose from each frame's sidecar) through the obstacle detector:
+# JSON lines, overlays and a summary in out/run/; then the S and L maps of
+# the Blackfly camera in out/.
 demo: setup
 	mkdir -p out
 	cargo build --release
-	@for sidecar in fixtures/frames/*.json; do \
-	  frame=$$(basename $$sidecar .json); \
-	  ./target/release/pitchvision obstacles fixtures/frames/$$frame.png --camera $$sidecar --pose $$sidecar \
-	    --json --dump-stages out/$$frame > out/$$frame.obstacles.json || exit 1; \
-	  echo "$$frame: $$(grep -o '"x_m"' out/$$frame.obstacles.json | wc -l) obstacle points -> out/$$frame.obstacles.json, out/$$frame/overlay.png"; \
-	done
+	./target/release/pitchvision run --source dir:fixtures/frames --out out/run --overlay-every 1
 	./target/release/pitchvision scale-map --camera $(CAMERA) --pose $(POSE) --out out/S.npy --line-width-out out/L.npy
 
 # The whole test suite: unit tests, integration tests over fixtures/, doc tests.

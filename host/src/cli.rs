@@ -23,6 +23,8 @@ use crate::maps::ScaleMaps;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
 use crate::report::ObstaclesJson;
+use crate::runtime::source::ReplaySource;
+use crate::runtime::{self, PoseSource, RunOptions};
 use crate::synth::{self, run_synth, SynthOptions};
 use crate::{npy, overlay};
 
@@ -50,6 +52,37 @@ enum Command {
     /// Detect balls, goal posts and robots with an ONNX model (RGB or RGB-S)
     /// and place them on the field.
     Detect(DetectArgs),
+    /// Run the pipeline on a frame source: one JSON line per frame, overlays
+    /// every Nth frame, a summary on exit (also on SIGINT/SIGTERM).
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// `dir:PATH` (or a directory): replay of PNG/JPEG frames with sidecars.
+    #[arg(long)]
+    source: String,
+    /// `sidecar` (each frame's camera from its JSON), or a ROS camera_info file.
+    #[arg(long, default_value = "sidecar")]
+    camera: String,
+    /// `sidecar` (each frame's JSON), or a POSE.json used for every frame.
+    #[arg(long, default_value = "sidecar")]
+    pose_source: String,
+    /// ONNX detector to run as well.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// DETECTOR.toml for the obstacle detector.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output directory: frames.jsonl, overlays/, summary.json (default: JSON lines on stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write an overlay every N processed frames (0: never).
+    #[arg(long, default_value_t = 10)]
+    overlay_every: u32,
+    /// Stop after N frames (0: at the end of the source).
+    #[arg(long, default_value_t = 0)]
+    max_frames: u64,
 }
 
 #[derive(Debug, Args)]
@@ -224,6 +257,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Bench(args) => bench(&args, out),
         Command::Synth(args) => synth(&args, out),
         Command::Detect(args) => detect(&args, out),
+        Command::Run(args) => run_pipeline(&args, out),
     }
 }
 
@@ -620,5 +654,53 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
     };
     run_synth(&options, out)?;
+    Ok(())
+}
+
+fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let camera = match args.camera.as_str() {
+        "sidecar" => None,
+        path => Some(load_camera(Path::new(path)).with_context(|| format!("camera file {path}"))?),
+    };
+    let dir = match args.source.split_once(':') {
+        Some(("dir", path)) => PathBuf::from(path),
+        Some((kind @ ("v4l2" | "aravis"), _)) => {
+            anyhow::bail!(
+                "--source {kind}: live capture is not in this build yet; replay with dir:PATH"
+            )
+        }
+        _ => PathBuf::from(&args.source),
+    };
+    let poses = match args.pose_source.as_str() {
+        "sidecar" => PoseSource::Sidecar,
+        udp if udp.starts_with("udp:") => {
+            anyhow::bail!("--pose-source udp: the live pose stream is not in this build yet")
+        }
+        path => PoseSource::Fixed(
+            load_pose(Path::new(path)).with_context(|| format!("pose file {path}"))?,
+        ),
+    };
+    let mut source = ReplaySource::open(&dir)?;
+    let mut detector = match &args.model {
+        Some(model) => Some(Detector::load(model, DetectorConfig::default())?),
+        None => None,
+    };
+    let options = RunOptions {
+        camera,
+        poses,
+        obstacles: load_detector_config(args.config.as_deref())?,
+        out: args.out.clone(),
+        overlay_every: args.overlay_every,
+        max_frames: args.max_frames,
+    };
+    let stop = runtime::stop_on_signals();
+    let summary = runtime::run(&options, &mut source, detector.as_mut(), &stop, out)?;
+    let text = serde_json::to_string_pretty(&summary)?;
+    if let Some(dir) = &args.out {
+        std::fs::write(dir.join("summary.json"), format!("{text}\n"))?;
+        writeln!(out, "{text}")?;
+    } else {
+        eprintln!("{text}");
+    }
     Ok(())
 }

@@ -14,6 +14,7 @@
 //! - [`detector_config`]: the `DETECTOR.toml` settings file;
 //! - [`report`]: JSON of the results;
 //! - [`overlay`]: the debug overlay;
+//! - [`runtime`]: `pitchvision run`, frames in and JSON lines out;
 //! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
@@ -28,4 +29,5 @@ pub mod obstacles;
 pub mod overlay;
 pub mod pose_file;
 pub mod report;
+pub mod runtime;
 pub mod synth;

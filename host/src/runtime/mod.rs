@@ -1,0 +1,253 @@
+//! `pitchvision run`: frames in, one JSON line per frame out, the way the
+//! robot runs it. This first part has the replay source (a directory of
+//! PNG/JPEG frames with their JSON sidecars, deterministic) and fixed or
+//! per-frame (sidecar) poses; live V4L2/Aravis capture and the UDP pose stream
+//! are the next step of issue 5.
+//!
+//! Nothing is lost silently: a frame without a pose, of the wrong size, or
+//! unreadable is skipped, logged and counted, and the summary on exit (also
+//! after SIGINT/SIGTERM) gives the counts and latency percentiles.
+
+pub mod source;
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Context;
+use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
+use serde::Serialize;
+
+use crate::detector::{Detection, Detector, StageTimes};
+use crate::frame_file::save_rgb;
+use crate::obstacles::ObstacleRunner;
+use crate::report::ObstaclesJson;
+use source::{Frame, FrameSource};
+
+/// Where poses come from.
+#[derive(Clone, Debug)]
+pub enum PoseSource {
+    /// One pose for every frame.
+    Fixed(CameraPose),
+    /// Each frame's sidecar.
+    Sidecar,
+}
+
+/// Options of a run.
+pub struct RunOptions {
+    /// The camera, or `None` to take each frame's from its sidecar.
+    pub camera: Option<CameraModel>,
+    /// The poses.
+    pub poses: PoseSource,
+    /// Obstacle detector settings.
+    pub obstacles: ObstacleConfig,
+    /// Output directory (`frames.jsonl`, `overlays/`), or stdout when `None`.
+    pub out: Option<PathBuf>,
+    /// Write an overlay every N processed frames (0: never).
+    pub overlay_every: u32,
+    /// Stop after this many frames (0: when the source ends).
+    pub max_frames: u64,
+}
+
+/// Counts and latencies of a run.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct RunSummary {
+    /// Frames the source delivered.
+    pub frames: u64,
+    /// Frames processed.
+    pub processed: u64,
+    /// Frames skipped for want of a pose.
+    pub skipped_no_pose: u64,
+    /// Frames skipped because they were unreadable or of the wrong size.
+    pub skipped_bad_frame: u64,
+    /// Median, 95th and 99th percentile of the processing latency, ms.
+    pub latency_ms_p50: f64,
+    /// See `latency_ms_p50`.
+    pub latency_ms_p95: f64,
+    /// See `latency_ms_p50`.
+    pub latency_ms_p99: f64,
+    /// Whether the run ended on SIGINT/SIGTERM.
+    pub interrupted: bool,
+}
+
+#[derive(Serialize)]
+struct FrameLine<'a> {
+    frame: &'a str,
+    timestamp_s: f64,
+    pose: [[f32; 4]; 4],
+    obstacles: ObstaclesJson,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    detections: Option<Vec<Detection>>,
+    timings_ms: Timings,
+}
+
+#[derive(Serialize)]
+struct Timings {
+    obstacles: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    detector: Option<StageTimes>,
+    total: f64,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Runs until the source ends, `max_frames`, or `stop` is set.
+pub fn run(
+    options: &RunOptions,
+    source: &mut dyn FrameSource,
+    mut detector: Option<&mut Detector>,
+    stop: &AtomicBool,
+    stdout: &mut dyn Write,
+) -> anyhow::Result<RunSummary> {
+    // Buffers follow the frame size; the green table is built once.
+    let mut runners: Vec<ObstacleRunner> = Vec::new();
+    let mut file = match &options.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir.join("overlays"))
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let path = dir.join("frames.jsonl");
+            Some(std::io::BufWriter::new(
+                std::fs::File::create(&path)
+                    .with_context(|| format!("cannot create {}", path.display()))?,
+            ))
+        }
+        None => None,
+    };
+    let mut summary = RunSummary::default();
+    let mut latencies = Vec::new();
+    while !stop.load(Ordering::SeqCst)
+        && (options.max_frames == 0 || summary.frames < options.max_frames)
+    {
+        let frame: Frame = match source.next_frame() {
+            Ok(Some(frame)) => frame,
+            Ok(None) => break,
+            Err(error) => {
+                summary.frames += 1;
+                summary.skipped_bad_frame += 1;
+                log::error!("{}: {error:#}", source.name());
+                continue;
+            }
+        };
+        summary.frames += 1;
+        let pose = match (&options.poses, frame.pose) {
+            (PoseSource::Fixed(pose), _) => *pose,
+            (PoseSource::Sidecar, Some(pose)) => pose,
+            (PoseSource::Sidecar, None) => {
+                summary.skipped_no_pose += 1;
+                log::error!("{}: no pose in its sidecar, skipped", frame.name);
+                continue;
+            }
+        };
+        let Some(camera) = options.camera.or(frame.camera) else {
+            summary.skipped_bad_frame += 1;
+            log::error!(
+                "{}: no camera given and none in its sidecar, skipped",
+                frame.name
+            );
+            continue;
+        };
+        let intrinsics = *camera.intrinsics();
+        if (frame.rgb.width, frame.rgb.height) != (intrinsics.width, intrinsics.height) {
+            summary.skipped_bad_frame += 1;
+            log::error!(
+                "{}: {}×{} but the camera is {}×{}, skipped",
+                frame.name,
+                frame.rgb.width,
+                frame.rgb.height,
+                intrinsics.width,
+                intrinsics.height
+            );
+            continue;
+        }
+        let geometry = CameraGeometry::new(camera, pose);
+        let view = frame.rgb.view()?;
+        let runner = match runners
+            .iter()
+            .position(|r| r.size() == (intrinsics.width, intrinsics.height))
+        {
+            Some(index) => &mut runners[index],
+            None => {
+                let mut runner = ObstacleRunner::new(intrinsics.width, intrinsics.height);
+                runner.use_lookup_table(&options.obstacles.thresholds);
+                runners.push(runner);
+                runners.last_mut().expect("just pushed")
+            }
+        };
+        // Latency from here: buffers and the green table are set-up, not per frame.
+        let start = Instant::now();
+        let obstacles_start = Instant::now();
+        let found = match runner.detect(&view, &geometry, &options.obstacles) {
+            Ok(found) => found,
+            Err(error) => {
+                summary.skipped_bad_frame += 1;
+                log::error!("{}: {error}", frame.name);
+                continue;
+            }
+        };
+        let obstacles_ms = obstacles_start.elapsed().as_secs_f64() * 1e3;
+        let (detections, detector_times) = match detector.as_deref_mut() {
+            Some(d) => {
+                let (detections, times) =
+                    d.detect(&view, options.obstacles.channel_order, &geometry)?;
+                (Some(detections), Some(times))
+            }
+            None => (None, None),
+        };
+        let total = start.elapsed().as_secs_f64() * 1e3;
+        latencies.push(total);
+        summary.processed += 1;
+        let line = FrameLine {
+            frame: &frame.name,
+            timestamp_s: frame.timestamp_s,
+            pose: pose.to_row_major(),
+            obstacles: ObstaclesJson::from_core(&found),
+            detections,
+            timings_ms: Timings {
+                obstacles: obstacles_ms,
+                detector: detector_times,
+                total,
+            },
+        };
+        let text = serde_json::to_string(&line)?;
+        match file.as_mut() {
+            Some(f) => writeln!(f, "{text}")?,
+            None => writeln!(stdout, "{text}")?,
+        }
+        if let (Some(dir), true) = (
+            &options.out,
+            options.overlay_every > 0
+                && (summary.processed - 1) % options.overlay_every as u64 == 0,
+        ) {
+            let overlay = crate::overlay::draw(&frame.rgb, &geometry, runner.labels(), &found);
+            let path = dir.join("overlays").join(format!("{}.png", frame.name));
+            save_rgb(&path, overlay.width, overlay.height, overlay.data)?;
+        }
+    }
+    if let Some(mut f) = file {
+        f.flush()?;
+    }
+    latencies.sort_by(f64::total_cmp);
+    summary.latency_ms_p50 = percentile(&latencies, 0.5);
+    summary.latency_ms_p95 = percentile(&latencies, 0.95);
+    summary.latency_ms_p99 = percentile(&latencies, 0.99);
+    summary.interrupted = stop.load(Ordering::SeqCst);
+    Ok(summary)
+}
+
+/// A stop flag set by SIGINT and SIGTERM (installed once per process).
+pub fn stop_on_signals() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    if let Err(error) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        log::warn!("no SIGINT/SIGTERM handler: {error}");
+    }
+    stop
+}

@@ -1,0 +1,130 @@
+//! Frame sources behind one trait. [`ReplaySource`] replays a directory of
+//! PNG/JPEG frames in name order with their sidecars (`NAME.json`, as
+//! `pitchvision synth` writes them: the `pose` member, and `timestamp_s` when
+//! present; otherwise frames are 1/30 s apart).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use pitchvision_core::{CameraModel, CameraPose};
+
+use crate::camera_info::CameraInfo;
+
+use crate::frame_file::RgbFrame;
+use crate::pose_file::parse_pose;
+
+/// One captured frame.
+pub struct Frame {
+    /// A name for logs and outputs (the file stem on replay).
+    pub name: String,
+    /// Capture time, seconds.
+    pub timestamp_s: f64,
+    /// The RGB pixels.
+    pub rgb: RgbFrame,
+    /// The pose that came with the frame, if any.
+    pub pose: Option<CameraPose>,
+    /// The camera that came with the frame (its sidecar), if any.
+    pub camera: Option<CameraModel>,
+}
+
+/// Where frames come from.
+pub trait FrameSource {
+    /// The next frame; `Ok(None)` at the end; an error for a frame that could
+    /// not be read (the run skips and counts it).
+    fn next_frame(&mut self) -> anyhow::Result<Option<Frame>>;
+    /// A name for logs.
+    fn name(&self) -> String;
+}
+
+/// Replay of a directory of frames.
+pub struct ReplaySource {
+    dir: PathBuf,
+    files: Vec<PathBuf>,
+    next: usize,
+}
+
+impl ReplaySource {
+    /// The frames of `dir` (`*.png`, `*.jpg`, `*.jpeg`, but not `*.labels.png`).
+    pub fn open(dir: &Path) -> anyhow::Result<Self> {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+            .with_context(|| format!("cannot read frame directory {}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                let lower = name.to_ascii_lowercase();
+                (lower.ends_with(".png") || lower.ends_with(".jpg") || lower.ends_with(".jpeg"))
+                    && !lower.ends_with(".labels.png")
+            })
+            .collect();
+        files.sort();
+        anyhow::ensure!(
+            !files.is_empty(),
+            "no PNG or JPEG frames in {}",
+            dir.display()
+        );
+        Ok(Self {
+            dir: dir.to_owned(),
+            files,
+            next: 0,
+        })
+    }
+}
+
+impl FrameSource for ReplaySource {
+    fn next_frame(&mut self) -> anyhow::Result<Option<Frame>> {
+        let Some(path) = self.files.get(self.next).cloned() else {
+            return Ok(None);
+        };
+        let index = self.next;
+        self.next += 1;
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("frame")
+            .to_owned();
+        let rgb = RgbFrame::load(&path)?;
+        let sidecar = path.with_extension("json");
+        let (pose, timestamp, camera) = if sidecar.is_file() {
+            let text = std::fs::read_to_string(&sidecar)
+                .with_context(|| format!("cannot read {}", sidecar.display()))?;
+            let value: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("sidecar {}", sidecar.display()))?;
+            let pose = match parse_pose(&text) {
+                Ok(pose) => Some(pose),
+                Err(error) => {
+                    log::warn!("{}: {error}", sidecar.display());
+                    None
+                }
+            };
+            let camera = value
+                .get("camera")
+                .map(|_| CameraInfo::from_yaml(&text).and_then(|c| c.to_model()));
+            let camera = match camera {
+                Some(Ok(camera)) => Some(camera),
+                Some(Err(error)) => {
+                    log::warn!("{}: camera: {error}", sidecar.display());
+                    None
+                }
+                None => None,
+            };
+            (
+                pose,
+                value.get("timestamp_s").and_then(|t| t.as_f64()),
+                camera,
+            )
+        } else {
+            (None, None, None)
+        };
+        Ok(Some(Frame {
+            name,
+            timestamp_s: timestamp.unwrap_or(index as f64 / 30.0),
+            rgb,
+            pose,
+            camera,
+        }))
+    }
+
+    fn name(&self) -> String {
+        format!("dir:{}", self.dir.display())
+    }
+}

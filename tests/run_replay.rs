@@ -1,0 +1,117 @@
+//! `pitchvision run` on replayed frames: deterministic JSON lines, and every
+//! frame that cannot be processed is skipped and counted.
+
+use std::path::Path;
+
+use pitchvision_host::cli::run_with_args;
+use pitchvision_testkit::fixture;
+
+fn run(args: &[&str]) -> anyhow::Result<serde_json::Value> {
+    let mut out = Vec::new();
+    let mut all = vec!["pitchvision", "run"];
+    all.extend_from_slice(args);
+    run_with_args(all, &mut out)?;
+    Ok(serde_json::from_slice(&out).expect("summary JSON"))
+}
+
+/// The JSON lines without their timings.
+fn lines_without_timings(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("frames.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("timings_ms");
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn replay_is_deterministic() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let source = format!("dir:{}", fixture("frames").display());
+    for out in [a.path(), b.path()] {
+        let summary = run(&[
+            "--source",
+            &source,
+            "--out",
+            out.to_str().unwrap(),
+            "--overlay-every",
+            "0",
+        ])
+        .unwrap();
+        assert_eq!(summary["processed"], summary["frames"]);
+        assert_eq!(summary["skipped_no_pose"], 0);
+    }
+    let (la, lb) = (
+        lines_without_timings(a.path()),
+        lines_without_timings(b.path()),
+    );
+    assert!(la.len() >= 12);
+    assert_eq!(la, lb);
+    // Obstacles are in it.
+    assert!(la
+        .iter()
+        .any(|l| !l["obstacles"]["points"].as_array().unwrap().is_empty()));
+}
+
+#[test]
+fn frames_that_cannot_be_processed_are_counted() {
+    let frames = tempfile::tempdir().unwrap();
+    let copy = |name: &str, to: &str| {
+        std::fs::copy(fixture(&format!("frames/{name}")), frames.path().join(to)).unwrap()
+    };
+    copy("robots_near_640x480.png", "a.png");
+    copy("robots_near_640x480.json", "a.json");
+    copy("ball_near_640x480.png", "b.png");
+    copy("ball_near_640x480.json", "b.json");
+    copy("lines_only_640x480.png", "c.png"); // no sidecar: no pose, no camera
+    std::fs::write(frames.path().join("d.png"), b"not a png").unwrap();
+    copy("robots_near_640x480.json", "d.json");
+    copy("robots_near_1440x1088.png", "e.png"); // wrong size for the camera below
+    let out = tempfile::tempdir().unwrap();
+    let source = format!("dir:{}", frames.path().display());
+    let camera = fixture("cameras/wide_640x480.yaml");
+    let summary = run(&[
+        "--source",
+        &source,
+        "--camera",
+        camera.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ])
+    .unwrap();
+    assert_eq!(summary["frames"], 5, "{summary}");
+    assert_eq!(summary["processed"], 2, "{summary}");
+    assert_eq!(summary["skipped_no_pose"], 2, "{summary}"); // c and e have no sidecar
+    assert_eq!(summary["skipped_bad_frame"], 1, "{summary}"); // d
+    assert_eq!(lines_without_timings(out.path()).len(), 2);
+    // A fixed pose processes the frames without sidecars; e still has the wrong size.
+    let pose = fixture("poses/walking.json");
+    let summary = run(&[
+        "--source",
+        &source,
+        "--camera",
+        camera.to_str().unwrap(),
+        "--pose-source",
+        pose.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+        "--max-frames",
+        "4",
+    ])
+    .unwrap();
+    assert_eq!(summary["frames"], 4, "{summary}");
+    assert_eq!(summary["processed"], 3, "{summary}");
+    assert_eq!(summary["skipped_bad_frame"], 1, "{summary}");
+}
+
+#[test]
+fn unsupported_sources_and_bad_poses_are_clear_errors() {
+    let message = |args: &[&str]| format!("{:#}", run(args).unwrap_err());
+    assert!(message(&["--source", "v4l2:/dev/video0"]).contains("not in this build yet"));
+    let source = format!("dir:{}", fixture("frames").display());
+    assert!(message(&["--source", &source, "--pose-source", "nope.json"]).contains("nope.json"));
+    assert!(message(&["--source", "dir:/nonexistent"]).contains("/nonexistent"));
+}
