@@ -115,3 +115,77 @@ fn unsupported_sources_and_bad_poses_are_clear_errors() {
     assert!(message(&["--source", &source, "--pose-source", "nope.json"]).contains("nope.json"));
     assert!(message(&["--source", "dir:/nonexistent"]).contains("/nonexistent"));
 }
+
+#[test]
+fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
+    use std::sync::atomic::AtomicBool;
+
+    use pitchvision_core::obstacle::ObstacleConfig;
+    use pitchvision_host::runtime::source::ReplaySource;
+    use pitchvision_host::runtime::udp_pose::PoseStream;
+    use pitchvision_host::runtime::{run as run_frames, PoseSource, RunOptions};
+
+    // Three frames without sidecars: replay times 0, 1/30 and 2/30 s.
+    let frames = tempfile::tempdir().unwrap();
+    for (k, name) in [
+        "robots_near_640x480",
+        "ball_near_640x480",
+        "lines_only_640x480",
+    ]
+    .iter()
+    .enumerate()
+    {
+        std::fs::copy(
+            fixture(&format!("frames/{name}.png")),
+            frames.path().join(format!("{k}.png")),
+        )
+        .unwrap();
+    }
+    let stream = PoseStream::bind("127.0.0.1:0").unwrap();
+    let sender = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    // Poses for the first two frames only (the second 5 ms late), and one malformed datagram.
+    for packet in [
+        r#"{"timestamp_s": 0.0, "height_m": 0.55, "pitch_deg": 30, "roll_deg": 0, "yaw_deg": 0}"#,
+        r#"{"timestamp_s": 0.0383, "height_m": 0.55, "pitch_deg": 30, "roll_deg": 0, "yaw_deg": 0}"#,
+        r#"{"timestamp_s": "soon"}"#,
+    ] {
+        sender.send_to(packet.as_bytes(), stream.address()).unwrap();
+    }
+    for _ in 0..100 {
+        if stream.received() + stream.malformed() == 3 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let options = RunOptions {
+        camera: Some(
+            pitchvision_host::camera_info::load_camera(&fixture("cameras/wide_640x480.yaml"))
+                .unwrap(),
+        ),
+        poses: PoseSource::Udp {
+            stream,
+            max_skew_s: 0.02,
+        },
+        obstacles: ObstacleConfig::default(),
+        out: None,
+        overlay_every: 0,
+        max_frames: 0,
+    };
+    let mut source = ReplaySource::open(frames.path()).unwrap();
+    let mut lines = Vec::new();
+    let summary = run_frames(
+        &options,
+        &mut source,
+        None,
+        &AtomicBool::new(false),
+        &mut lines,
+    )
+    .unwrap();
+    assert_eq!(
+        (summary.frames, summary.processed, summary.skipped_no_pose),
+        (3, 2, 1),
+        "{summary:?}"
+    );
+    assert_eq!(summary.malformed_pose_packets, 1);
+    assert_eq!(String::from_utf8(lines).unwrap().lines().count(), 2);
+}

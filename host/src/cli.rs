@@ -65,9 +65,13 @@ struct RunArgs {
     /// `sidecar` (each frame's camera from its JSON), or a ROS camera_info file.
     #[arg(long, default_value = "sidecar")]
     camera: String,
-    /// `sidecar` (each frame's JSON), or a POSE.json used for every frame.
+    /// `sidecar` (each frame's JSON), `udp:HOST:PORT` (the live pose stream),
+    /// or a POSE.json used for every frame.
     #[arg(long, default_value = "sidecar")]
     pose_source: String,
+    /// With a UDP pose stream: largest frame–pose time difference, ms.
+    #[arg(long, default_value_t = 20.0)]
+    max_pose_skew_ms: f64,
     /// ONNX detector to run as well.
     #[arg(long)]
     model: Option<PathBuf>,

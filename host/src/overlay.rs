@@ -88,3 +88,25 @@ pub fn draw(
     }
     out
 }
+
+/// Draws detection boxes (ball red, goal post yellow, robot blue, others
+/// white) onto an overlay.
+pub fn draw_detections(frame: &mut RgbFrame, detections: &[crate::detector::Detection]) {
+    for d in detections {
+        let colour = match d.class.as_str() {
+            "ball" => [255, 40, 40],
+            "goalpost" => [255, 230, 0],
+            "robot" => [40, 120, 255],
+            _ => [255, 255, 255],
+        };
+        let [x0, y0, x1, y1] = d.bbox.map(|v| v.round() as i64);
+        for (a, b) in [
+            ((x0, y0), (x1, y0)),
+            ((x1, y0), (x1, y1)),
+            ((x1, y1), (x0, y1)),
+            ((x0, y1), (x0, y0)),
+        ] {
+            line(frame, a, b, colour);
+        }
+    }
+}

@@ -9,6 +9,7 @@
 //! after SIGINT/SIGTERM) gives the counts and latency percentiles.
 
 pub mod source;
+pub mod udp_pose;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,12 +29,19 @@ use crate::report::ObstaclesJson;
 use source::{Frame, FrameSource};
 
 /// Where poses come from.
-#[derive(Clone, Debug)]
 pub enum PoseSource {
     /// One pose for every frame.
     Fixed(CameraPose),
     /// Each frame's sidecar.
     Sidecar,
+    /// The live UDP stream; a frame takes the pose nearest its timestamp
+    /// within `max_skew_s`.
+    Udp {
+        /// The receiver.
+        stream: udp_pose::PoseStream,
+        /// Largest accepted difference between frame and pose times, seconds.
+        max_skew_s: f64,
+    },
 }
 
 /// Options of a run.
@@ -71,6 +79,8 @@ pub struct RunSummary {
     pub latency_ms_p99: f64,
     /// Whether the run ended on SIGINT/SIGTERM.
     pub interrupted: bool,
+    /// Malformed datagrams on the UDP pose stream.
+    pub malformed_pose_packets: u64,
 }
 
 #[derive(Serialize)]
@@ -138,13 +148,20 @@ pub fn run(
         };
         summary.frames += 1;
         let pose = match (&options.poses, frame.pose) {
-            (PoseSource::Fixed(pose), _) => *pose,
-            (PoseSource::Sidecar, Some(pose)) => pose,
-            (PoseSource::Sidecar, None) => {
-                summary.skipped_no_pose += 1;
-                log::error!("{}: no pose in its sidecar, skipped", frame.name);
-                continue;
+            (PoseSource::Fixed(pose), _) => Some(*pose),
+            (PoseSource::Sidecar, pose) => pose,
+            (PoseSource::Udp { stream, max_skew_s }, _) => {
+                stream.pose_at(frame.timestamp_s, *max_skew_s)
             }
+        };
+        let Some(pose) = pose else {
+            summary.skipped_no_pose += 1;
+            log::error!(
+                "{}: no pose for t = {:.3} s, skipped",
+                frame.name,
+                frame.timestamp_s
+            );
+            continue;
         };
         let Some(camera) = options.camera.or(frame.camera) else {
             summary.skipped_bad_frame += 1;
@@ -226,7 +243,10 @@ pub fn run(
             options.overlay_every > 0
                 && (summary.processed - 1) % options.overlay_every as u64 == 0,
         ) {
-            let overlay = crate::overlay::draw(&frame.rgb, &geometry, runner.labels(), &found);
+            let mut overlay = crate::overlay::draw(&frame.rgb, &geometry, runner.labels(), &found);
+            if let Some(detections) = &line.detections {
+                crate::overlay::draw_detections(&mut overlay, detections);
+            }
             let path = dir.join("overlays").join(format!("{}.png", frame.name));
             save_rgb(&path, overlay.width, overlay.height, overlay.data)?;
         }
@@ -239,6 +259,9 @@ pub fn run(
     summary.latency_ms_p95 = percentile(&latencies, 0.95);
     summary.latency_ms_p99 = percentile(&latencies, 0.99);
     summary.interrupted = stop.load(Ordering::SeqCst);
+    if let PoseSource::Udp { stream, .. } = &options.poses {
+        summary.malformed_pose_packets = stream.malformed();
+    }
     Ok(summary)
 }
 
