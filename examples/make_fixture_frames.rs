@@ -85,8 +85,8 @@ fn scenarios() -> Vec<Scenario> {
             robot: (-1.0, 0.0, 0.0),
             objects: |rng| {
                 vec![
-                    robot(rng, 0.0, 0.2, 3.0, 0.6, c(BLACK), rgb(200, 30, 30), 0),
-                    robot(rng, 0.4, -0.5, 1.0, 0.8, c(WHITE), rgb(30, 60, 200), 1),
+                    robot(rng, (0.0, 0.2, 3.0), 0.6, (c(BLACK), rgb(200, 30, 30)), 0),
+                    robot(rng, (0.4, -0.5, 1.0), 0.8, (c(WHITE), rgb(30, 60, 200)), 1),
                 ]
             },
             look: Look::plain,
@@ -98,8 +98,14 @@ fn scenarios() -> Vec<Scenario> {
             robot: (-2.5, 0.0, 0.0),
             objects: |rng| {
                 vec![
-                    robot(rng, 2.0, 0.5, 2.0, 0.7, c(BLACK), c(BLACK), 0),
-                    robot(rng, 2.4, -1.0, -1.0, 0.9, c(WHITE), rgb(240, 140, 20), 1),
+                    robot(rng, (2.0, 0.5, 2.0), 0.7, (c(BLACK), c(BLACK)), 0),
+                    robot(
+                        rng,
+                        (2.4, -1.0, -1.0),
+                        0.9,
+                        (c(WHITE), rgb(240, 140, 20)),
+                        1,
+                    ),
                 ]
             },
             look: Look::plain,
@@ -111,8 +117,8 @@ fn scenarios() -> Vec<Scenario> {
             robot: (-1.0, 0.3, 0.0),
             objects: |rng| {
                 vec![
-                    robot(rng, 0.2, 0.3, 0.0, 0.5, c(BLACK), c(BLACK), 0),
-                    robot(rng, 1.0, 0.6, 1.5, 0.9, c(WHITE), rgb(130, 30, 160), 0),
+                    robot(rng, (0.2, 0.3, 0.0), 0.5, (c(BLACK), c(BLACK)), 0),
+                    robot(rng, (1.0, 0.6, 1.5), 0.9, (c(WHITE), rgb(130, 30, 160)), 0),
                 ]
             },
             look: Look::plain,
@@ -148,7 +154,7 @@ fn scenarios() -> Vec<Scenario> {
             robot: (-1.0, 0.5, 0.0),
             objects: |rng| {
                 vec![
-                    robot(rng, 0.3, 0.5, 0.5, 0.6, c(BLACK), rgb(200, 30, 30), 0),
+                    robot(rng, (0.3, 0.5, 0.5), 0.6, (c(BLACK), rgb(200, 30, 30)), 0),
                     ball(0.0, 0.0),
                 ]
             },
@@ -161,7 +167,7 @@ fn scenarios() -> Vec<Scenario> {
             robot: (-1.0, 0.0, 0.0),
             objects: |rng| {
                 vec![
-                    robot(rng, 0.0, 0.2, 3.0, 0.6, c(BLACK), rgb(200, 30, 30), 0),
+                    robot(rng, (0.0, 0.2, 3.0), 0.6, (c(BLACK), rgb(200, 30, 30)), 0),
                     ball(-0.2, -0.4),
                 ]
             },

@@ -312,7 +312,6 @@ pub fn goals() -> Vec<Object> {
     objects
 }
 
-/// A humanoid of `height` at `(x, y)` facing `heading`, in one of three states.
 /// Where and what a humanoid is.
 struct Humanoid {
     /// Field position of its feet.
@@ -438,19 +437,17 @@ pub fn ball(x: f32, y: f32) -> Object {
     Object::new(Some(Class::Ball), Semantic::Ball, "ball", vec![part], true)
 }
 
-/// A labelled robot: `state` 0 standing, 1 walking, 2 fallen; proportions
-/// drawn from `rng`.
-#[allow(clippy::too_many_arguments)]
+/// A labelled robot standing on field point `(x, y)` facing `heading`
+/// (`place`), `height` tall, coloured `(body, jersey)`; `state` 0 standing,
+/// 1 walking, 2 fallen; proportions drawn from `rng`.
 pub fn robot(
     rng: &mut Rng,
-    x: f32,
-    y: f32,
-    heading: f32,
+    place: (f32, f32, f32),
     height: f32,
-    body: [f32; 3],
-    jersey: [f32; 3],
+    (body, jersey): ([f32; 3], [f32; 3]),
     state: u32,
 ) -> Object {
+    let (x, y, heading) = place;
     let spec = Humanoid {
         x,
         y,
@@ -595,7 +592,7 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
             body
         };
         let heading = rng.range(-core::f32::consts::PI, core::f32::consts::PI);
-        objects.push(robot(rng, x, y, heading, height, body, jersey, state));
+        objects.push(robot(rng, (x, y, heading), height, (body, jersey), state));
     }
     if rng.chance(0.3) {
         let (x, y) = place(rng, look_at);
