@@ -17,6 +17,7 @@
 //! - [`scale_map`]: the scale map S and line-width map L, computed exactly on a
 //!   stride-32 grid and expanded in fixed point into caller buffers;
 //! - [`image`]: the one image view type, generic over its container;
+//! - [`raw`]: camera pixel formats (Bayer, YUYV, mono) to RGB8;
 //! - [`tensor`]: network input tensors (letterboxed RGB and the S channel);
 //! - [`obstacle`]: the classical obstacle detector (green filter, opening,
 //!   distance transform, line removal, boundary scan).
@@ -37,6 +38,7 @@ pub mod image;
 pub mod obstacle;
 pub mod pose;
 pub mod projection;
+pub mod raw;
 pub mod scale_map;
 pub mod tensor;
 
