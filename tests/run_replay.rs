@@ -110,7 +110,7 @@ fn frames_that_cannot_be_processed_are_counted() {
 #[test]
 fn unsupported_sources_and_bad_poses_are_clear_errors() {
     let message = |args: &[&str]| format!("{:#}", run(args).unwrap_err());
-    assert!(message(&["--source", "v4l2:/dev/video0"]).contains("not in this build yet"));
+    assert!(message(&["--source", "v4l2:/dev/video0"]).contains("--features v4l2"));
     let source = format!("dir:{}", fixture("frames").display());
     assert!(message(&["--source", &source, "--pose-source", "nope.json"]).contains("nope.json"));
     assert!(message(&["--source", "dir:/nonexistent"]).contains("/nonexistent"));
@@ -123,7 +123,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
     use pitchvision_core::obstacle::ObstacleConfig;
     use pitchvision_host::runtime::source::ReplaySource;
     use pitchvision_host::runtime::udp_pose::PoseStream;
-    use pitchvision_host::runtime::{run as run_frames, PoseSource, RunOptions};
+    use pitchvision_host::runtime::{run as run_frames, Emit, PoseSource, RunOptions};
 
     // Three frames without sidecars: replay times 0, 1/30 and 2/30 s.
     let frames = tempfile::tempdir().unwrap();
@@ -168,6 +168,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
         },
         obstacles: ObstacleConfig::default(),
         out: None,
+        emit: Emit::Default,
         overlay_every: 0,
         max_frames: 0,
     };

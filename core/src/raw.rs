@@ -116,7 +116,10 @@ impl core::fmt::Display for RawError {
             }
             Self::OddWidth { width } => write!(f, "YUYV width {width} is odd"),
             Self::TooSmall { width, height } => {
-                write!(f, "{width}×{height} is too small to demosaic (3×3 at least)")
+                write!(
+                    f,
+                    "{width}×{height} is too small to demosaic (3×3 at least)"
+                )
             }
         }
     }
@@ -335,15 +338,25 @@ mod tests {
     fn copies_swaps_and_greys() {
         let rgb = [1, 2, 3, 4, 5, 6];
         assert_eq!(convert(RawFormat::Rgb8, &rgb, 2, 1)[..6], rgb);
-        assert_eq!(convert(RawFormat::Bgr8, &rgb, 2, 1)[..6], [3, 2, 1, 6, 5, 4]);
-        assert_eq!(convert(RawFormat::Mono8, &[7, 9], 2, 1)[..6], [7, 7, 7, 9, 9, 9]);
+        assert_eq!(
+            convert(RawFormat::Bgr8, &rgb, 2, 1)[..6],
+            [3, 2, 1, 6, 5, 4]
+        );
+        assert_eq!(
+            convert(RawFormat::Mono8, &[7, 9], 2, 1)[..6],
+            [7, 7, 7, 9, 9, 9]
+        );
     }
 
     #[test]
     fn yuyv_primaries() {
         // BT.601 video range: Y 81, U 90, V 240 is red (255, 0, 0) within rounding.
         let out = convert(RawFormat::Yuyv, &[81, 90, 81, 240], 2, 1);
-        assert!(out[0] >= 254 && out[1] <= 1 && out[2] <= 1, "{:?}", &out[..3]);
+        assert!(
+            out[0] >= 254 && out[1] <= 1 && out[2] <= 1,
+            "{:?}",
+            &out[..3]
+        );
     }
 
     #[test]

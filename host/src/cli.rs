@@ -23,8 +23,9 @@ use crate::maps::ScaleMaps;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
 use crate::report::ObstaclesJson;
-use crate::runtime::source::ReplaySource;
-use crate::runtime::{self, PoseSource, RunOptions};
+use crate::capture::{open_source, CaptureSettings};
+use crate::runtime::udp_pose::PoseStream;
+use crate::runtime::{self, Emit, PoseSource, RunOptions};
 use crate::synth::{self, run_synth, SynthOptions};
 use crate::{npy, overlay};
 
@@ -59,7 +60,8 @@ enum Command {
 
 #[derive(Debug, Args)]
 struct RunArgs {
-    /// `dir:PATH` (or a directory): replay of PNG/JPEG frames with sidecars.
+    /// `dir:PATH` (or a directory): replay of PNG/JPEG frames with sidecars;
+    /// `v4l2:/dev/videoN` (feature `v4l2`); `aravis:CAMERA_ID` (feature `aravis`).
     #[arg(long)]
     source: String,
     /// `sidecar` (each frame's camera from its JSON), or a ROS camera_info file.
@@ -75,12 +77,17 @@ struct RunArgs {
     /// ONNX detector to run as well.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// DETECTOR.toml for the obstacle detector.
+    /// Settings file: the obstacle detector's keys (DETECTOR.toml) and a
+    /// `[capture]` table for live cameras.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Output directory: frames.jsonl, overlays/, summary.json (default: JSON lines on stdout).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Where the JSON lines go: `-` (stdout), `udp:HOST:PORT` (one datagram
+    /// each) or a file (default: OUT/frames.jsonl, or stdout without --out).
+    #[arg(long)]
+    emit: Option<String>,
     /// Write an overlay every N processed frames (0: never).
     #[arg(long, default_value_t = 10)]
     overlay_every: u32,
@@ -666,25 +673,36 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "sidecar" => None,
         path => Some(load_camera(Path::new(path)).with_context(|| format!("camera file {path}"))?),
     };
-    let dir = match args.source.split_once(':') {
-        Some(("dir", path)) => PathBuf::from(path),
-        Some((kind @ ("v4l2" | "aravis"), _)) => {
-            anyhow::bail!(
-                "--source {kind}: live capture is not in this build yet; replay with dir:PATH"
-            )
-        }
-        _ => PathBuf::from(&args.source),
-    };
+    anyhow::ensure!(
+        args.max_pose_skew_ms.is_finite() && args.max_pose_skew_ms >= 0.0,
+        "--max-pose-skew-ms must be a non-negative number"
+    );
     let poses = match args.pose_source.as_str() {
         "sidecar" => PoseSource::Sidecar,
-        udp if udp.starts_with("udp:") => {
-            anyhow::bail!("--pose-source udp: the live pose stream is not in this build yet")
-        }
+        udp if udp.starts_with("udp:") => PoseSource::Udp {
+            stream: PoseStream::bind(&udp["udp:".len()..])?,
+            max_skew_s: args.max_pose_skew_ms / 1e3,
+        },
         path => PoseSource::Fixed(
             load_pose(Path::new(path)).with_context(|| format!("pose file {path}"))?,
         ),
     };
-    let mut source = ReplaySource::open(&dir)?;
+    let emit = match args.emit.as_deref() {
+        None => Emit::Default,
+        Some("-") => Emit::Stdout,
+        Some(udp) if udp.starts_with("udp:") => Emit::Udp(udp["udp:".len()..].to_owned()),
+        Some(path) => Emit::File(PathBuf::from(path)),
+    };
+    let capture = match &args.config {
+        Some(path) => CaptureSettings::from_config_text(
+            &std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?,
+        )
+        .with_context(|| format!("config {}", path.display()))?,
+        None => CaptureSettings::default(),
+    };
+    let stop = runtime::stop_on_signals();
+    let mut source = open_source(&args.source, &capture, stop.clone())?;
     let mut detector = match &args.model {
         Some(model) => Some(Detector::load(model, DetectorConfig::default())?),
         None => None,
@@ -694,11 +712,11 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         poses,
         obstacles: load_detector_config(args.config.as_deref())?,
         out: args.out.clone(),
+        emit,
         overlay_every: args.overlay_every,
         max_frames: args.max_frames,
     };
-    let stop = runtime::stop_on_signals();
-    let summary = runtime::run(&options, &mut source, detector.as_mut(), &stop, out)?;
+    let summary = runtime::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
     let text = serde_json::to_string_pretty(&summary)?;
     if let Some(dir) = &args.out {
         std::fs::write(dir.join("summary.json"), format!("{text}\n"))?;

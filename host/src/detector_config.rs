@@ -40,6 +40,9 @@ struct File {
     max_range_m: Option<f32>,
     column_step: Option<u32>,
     green: Option<Green>,
+    /// The live camera's settings, read by [`crate::capture::CaptureSettings`].
+    #[serde(rename = "capture")]
+    _capture: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -14,11 +14,13 @@
 //! - [`detector_config`]: the `DETECTOR.toml` settings file;
 //! - [`report`]: JSON of the results;
 //! - [`overlay`]: the debug overlay;
+//! - [`capture`]: live cameras (V4L2, Aravis) and the `--source` string;
 //! - [`runtime`]: `pitchvision run`, frames in and JSON lines out;
 //! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
 pub mod camera_info;
+pub mod capture;
 pub mod cli;
 pub mod detector;
 pub mod detector_config;

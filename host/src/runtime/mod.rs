@@ -1,17 +1,29 @@
 //! `pitchvision run`: frames in, one JSON line per frame out, the way the
-//! robot runs it. This first part has the replay source (a directory of
-//! PNG/JPEG frames with their JSON sidecars, deterministic) and fixed or
-//! per-frame (sidecar) poses; live V4L2/Aravis capture and the UDP pose stream
-//! are the next step of issue 5.
+//! robot runs it.
+//!
+//! - Frames: replay of a directory (deterministic, every frame), or a live
+//!   camera ([`crate::capture`]) behind [`live::LiveSource`] (newest frame
+//!   only, reconnection with backoff).
+//! - Poses: fixed, per-frame sidecars, or the live UDP stream
+//!   ([`udp_pose`]) matched by capture time within a maximum skew.
+//! - Output: one JSON line per processed frame (timestamp, pose, obstacle
+//!   points, free space, detections, per-stage timings) to stdout, a file or
+//!   UDP datagrams ([`Emit`]); overlays every Nth frame; a summary at the end.
 //!
 //! Nothing is lost silently: a frame without a pose, of the wrong size, or
-//! unreadable is skipped, logged and counted, and the summary on exit (also
-//! after SIGINT/SIGTERM) gives the counts and latency percentiles.
+//! unreadable is skipped, logged and counted; stale frames a live camera
+//! replaced, reconnections and lines that could not be sent are counted too,
+//! and the summary on exit (also after SIGINT/SIGTERM) gives the counts and
+//! latency percentiles. Memory stays flat over any run length: buffers are
+//! made once per frame size and latencies go into a fixed histogram.
 
+pub mod latency;
+pub mod live;
 pub mod source;
 pub mod udp_pose;
 
 use std::io::Write;
+use std::net::UdpSocket;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -26,7 +38,64 @@ use crate::detector::{Detection, Detector, StageTimes};
 use crate::frame_file::save_rgb;
 use crate::obstacles::ObstacleRunner;
 use crate::report::ObstaclesJson;
-use source::{Frame, FrameSource};
+use latency::LatencyHistogram;
+use source::{Frame, FrameSource, SourceError};
+
+/// Where the JSON lines go.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Emit {
+    /// `frames.jsonl` in the output directory, or stdout without one.
+    Default,
+    /// Standard output.
+    Stdout,
+    /// A file (created or truncated).
+    File(PathBuf),
+    /// One UDP datagram per line to `HOST:PORT`.
+    Udp(String),
+}
+
+/// The largest UDP payload over IPv4.
+pub const MAX_DATAGRAM: usize = 65_507;
+
+enum LineSink<'a> {
+    Writer(&'a mut dyn Write),
+    File(std::io::BufWriter<std::fs::File>),
+    Udp(UdpSocket),
+}
+
+impl LineSink<'_> {
+    fn create(path: &std::path::Path) -> anyhow::Result<Self> {
+        Ok(Self::File(std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .with_context(|| format!("cannot create {}", path.display()))?,
+        )))
+    }
+
+    fn send(&mut self, line: &str) -> anyhow::Result<()> {
+        match self {
+            Self::Writer(out) => Ok(writeln!(out, "{line}")?),
+            Self::File(out) => Ok(writeln!(out, "{line}")?),
+            Self::Udp(socket) => {
+                anyhow::ensure!(
+                    line.len() <= MAX_DATAGRAM,
+                    "a {}-byte line does not fit in one datagram ({MAX_DATAGRAM})",
+                    line.len()
+                );
+                socket.send(line.as_bytes())?;
+                Ok(())
+            }
+        }
+    }
+
+    fn flush(&mut self) -> anyhow::Result<()> {
+        match self {
+            Self::Writer(out) => out.flush()?,
+            Self::File(out) => out.flush()?,
+            Self::Udp(_) => {}
+        }
+        Ok(())
+    }
+}
 
 /// Where poses come from.
 pub enum PoseSource {
@@ -52,8 +121,10 @@ pub struct RunOptions {
     pub poses: PoseSource,
     /// Obstacle detector settings.
     pub obstacles: ObstacleConfig,
-    /// Output directory (`frames.jsonl`, `overlays/`), or stdout when `None`.
+    /// Output directory (`frames.jsonl`, `overlays/`), or none.
     pub out: Option<PathBuf>,
+    /// Where the JSON lines go.
+    pub emit: Emit,
     /// Write an overlay every N processed frames (0: never).
     pub overlay_every: u32,
     /// Stop after this many frames (0: when the source ends).
@@ -81,6 +152,13 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// Malformed datagrams on the UDP pose stream.
     pub malformed_pose_packets: u64,
+    /// Frames a live camera captured but replaced by newer ones before
+    /// processing (the latest-frame policy).
+    pub dropped_stale: u64,
+    /// Times a live camera was lost and reopened.
+    pub reconnects: u64,
+    /// JSON lines that could not be sent (UDP errors, oversized lines).
+    pub emit_errors: u64,
 }
 
 #[derive(Serialize)]
@@ -102,13 +180,6 @@ struct Timings {
     total: f64,
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
-
 /// Runs until the source ends, `max_frames`, or `stop` is set.
 pub fn run(
     options: &RunOptions,
@@ -119,27 +190,36 @@ pub fn run(
 ) -> anyhow::Result<RunSummary> {
     // Buffers follow the frame size; the green table is built once.
     let mut runners: Vec<ObstacleRunner> = Vec::new();
-    let mut file = match &options.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir.join("overlays"))
-                .with_context(|| format!("cannot create {}", dir.display()))?;
-            let path = dir.join("frames.jsonl");
-            Some(std::io::BufWriter::new(
-                std::fs::File::create(&path)
-                    .with_context(|| format!("cannot create {}", path.display()))?,
-            ))
+    if let Some(dir) = &options.out {
+        std::fs::create_dir_all(dir.join("overlays"))
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let mut sink = match (&options.emit, &options.out) {
+        (Emit::Default, Some(dir)) => LineSink::create(&dir.join("frames.jsonl"))?,
+        (Emit::Default, None) | (Emit::Stdout, _) => LineSink::Writer(stdout),
+        (Emit::File(path), _) => LineSink::create(path)?,
+        (Emit::Udp(address), _) => {
+            let socket = UdpSocket::bind("0.0.0.0:0").context("cannot open a UDP socket")?;
+            socket
+                .connect(address)
+                .with_context(|| format!("cannot send JSON lines to udp:{address}"))?;
+            LineSink::Udp(socket)
         }
-        None => None,
     };
     let mut summary = RunSummary::default();
-    let mut latencies = Vec::new();
+    let mut latencies = LatencyHistogram::default();
     while !stop.load(Ordering::SeqCst)
         && (options.max_frames == 0 || summary.frames < options.max_frames)
     {
         let frame: Frame = match source.next_frame() {
             Ok(Some(frame)) => frame,
             Ok(None) => break,
-            Err(error) => {
+            Err(SourceError::Lost(error)) => {
+                // Only a source without reconnection (replay) ends here.
+                log::error!("{}: {error:#}", source.name());
+                break;
+            }
+            Err(SourceError::BadFrame(error)) => {
                 summary.frames += 1;
                 summary.skipped_bad_frame += 1;
                 log::error!("{}: {error:#}", source.name());
@@ -219,7 +299,7 @@ pub fn run(
             None => (None, None),
         };
         let total = start.elapsed().as_secs_f64() * 1e3;
-        latencies.push(total);
+        latencies.record(total);
         summary.processed += 1;
         let line = FrameLine {
             frame: &frame.name,
@@ -234,9 +314,9 @@ pub fn run(
             },
         };
         let text = serde_json::to_string(&line)?;
-        match file.as_mut() {
-            Some(f) => writeln!(f, "{text}")?,
-            None => writeln!(stdout, "{text}")?,
+        if let Err(error) = sink.send(&text) {
+            summary.emit_errors += 1;
+            log::error!("{}: JSON line not sent: {error:#}", frame.name);
         }
         if let (Some(dir), true) = (
             &options.out,
@@ -251,13 +331,13 @@ pub fn run(
             save_rgb(&path, overlay.width, overlay.height, overlay.data)?;
         }
     }
-    if let Some(mut f) = file {
-        f.flush()?;
-    }
-    latencies.sort_by(f64::total_cmp);
-    summary.latency_ms_p50 = percentile(&latencies, 0.5);
-    summary.latency_ms_p95 = percentile(&latencies, 0.95);
-    summary.latency_ms_p99 = percentile(&latencies, 0.99);
+    sink.flush()?;
+    summary.latency_ms_p50 = latencies.quantile_ms(0.5);
+    summary.latency_ms_p95 = latencies.quantile_ms(0.95);
+    summary.latency_ms_p99 = latencies.quantile_ms(0.99);
+    let stats = source.stats();
+    summary.dropped_stale = stats.dropped_stale;
+    summary.reconnects = stats.reconnects;
     summary.interrupted = stop.load(Ordering::SeqCst);
     if let PoseSource::Udp { stream, .. } = &options.poses {
         summary.malformed_pose_packets = stream.malformed();

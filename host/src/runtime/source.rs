@@ -1,7 +1,12 @@
 //! Frame sources behind one trait. [`ReplaySource`] replays a directory of
 //! PNG/JPEG frames in name order with their sidecars (`NAME.json`, as
 //! `pitchvision synth` writes them: the `pose` member, and `timestamp_s` when
-//! present; otherwise frames are 1/30 s apart).
+//! present; otherwise frames are 1/30 s apart). Live cameras
+//! ([`crate::capture`]) implement the same trait and run behind
+//! [`super::live::LiveSource`] (latest-frame policy, reconnection).
+//!
+//! A source's error says whether only this frame is bad (the run skips and
+//! counts it) or the device is gone (a live source reopens it).
 
 use std::path::{Path, PathBuf};
 
@@ -27,13 +32,36 @@ pub struct Frame {
     pub camera: Option<CameraModel>,
 }
 
+/// Why a source gave no frame.
+#[derive(Debug, thiserror::Error)]
+pub enum SourceError {
+    /// This frame is unusable (corrupt, truncated, wrong size); the next may be fine.
+    #[error("bad frame: {0:#}")]
+    BadFrame(anyhow::Error),
+    /// The device is gone (unplugged, no frames for too long); it must be reopened.
+    #[error("camera lost: {0:#}")]
+    Lost(anyhow::Error),
+}
+
+/// Counters a source keeps beyond the frames it delivers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SourceStats {
+    /// Frames captured but replaced by a newer one before they were processed.
+    pub dropped_stale: u64,
+    /// Times the camera was lost and reopened.
+    pub reconnects: u64,
+}
+
 /// Where frames come from.
 pub trait FrameSource {
-    /// The next frame; `Ok(None)` at the end; an error for a frame that could
-    /// not be read (the run skips and counts it).
-    fn next_frame(&mut self) -> anyhow::Result<Option<Frame>>;
+    /// The next frame; `Ok(None)` at the end of the source.
+    fn next_frame(&mut self) -> Result<Option<Frame>, SourceError>;
     /// A name for logs.
     fn name(&self) -> String;
+    /// Drop and reconnect counts (none for a source that never drops).
+    fn stats(&self) -> SourceStats {
+        SourceStats::default()
+    }
 }
 
 /// Replay of a directory of frames.
@@ -71,7 +99,17 @@ impl ReplaySource {
 }
 
 impl FrameSource for ReplaySource {
-    fn next_frame(&mut self) -> anyhow::Result<Option<Frame>> {
+    fn next_frame(&mut self) -> Result<Option<Frame>, SourceError> {
+        self.read_next().map_err(SourceError::BadFrame)
+    }
+
+    fn name(&self) -> String {
+        format!("dir:{}", self.dir.display())
+    }
+}
+
+impl ReplaySource {
+    fn read_next(&mut self) -> anyhow::Result<Option<Frame>> {
         let Some(path) = self.files.get(self.next).cloned() else {
             return Ok(None);
         };
@@ -122,9 +160,5 @@ impl FrameSource for ReplaySource {
             pose,
             camera,
         }))
-    }
-
-    fn name(&self) -> String {
-        format!("dir:{}", self.dir.display())
     }
 }

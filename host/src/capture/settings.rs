@@ -1,0 +1,145 @@
+//! The `[capture]` table of the `--config` file: what a live camera is set
+//! to when it is opened (and reopened). Every key is optional: an absent key
+//! leaves the camera's own setting. Unknown keys and nonsense values are
+//! refused at start-up.
+//!
+//! ```toml
+//! [capture]
+//! width = 1440              # pixels; V4L2: the capture size, Aravis: the region
+//! height = 1088
+//! pixel_format = "BayerRG8" # Aravis: BayerRG8/GR8/GB8/BG8, RGB8, Mono8;
+//!                           # V4L2: YUYV, MJPG, RGB3
+//! frame_rate_hz = 30.0
+//! exposure_us = 8000.0      # V4L2: manual exposure, in the driver's 100 µs units
+//! gain_db = 6.0             # Aravis only
+//! packet_size = 8000        # GigE packet size, bytes (default: negotiated)
+//! buffers = 4               # driver/stream buffers
+//! lost_after_s = 2.0        # no frame for this long: the camera is lost
+//! reconnect_max_s = 5.0     # longest wait between reopening attempts
+//! ```
+
+use serde::Deserialize;
+
+/// Capture settings.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CaptureSettings {
+    /// Frame width, pixels.
+    pub width: Option<u32>,
+    /// Frame height, pixels.
+    pub height: Option<u32>,
+    /// Pixel format name (GenICam for Aravis, the FourCC for V4L2).
+    pub pixel_format: Option<String>,
+    /// Frames per second.
+    pub frame_rate_hz: Option<f64>,
+    /// Exposure time, µs.
+    pub exposure_us: Option<f64>,
+    /// Analogue gain, dB.
+    pub gain_db: Option<f64>,
+    /// GigE Vision packet size, bytes.
+    pub packet_size: Option<u32>,
+    /// Buffers queued in the driver or stream.
+    pub buffers: u32,
+    /// Seconds without a frame after which the camera counts as lost.
+    pub lost_after_s: f64,
+    /// Longest wait between reopening attempts, seconds.
+    pub reconnect_max_s: f64,
+}
+
+impl Default for CaptureSettings {
+    fn default() -> Self {
+        Self {
+            width: None,
+            height: None,
+            pixel_format: None,
+            frame_rate_hz: None,
+            exposure_us: None,
+            gain_db: None,
+            packet_size: None,
+            buffers: 4,
+            lost_after_s: 2.0,
+            reconnect_max_s: 5.0,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+struct File {
+    capture: Option<toml::Value>,
+}
+
+impl CaptureSettings {
+    /// The `[capture]` table of a config file's text (defaults without one).
+    pub fn from_config_text(text: &str) -> anyhow::Result<Self> {
+        let file: File = toml::from_str(text)?;
+        let settings: Self = match file.capture {
+            Some(table) => table
+                .try_into()
+                .map_err(|e| anyhow::anyhow!("[capture]: {e}"))?,
+            None => Self::default(),
+        };
+        settings.check()?;
+        Ok(settings)
+    }
+
+    fn check(&self) -> anyhow::Result<()> {
+        let positive = |name: &str, value: Option<f64>| match value {
+            Some(v) if !(v.is_finite() && v > 0.0) => {
+                anyhow::bail!("[capture] {name} must be a positive number, not {v}")
+            }
+            _ => Ok(()),
+        };
+        positive("frame_rate_hz", self.frame_rate_hz)?;
+        positive("exposure_us", self.exposure_us)?;
+        positive("lost_after_s", Some(self.lost_after_s))?;
+        positive("reconnect_max_s", Some(self.reconnect_max_s))?;
+        if let Some(gain) = self.gain_db {
+            anyhow::ensure!(gain.is_finite(), "[capture] gain_db must be finite");
+        }
+        for (name, value) in [("width", self.width), ("height", self.height)] {
+            anyhow::ensure!(value != Some(0), "[capture] {name} must be positive");
+        }
+        anyhow::ensure!(
+            (1..=64).contains(&self.buffers),
+            "[capture] buffers must be 1 to 64, not {}",
+            self.buffers
+        );
+        if let Some(size) = self.packet_size {
+            anyhow::ensure!(
+                (576..=16_384).contains(&size),
+                "[capture] packet_size must be 576 to 16384 bytes, not {size}"
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_checks_and_ignores_the_detector_keys() {
+        let settings = CaptureSettings::from_config_text(
+            "max_range_m = 3.0\n[capture]\nwidth = 1440\nheight = 1088\npixel_format = \"BayerRG8\"\nexposure_us = 8000\n",
+        )
+        .unwrap();
+        assert_eq!(settings.width, Some(1440));
+        assert_eq!(settings.exposure_us, Some(8000.0));
+        assert_eq!(settings.buffers, 4);
+        assert_eq!(
+            CaptureSettings::from_config_text("max_range_m = 3.0").unwrap(),
+            CaptureSettings::default()
+        );
+        for bad in [
+            "[capture]\nexposure_us = -1",
+            "[capture]\nframe_rate_hz = nan",
+            "[capture]\nwidth = 0",
+            "[capture]\nbuffers = 0",
+            "[capture]\npacket_size = 100",
+            "[capture]\nexposure = 5",
+        ] {
+            assert!(CaptureSettings::from_config_text(bad).is_err(), "{bad}");
+        }
+    }
+}
