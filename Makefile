@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test setup bench accuracy fixtures
+.PHONY: demo test robot setup bench accuracy fixtures
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -17,9 +17,19 @@ demo: setup
 	./target/release/pitchvision run --source dir:fixtures/frames --out out/run --overlay-every 1
 	./target/release/pitchvision scale-map --camera $(CAMERA) --pose $(POSE) --out out/S.npy --line-width-out out/L.npy
 
-# The whole test suite: unit tests, integration tests over fixtures/, doc tests.
-test: setup
-	cargo test --workspace
+# The live capture backends, on in the tests and in `make robot`.
+LIVE_FEATURES = pitchvision-host/aravis,pitchvision-host/v4l2
+
+# The whole test suite: unit tests, integration tests over fixtures/, doc
+# tests, and the capture backends (Aravis against its fake GigE camera).
+test:
+	scripts/setup --live
+	cargo test --workspace --features $(LIVE_FEATURES)
+
+# The binary for the robot, with the V4L2 and Aravis backends.
+robot:
+	scripts/setup --live
+	cargo build --release --features $(LIVE_FEATURES)
 
 bench:
 	cargo bench --bench scale_map

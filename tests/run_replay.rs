@@ -114,6 +114,62 @@ fn unsupported_sources_and_bad_poses_are_clear_errors() {
     let source = format!("dir:{}", fixture("frames").display());
     assert!(message(&["--source", &source, "--pose-source", "nope.json"]).contains("nope.json"));
     assert!(message(&["--source", "dir:/nonexistent"]).contains("/nonexistent"));
+    assert!(message(&["--source", &source, "--model", "missing.onnx"]).contains("missing.onnx"));
+    let config = tempfile::NamedTempFile::new().unwrap();
+    std::fs::write(config.path(), "[capture]\nexposure_us = -5\n").unwrap();
+    let config = config.path().to_str().unwrap();
+    assert!(message(&["--source", &source, "--config", config]).contains("exposure_us"));
+}
+
+#[test]
+fn json_lines_go_out_as_udp_datagrams() {
+    let receiver = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    receiver
+        .set_read_timeout(Some(std::time::Duration::from_secs(5)))
+        .unwrap();
+    let emit = format!("udp:{}", receiver.local_addr().unwrap());
+    let out = tempfile::tempdir().unwrap();
+    let source = format!("dir:{}", fixture("frames").display());
+    let summary = run(&[
+        "--source",
+        &source,
+        "--emit",
+        &emit,
+        "--out",
+        out.path().to_str().unwrap(),
+        "--overlay-every",
+        "0",
+        "--max-frames",
+        "3",
+    ])
+    .unwrap();
+    assert_eq!(
+        (
+            summary["processed"].as_u64(),
+            summary["emit_errors"].as_u64()
+        ),
+        (Some(3), Some(0))
+    );
+    let mut buffer = vec![0u8; 65_536];
+    let mut frames = Vec::new();
+    for _ in 0..3 {
+        let length = receiver.recv(&mut buffer).unwrap();
+        let line: serde_json::Value = serde_json::from_slice(&buffer[..length]).unwrap();
+        frames.push(line["frame"].as_str().unwrap().to_owned());
+        assert!(line["obstacles"]["points"].is_array(), "{line}");
+    }
+    let mut names: Vec<String> = std::fs::read_dir(fixture("frames"))
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            (name.ends_with(".png") && !name.ends_with(".labels.png"))
+                .then(|| name.trim_end_matches(".png").to_owned())
+        })
+        .collect();
+    names.sort();
+    assert_eq!(frames, names[..3]);
+    // No frames.jsonl when the lines go elsewhere.
+    assert!(!out.path().join("frames.jsonl").exists());
 }
 
 #[test]

@@ -16,6 +16,7 @@ use pitchvision_core::{
 };
 
 use crate::camera_info::load_camera;
+use crate::capture::{open_source, CaptureSettings};
 use crate::detector::{Detector, DetectorConfig};
 use crate::detector_config::load_detector_config;
 use crate::frame_file::{save_grey, save_rgb, RgbFrame};
@@ -23,7 +24,6 @@ use crate::maps::ScaleMaps;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
 use crate::report::ObstaclesJson;
-use crate::capture::{open_source, CaptureSettings};
 use crate::runtime::udp_pose::PoseStream;
 use crate::runtime::{self, Emit, PoseSource, RunOptions};
 use crate::synth::{self, run_synth, SynthOptions};

@@ -33,7 +33,10 @@ pub fn decode(frame: &[u8]) -> anyhow::Result<RgbFrame> {
 /// The frame with the standard Huffman tables inserted before its first
 /// scan, or `None` when it has its own.
 fn with_standard_tables(frame: &[u8]) -> anyhow::Result<Option<Vec<u8>>> {
-    anyhow::ensure!(frame.starts_with(&[0xFF, 0xD8]), "MJPEG frame has no SOI marker");
+    anyhow::ensure!(
+        frame.starts_with(&[0xFF, 0xD8]),
+        "MJPEG frame has no SOI marker"
+    );
     let mut at = 2;
     loop {
         let marker = frame
@@ -190,7 +193,12 @@ mod tests {
     #[test]
     fn corrupt_frames_are_errors() {
         let (jpeg, _) = encoded();
-        for bad in [&b""[..], b"\xFF\xD8", b"not a jpeg", &jpeg[..jpeg.len() / 3]] {
+        for bad in [
+            &b""[..],
+            b"\xFF\xD8",
+            b"not a jpeg",
+            &jpeg[..jpeg.len() / 3],
+        ] {
             assert!(decode(bad).is_err());
         }
     }

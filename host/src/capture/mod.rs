@@ -157,7 +157,10 @@ mod tests {
         let short = vec![0u8; 99];
         for (format, width) in [
             (RawFormat::Yuyv, 10),
-            (RawFormat::Bayer(pitchvision_core::raw::BayerPattern::Rggb), 10),
+            (
+                RawFormat::Bayer(pitchvision_core::raw::BayerPattern::Rggb),
+                10,
+            ),
             (RawFormat::Rgb8, 10),
         ] {
             let stride = width as usize * format.bytes_per_pixel() as usize;

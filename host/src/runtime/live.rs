@@ -307,7 +307,11 @@ mod tests {
         let stats = source.stats();
         assert_eq!(bad, 1);
         // Every captured frame is either processed or counted as dropped.
-        assert_eq!(seen.len() as u64 + stats.dropped_stale + bad, 60, "{stats:?}");
+        assert_eq!(
+            seen.len() as u64 + stats.dropped_stale + bad,
+            60,
+            "{stats:?}"
+        );
         assert!(stats.dropped_stale > 20, "{stats:?}");
         // Newest first: what is processed only moves forward.
         assert!(seen.windows(2).all(|w| w[0] < w[1]), "{seen:?}");
