@@ -110,7 +110,9 @@ fn frames_that_cannot_be_processed_are_counted() {
 #[test]
 fn unsupported_sources_and_bad_poses_are_clear_errors() {
     let message = |args: &[&str]| format!("{:#}", run(args).unwrap_err());
-    assert!(message(&["--source", "v4l2:/dev/video0"]).contains("--features v4l2"));
+    // Without the v4l2 feature the message says how to build it; with it, the
+    // device cannot be opened here (no V4L2 on these machines).
+    assert!(message(&["--source", "v4l2:/dev/video0"]).contains("/dev/video0"));
     let source = format!("dir:{}", fixture("frames").display());
     assert!(message(&["--source", &source, "--pose-source", "nope.json"]).contains("nope.json"));
     assert!(message(&["--source", "dir:/nonexistent"]).contains("/nonexistent"));

@@ -175,6 +175,8 @@ struct FrameLine<'a> {
 #[derive(Serialize)]
 struct Timings {
     obstacles: f64,
+    /// Each obstacle stage, ms, in pipeline order.
+    obstacle_stages: std::collections::BTreeMap<&'static str, f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     detector: Option<StageTimes>,
     total: f64,
@@ -281,7 +283,14 @@ pub fn run(
         // Latency from here: buffers and the green table are set-up, not per frame.
         let start = Instant::now();
         let obstacles_start = Instant::now();
-        let found = match runner.detect(&view, &geometry, &options.obstacles) {
+        let mut obstacle_stages = std::collections::BTreeMap::new();
+        let mut stage_start = obstacles_start;
+        let observe = |stage: pitchvision_core::obstacle::Stage| {
+            let now = Instant::now();
+            obstacle_stages.insert(stage.name(), (now - stage_start).as_secs_f64() * 1e3);
+            stage_start = now;
+        };
+        let found = match runner.detect_observed(&view, &geometry, &options.obstacles, observe) {
             Ok(found) => found,
             Err(error) => {
                 summary.skipped_bad_frame += 1;
@@ -309,6 +318,7 @@ pub fn run(
             detections,
             timings_ms: Timings {
                 obstacles: obstacles_ms,
+                obstacle_stages,
                 detector: detector_times,
                 total,
             },
