@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test robot setup bench accuracy fixtures
+.PHONY: demo test robot train setup bench accuracy fixtures
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -23,8 +23,17 @@ LIVE_FEATURES = pitchvision-host/aravis,pitchvision-host/v4l2
 # The whole test suite: unit tests, integration tests over fixtures/, doc
 # tests, and the capture backends (Aravis against its fake GigE camera).
 test:
-	scripts/setup --live
+	scripts/setup --live --train
 	cargo test --workspace --features $(LIVE_FEATURES)
+	cargo build -q
+	python3 -m pytest -q train/tests
+
+# Trains YOLOv3-tiny RGB and RGB-S on the synthetic set (rendered first when
+# missing) and writes the ONNX models to fixtures/models/ (train/run_all.sh;
+# EPOCHS, WIDTH and SEED override the defaults).
+train:
+	scripts/setup --train
+	train/run_all.sh
 
 # The binary for the robot, with the V4L2 and Aravis backends.
 robot:

@@ -22,7 +22,62 @@ fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
         supersample: 1,
         threads: 2,
         progress: false,
+        s_channel: false,
     }
+}
+
+#[test]
+fn s_channel_files_hold_the_scale_map() {
+    // The training S (written by the detector's own code path) against the
+    // exact per-pixel S = sqrt|det J| of the core's projection, at the
+    // network size. With the S channel's 3 % refinement tolerance the
+    // measured relative error was p99 2.6 %, max 5.0 % (4 frames, every 5th
+    // pixel below the horizon).
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = options(dir.path(), 5);
+    opts.count = 4;
+    opts.size = Some((416, 320));
+    opts.s_channel = true;
+    run_synth(&opts, &mut Vec::new()).unwrap();
+    let mut errors = Vec::new();
+    for entry in std::fs::read_dir(dir.path().join("images/val")).unwrap() {
+        let path = entry.unwrap().path();
+        let Some(stem) = path.to_str().unwrap().strip_suffix(".s.npy") else {
+            continue;
+        };
+        let name = std::path::Path::new(stem)
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap();
+        let sidecar = dir.path().join(format!("meta/val/{name}.json"));
+        let geometry = CameraGeometry::new(
+            pitchvision_host::camera_info::load_camera(&sidecar).unwrap(),
+            pitchvision_host::pose_file::load_pose(&sidecar).unwrap(),
+        );
+        let (rows, columns, values) = pitchvision_testkit::read_npy_f32(&path);
+        assert_eq!((rows, columns), (320, 416));
+        for y in (0..320).step_by(5) {
+            for x in (0..416).step_by(5) {
+                let value = values[y * 416 + x] * 512.0;
+                let pixel = pitchvision_core::Point2::new(x as f32, y as f32);
+                match geometry.local_scale(pixel) {
+                    Ok(exact)
+                        if exact.scale_px_per_m.is_finite() && exact.scale_px_per_m < 20_000.0 =>
+                    {
+                        let error = (value / exact.scale_px_per_m - 1.0).abs();
+                        errors.push(error);
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    assert!(errors.len() > 10_000, "{} pixels checked", errors.len());
+    errors.sort_by(f32::total_cmp);
+    let p99 = errors[errors.len() * 99 / 100];
+    let max = *errors.last().unwrap();
+    assert!(p99 < 0.03 && max < 0.06, "p99 {p99}, max {max}");
 }
 
 fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {

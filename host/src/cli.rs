@@ -56,6 +56,40 @@ enum Command {
     /// Run the pipeline on a frame source: one JSON line per frame, overlays
     /// every Nth frame, a summary on exit (also on SIGINT/SIGTERM).
     Run(RunArgs),
+    /// Score a detector on a labelled dataset (`pitchvision synth` layout):
+    /// darknet AP at IoU 0.5…0.9 and COCO mAP@[.5:.95].
+    Eval(EvalArgs),
+}
+
+#[derive(Debug, Args)]
+struct EvalArgs {
+    /// The ONNX model to run over the split.
+    #[arg(long, required_unless_present = "predictions")]
+    model: Option<PathBuf>,
+    /// Score these COCO-format results instead of running a model.
+    #[arg(long, conflicts_with = "model")]
+    predictions: Option<PathBuf>,
+    /// Dataset directory with coco_SPLIT.json, images/ and meta/.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// Split to score.
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Lowest score kept (darknet's map uses 0.005).
+    #[arg(long, default_value_t = 0.005)]
+    confidence: f32,
+    /// Write the detections in COCO results format.
+    #[arg(long)]
+    predictions_out: Option<PathBuf>,
+    /// Write precision–recall curves (pr_iou50.png … pr_iou90.png) here.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// ONNX Runtime threads (default: the machine's cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -146,6 +180,10 @@ struct SynthArgs {
     /// Render threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Also write each frame's S channel as the detector computes it for a
+    /// network input of the frame's size (`images/SPLIT/NAME.s.npy`, float32).
+    #[arg(long)]
+    s_channel: bool,
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -269,6 +307,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Synth(args) => synth(&args, out),
         Command::Detect(args) => detect(&args, out),
         Command::Run(args) => run_pipeline(&args, out),
+        Command::Eval(args) => run_eval(&args, out),
     }
 }
 
@@ -663,6 +702,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         supersample: args.supersample,
         threads: threads.max(1),
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        s_channel: args.s_channel,
     };
     run_synth(&options, out)?;
     Ok(())
@@ -724,5 +764,75 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     } else {
         eprintln!("{text}");
     }
+    Ok(())
+}
+
+fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    use crate::eval::{metrics, predict, score, CocoDataset, CocoResult, EvalOptions};
+
+    let (dataset, results) = match (&args.model, &args.predictions) {
+        (Some(model), _) => predict(&EvalOptions {
+            model: model.clone(),
+            dataset: args.dataset.clone(),
+            split: args.split.clone(),
+            confidence: args.confidence,
+            threads: args.threads,
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        })?,
+        (None, Some(path)) => {
+            let read = |path: &Path| {
+                std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {}", path.display()))
+            };
+            let gt = args.dataset.join(format!("coco_{}.json", args.split));
+            let dataset: CocoDataset = serde_json::from_str(&read(&gt)?)
+                .with_context(|| format!("{}: not a COCO ground-truth file", gt.display()))?;
+            let results: Vec<CocoResult> = serde_json::from_str(&read(path)?)
+                .with_context(|| format!("{}: not a COCO results file", path.display()))?;
+            (dataset, results)
+        }
+        (None, None) => anyhow::bail!("give --model or --predictions"),
+    };
+    if let Some(path) = &args.predictions_out {
+        std::fs::write(path, serde_json::to_string(&results)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let report = score(&dataset, &results)?;
+    if let Some(dir) = &args.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let (truths, predictions) = crate::eval::to_boxes(&dataset, &results)?;
+        for threshold in crate::eval::PAPER_THRESHOLDS {
+            let curves: Vec<metrics::Curve> = (0..dataset.categories.len())
+                .map(|c| metrics::darknet_curve(&truths, &predictions, c, threshold))
+                .collect();
+            let path = dir.join(format!("pr_iou{:.0}.png", threshold * 100.0));
+            crate::eval::plot::write_pr_curves(&curves, &path)?;
+        }
+    }
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{} images, {} boxes, {} detections (score ≥ {})",
+        report.images, report.truths, report.detections, args.confidence
+    )?;
+    writeln!(out, "darknet all-point AP:")?;
+    for at in &report.darknet {
+        let classes: Vec<String> = at
+            .per_class
+            .iter()
+            .map(|(name, ap)| format!("{name} {ap:.3}"))
+            .collect();
+        writeln!(
+            out,
+            "  IoU {:.1}: mAP {:.3}  ({})",
+            at.iou,
+            at.map,
+            classes.join(", ")
+        )?;
+    }
+    writeln!(out, "COCO mAP@[.5:.95] {:.3}", report.coco_map_50_95)?;
     Ok(())
 }

@@ -12,6 +12,7 @@
 //! - [`detector`]: the ONNX (RGB and RGB-S) detector through ONNX Runtime;
 //! - [`frame_file`]: PNG / JPEG frames in, debug PNGs out;
 //! - [`detector_config`]: the `DETECTOR.toml` settings file;
+//! - [`eval`]: `pitchvision eval`, darknet and COCO mAP of a detector;
 //! - [`report`]: JSON of the results;
 //! - [`overlay`]: the debug overlay;
 //! - [`capture`]: live cameras (V4L2, Aravis) and the `--source` string;
@@ -24,6 +25,7 @@ pub mod capture;
 pub mod cli;
 pub mod detector;
 pub mod detector_config;
+pub mod eval;
 pub mod frame_file;
 pub mod maps;
 pub mod npy;

@@ -14,7 +14,8 @@ fn blend(pixel: &mut [u8], colour: [u8; 3], alpha: f32) {
     }
 }
 
-fn line(frame: &mut RgbFrame, from: (i64, i64), to: (i64, i64), colour: [u8; 3]) {
+/// Draws a one-pixel line (Bresenham), clipped to the frame.
+pub(crate) fn line(frame: &mut RgbFrame, from: (i64, i64), to: (i64, i64), colour: [u8; 3]) {
     let (mut x, mut y) = from;
     let (dx, dy) = ((to.0 - x).abs(), -(to.1 - y).abs());
     let (sx, sy) = (if x < to.0 { 1 } else { -1 }, if y < to.1 { 1 } else { -1 });

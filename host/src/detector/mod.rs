@@ -32,6 +32,42 @@ use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 /// both use this code path).
 pub const S_CHANNEL_TOLERANCE: f32 = 0.03;
 
+/// The S channel at network resolution exactly as the detector feeds it: the
+/// core's scale grid for the letterbox's transform, expanded by the core's
+/// [`s_channel`]. Training data takes its S from here too
+/// (`pitchvision synth --s-channel`), so both sides share one code path.
+#[derive(Default)]
+pub struct SChannelBuilder {
+    grid: Box<HostScaleGrid>,
+    scratch: Vec<u32>,
+}
+
+impl SChannelBuilder {
+    /// Writes the S plane (`letterbox` target width × height values) of a
+    /// frame seen with `geometry` into `out`.
+    pub fn fill(
+        &mut self,
+        geometry: &CameraGeometry,
+        letterbox: &Letterbox,
+        out: &mut [f32],
+    ) -> anyhow::Result<()> {
+        let (width, height) = (letterbox.width, letterbox.height);
+        self.grid.compute(
+            geometry,
+            width,
+            height,
+            letterbox.map_transform()?,
+            ScaleGridConfig {
+                refine_tolerance: S_CHANNEL_TOLERANCE,
+                ..ScaleGridConfig::default()
+            },
+        )?;
+        self.scratch.resize((width * height) as usize, 0);
+        s_channel(&self.grid, letterbox, &mut self.scratch, out)?;
+        Ok(())
+    }
+}
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DetectorConfig {
@@ -97,12 +133,11 @@ pub struct Detector {
     contract: ModelContract,
     config: DetectorConfig,
     input: Vec<f32>,
-    scale_scratch: Vec<u32>,
+    s_channel: SChannelBuilder,
     columns: Vec<u32>,
     column_weights: Vec<u16>,
     rows: Vec<u32>,
     row_weights: Vec<u16>,
-    grid: Box<HostScaleGrid>,
     candidates: Vec<Candidate>,
 }
 
@@ -156,12 +191,11 @@ impl Detector {
         Ok(Self {
             session,
             input: vec![0.0; contract.channels * plane],
-            scale_scratch: vec![0; plane],
+            s_channel: SChannelBuilder::default(),
             columns: vec![0; contract.width],
             column_weights: vec![0; contract.width],
             rows: vec![0; contract.height],
             row_weights: vec![0; contract.height],
-            grid: Box::default(),
             candidates: Vec::new(),
             contract,
             config,
@@ -225,20 +259,9 @@ impl Detector {
         times.preprocess_ms = start.elapsed().as_secs_f64() * 1e3;
         if self.contract.channels == 4 {
             let start = Instant::now();
-            self.grid.compute(
-                geometry,
-                cw,
-                ch,
-                letterbox.map_transform()?,
-                ScaleGridConfig::default(),
-            )?;
             let plane = (cw * ch) as usize;
-            s_channel(
-                &self.grid,
-                &letterbox,
-                &mut self.scale_scratch,
-                &mut self.input[3 * plane..4 * plane],
-            )?;
+            self.s_channel
+                .fill(geometry, &letterbox, &mut self.input[3 * plane..4 * plane])?;
             times.s_channel_ms = start.elapsed().as_secs_f64() * 1e3;
         }
         let start = Instant::now();

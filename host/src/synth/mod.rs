@@ -66,6 +66,8 @@ pub struct SynthOptions {
     pub threads: usize,
     /// Show a progress bar.
     pub progress: bool,
+    /// Also write each frame's S channel (`images/SPLIT/NAME.s.npy`).
+    pub s_channel: bool,
 }
 
 /// Scales a camera to another image size (normalised coordinates, and so
@@ -450,6 +452,8 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
     };
     let mut coco_images = Vec::new();
     let mut coco_annotations = Vec::new();
+    let mut s_builder = crate::detector::SChannelBuilder::default();
+    let mut s_plane = Vec::new();
     let start = std::time::Instant::now();
     let mut render_seconds = 0.0;
     for index in 0..options.count {
@@ -467,6 +471,19 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
             dirs[1].join(format!("{}.txt", frame.name)),
             yolo_lines(&frame),
         )?;
+        if options.s_channel {
+            // The detector's own S for a network input of the frame's size.
+            let letterbox =
+                pitchvision_core::tensor::Letterbox::new(r.width, r.height, r.width, r.height)?;
+            s_plane.resize((r.width * r.height) as usize, 0.0);
+            s_builder.fill(&frame.geometry, &letterbox, &mut s_plane)?;
+            crate::npy::write_f32(
+                &dirs[0].join(format!("{}.s.npy", frame.name)),
+                r.width as usize,
+                r.height as usize,
+                &s_plane,
+            )?;
+        }
         save_grey(
             &dirs[2].join(format!("{}.labels.png", frame.name)),
             r.width,

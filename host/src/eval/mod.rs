@@ -1,0 +1,331 @@
+//! `pitchvision eval`: a detector on a labelled dataset, scored the way the
+//! paper's table (darknet's `detector map`) and COCO score it ([`metrics`]).
+//!
+//! The dataset is what `pitchvision synth` writes: `coco_SPLIT.json` (ground
+//! truth), the frames it names, and each frame's sidecar
+//! `meta/SPLIT/NAME.json` (camera and pose, which the RGB-S detector needs
+//! for its S channel; the core computes it, as on the robot). Each frame goes
+//! through [`crate::detector::Detector`] exactly as in `pitchvision detect`,
+//! with a low score threshold (0.005, darknet's `map` default) so the whole
+//! precision–recall curve is seen.
+
+pub mod metrics;
+pub mod plot;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use pitchvision_core::obstacle::hsv::ChannelOrder;
+use pitchvision_core::CameraGeometry;
+use serde::{Deserialize, Serialize};
+
+use crate::camera_info::load_camera;
+use crate::detector::{Detector, DetectorConfig};
+use crate::frame_file::RgbFrame;
+use crate::pose_file::load_pose;
+use metrics::{
+    all_point_ap, coco_ap, coco_curve, coco_thresholds, darknet_curve, Prediction, Truth,
+};
+
+/// IoU thresholds of the paper's table.
+pub const PAPER_THRESHOLDS: [f64; 5] = [0.5, 0.6, 0.7, 0.8, 0.9];
+
+/// A COCO ground-truth file (the parts used here).
+#[derive(Debug, Deserialize)]
+pub struct CocoDataset {
+    /// Images.
+    pub images: Vec<CocoImage>,
+    /// Boxes.
+    pub annotations: Vec<CocoAnnotation>,
+    /// Classes.
+    pub categories: Vec<CocoCategory>,
+}
+
+/// A COCO image.
+#[derive(Debug, Deserialize)]
+pub struct CocoImage {
+    /// Id.
+    pub id: u64,
+    /// Path relative to the dataset directory.
+    pub file_name: String,
+}
+
+/// A COCO box.
+#[derive(Debug, Deserialize)]
+pub struct CocoAnnotation {
+    /// Image id.
+    pub image_id: u64,
+    /// Category id.
+    pub category_id: u64,
+    /// `[x, y, width, height]`, pixels.
+    pub bbox: [f64; 4],
+}
+
+/// A COCO category.
+#[derive(Debug, Deserialize)]
+pub struct CocoCategory {
+    /// Id.
+    pub id: u64,
+    /// Name.
+    pub name: String,
+}
+
+/// One detection in COCO results format.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct CocoResult {
+    /// Image id.
+    pub image_id: u64,
+    /// Category id.
+    pub category_id: u64,
+    /// `[x, y, width, height]`, pixels.
+    pub bbox: [f64; 4],
+    /// Score.
+    pub score: f64,
+}
+
+/// Per-class and mean AP at one IoU threshold.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ApAt {
+    /// IoU threshold.
+    pub iou: f64,
+    /// AP per class name (classes without ground truth are left out).
+    pub per_class: Vec<(String, f64)>,
+    /// Mean over those classes.
+    pub map: f64,
+}
+
+/// What `pitchvision eval` reports.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EvalReport {
+    /// Frames evaluated.
+    pub images: usize,
+    /// Ground-truth boxes.
+    pub truths: usize,
+    /// Detections at or above the score threshold.
+    pub detections: usize,
+    /// darknet all-point AP at IoU 0.5 … 0.9.
+    pub darknet: Vec<ApAt>,
+    /// COCO 101-point AP at IoU 0.50 … 0.95.
+    pub coco: Vec<ApAt>,
+    /// COCO mAP@[.5:.95].
+    pub coco_map_50_95: f64,
+}
+
+/// The ground truth and the results as metric boxes (indices into the
+/// dataset's images and categories).
+pub fn to_boxes(
+    dataset: &CocoDataset,
+    results: &[CocoResult],
+) -> anyhow::Result<(Vec<Truth>, Vec<Prediction>)> {
+    let image_index = |id: u64| dataset.images.iter().position(|i| i.id == id);
+    let class_index = |id: u64| dataset.categories.iter().position(|c| c.id == id);
+    let to_corners = |b: [f64; 4]| [b[0], b[1], b[0] + b[2], b[1] + b[3]];
+    let mut truths = Vec::new();
+    for a in &dataset.annotations {
+        truths.push(Truth {
+            image: image_index(a.image_id)
+                .with_context(|| format!("annotation of unknown image {}", a.image_id))?,
+            class: class_index(a.category_id)
+                .with_context(|| format!("annotation of unknown category {}", a.category_id))?,
+            bbox: to_corners(a.bbox),
+        });
+    }
+    let mut predictions = Vec::new();
+    for r in results {
+        anyhow::ensure!(
+            r.score.is_finite() && r.bbox.iter().all(|v| v.is_finite()),
+            "a prediction for image {} is not finite",
+            r.image_id
+        );
+        predictions.push(Prediction {
+            image: image_index(r.image_id)
+                .with_context(|| format!("prediction for unknown image {}", r.image_id))?,
+            class: class_index(r.category_id)
+                .with_context(|| format!("prediction of unknown category {}", r.category_id))?,
+            score: r.score,
+            bbox: to_corners(r.bbox),
+        });
+    }
+    Ok((truths, predictions))
+}
+
+/// Scores `results` against `dataset` with both conventions.
+pub fn score(dataset: &CocoDataset, results: &[CocoResult]) -> anyhow::Result<EvalReport> {
+    let (truths, predictions) = to_boxes(dataset, results)?;
+    let with_truth: Vec<usize> = (0..dataset.categories.len())
+        .filter(|&c| truths.iter().any(|t| t.class == c))
+        .collect();
+    let at = |threshold: f64, ap: &dyn Fn(usize) -> f64| {
+        let per_class: Vec<(String, f64)> = with_truth
+            .iter()
+            .map(|&c| (dataset.categories[c].name.clone(), ap(c)))
+            .collect();
+        let map = per_class.iter().map(|(_, v)| v).sum::<f64>() / per_class.len().max(1) as f64;
+        ApAt {
+            iou: threshold,
+            per_class,
+            map,
+        }
+    };
+    let darknet = PAPER_THRESHOLDS
+        .iter()
+        .map(|&t| {
+            at(t, &|c| {
+                all_point_ap(&darknet_curve(&truths, &predictions, c, t))
+            })
+        })
+        .collect();
+    let coco: Vec<ApAt> = coco_thresholds()
+        .iter()
+        .map(|&t| {
+            at(t, &|c| {
+                coco_ap(&coco_curve(&truths, &predictions, c, t, 100)).unwrap_or(0.0)
+            })
+        })
+        .collect();
+    let coco_map_50_95 = coco.iter().map(|a| a.map).sum::<f64>() / coco.len() as f64;
+    Ok(EvalReport {
+        images: dataset.images.len(),
+        truths: truths.len(),
+        detections: predictions.len(),
+        darknet,
+        coco,
+        coco_map_50_95,
+    })
+}
+
+/// Options of `pitchvision eval`.
+pub struct EvalOptions {
+    /// The model.
+    pub model: PathBuf,
+    /// The dataset directory.
+    pub dataset: PathBuf,
+    /// `train`, `val` or `test`.
+    pub split: String,
+    /// Lowest score kept.
+    pub confidence: f32,
+    /// ONNX Runtime threads.
+    pub threads: Option<usize>,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// Runs the detector over the split; returns the ground truth and the
+/// detections in COCO results format.
+pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoResult>)> {
+    let gt_path = options.dataset.join(format!("coco_{}.json", options.split));
+    let dataset: CocoDataset = serde_json::from_str(
+        &std::fs::read_to_string(&gt_path)
+            .with_context(|| format!("cannot read {}", gt_path.display()))?,
+    )
+    .with_context(|| format!("{}: not a COCO ground-truth file", gt_path.display()))?;
+    let mut config = DetectorConfig {
+        confidence: options.confidence,
+        ..DetectorConfig::default()
+    };
+    if let Some(threads) = options.threads {
+        config.threads = threads;
+    }
+    let mut detector = Detector::load(&options.model, config)?;
+    let names: Vec<&str> = detector
+        .contract()
+        .classes
+        .iter()
+        .map(String::as_str)
+        .collect();
+    let category_of: Vec<u64> = names
+        .iter()
+        .map(|name| {
+            dataset
+                .categories
+                .iter()
+                .find(|c| c.name == *name)
+                .map(|c| c.id)
+                .with_context(|| format!("model class {name:?} is not a dataset category"))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let progress = if options.progress {
+        indicatif::ProgressBar::new(dataset.images.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut results = Vec::new();
+    for image in &dataset.images {
+        let path = options.dataset.join(&image.file_name);
+        let frame = RgbFrame::load(&path)?;
+        let sidecar = sidecar_of(&options.dataset, &image.file_name);
+        let camera = load_camera(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
+        let pose = load_pose(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
+        let (detections, _) = detector
+            .detect(
+                &frame.view()?,
+                ChannelOrder::Rgb,
+                &CameraGeometry::new(camera, pose),
+            )
+            .with_context(|| format!("{}", path.display()))?;
+        for d in detections {
+            results.push(CocoResult {
+                image_id: image.id,
+                category_id: category_of[d.class_id],
+                bbox: [
+                    d.bbox[0] as f64,
+                    d.bbox[1] as f64,
+                    (d.bbox[2] - d.bbox[0]) as f64,
+                    (d.bbox[3] - d.bbox[1]) as f64,
+                ],
+                score: d.score as f64,
+            });
+        }
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    Ok((dataset, results))
+}
+
+/// `images/SPLIT/NAME.png` → `meta/SPLIT/NAME.json`.
+fn sidecar_of(dataset: &Path, file_name: &str) -> PathBuf {
+    let relative = Path::new(file_name);
+    let split = relative
+        .parent()
+        .and_then(|p| p.file_name())
+        .unwrap_or_default();
+    let stem = relative.file_stem().unwrap_or_default();
+    dataset
+        .join("meta")
+        .join(split)
+        .join(stem)
+        .with_extension("json")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sidecars_sit_under_meta() {
+        assert_eq!(
+            sidecar_of(Path::new("/d"), "images/test/00000001_000002.png"),
+            PathBuf::from("/d/meta/test/00000001_000002.json")
+        );
+    }
+
+    #[test]
+    fn unknown_ids_and_nan_are_errors() {
+        let dataset: CocoDataset = serde_json::from_str(
+            r#"{"images": [{"id": 1, "file_name": "a.png"}], "annotations": [{"image_id": 1, "category_id": 1, "bbox": [0, 0, 10, 10]}], "categories": [{"id": 1, "name": "ball"}]}"#,
+        )
+        .unwrap();
+        let result = |image_id, category_id, score| CocoResult {
+            image_id,
+            category_id,
+            bbox: [0.0, 0.0, 10.0, 10.0],
+            score,
+        };
+        let perfect = score(&dataset, &[result(1, 1, 0.9)]).unwrap();
+        assert_eq!(perfect.darknet[4].map, 1.0);
+        assert_eq!(perfect.coco_map_50_95, 1.0);
+        assert!(score(&dataset, &[result(2, 1, 0.9)]).is_err());
+        assert!(score(&dataset, &[result(1, 7, 0.9)]).is_err());
+        assert!(score(&dataset, &[result(1, 1, f64::NAN)]).is_err());
+    }
+}

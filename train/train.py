@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""Trains YOLOv3-tiny (RGB or RGB-S) on the synthetic dataset and exports it
+to ONNX with the detector's metadata contract (host/src/detector/contract.rs).
+
+    python3 train/train.py --channels 4 --out train/runs/rgbs --export fixtures/models/yolov3_tiny_rgbs.onnx
+
+Both variants use identical data, schedule, anchors and seeds: the sample
+order and every augmentation parameter come from one numpy generator seeded
+with --seed, which the S channel does not consume. AdamW (lr 1e-3, weight
+decay 5e-4 on conv weights), linear warm-up over 200 iterations, then cosine
+decay to 5 % of the peak. Writes OUT/log.csv (per epoch: train and val loss
+terms, images/s), OUT/curves.png, OUT/anchors.json and the ONNX model.
+"""
+import argparse
+import csv
+import json
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from anchors import kmeans_anchors  # noqa: E402
+from data import Frames  # noqa: E402
+from loss import yolo_loss  # noqa: E402
+from model import YoloV3Tiny  # noqa: E402
+
+CLASSES = ["ball", "goalpost", "robot"]
+S_CHANNEL_VERSION = "s-linear-512-v1"
+
+
+def parse():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", default="data/synth")
+    p.add_argument("--channels", type=int, choices=(3, 4), required=True)
+    p.add_argument("--width", type=float, default=0.5, help="channel width multiplier")
+    p.add_argument("--epochs", type=int, default=10)
+    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
+    p.add_argument("--limit", type=int, default=0, help="use only the first N frames of each split (smoke runs)")
+    p.add_argument("--iterations", type=int, default=0, help="stop after N iterations (smoke runs)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--export", help="ONNX file to write")
+    return p.parse_args()
+
+
+def anchors_for(frames, out, seed):
+    wh = np.concatenate([b[:, 3:5] - b[:, 1:3] for b in frames.boxes if len(b)])
+    anchors, mean_iou = kmeans_anchors(wh, seed=seed)
+    (out / "anchors.json").write_text(json.dumps({"anchors": anchors.round(2).tolist(), "mean_iou": mean_iou}) + "\n")
+    return torch.tensor(anchors.round(2), dtype=torch.float32)
+
+
+def evaluate_loss(model, frames, anchors, batch):
+    model.eval()
+    totals, count = {"box": 0.0, "obj": 0.0, "cls": 0.0, "total": 0.0}, 0
+    with torch.no_grad():
+        for start in range(0, len(frames), batch):
+            images, targets = frames.batch(range(start, min(start + batch, len(frames))))
+            loss, parts = yolo_loss(model(images), targets, anchors)
+            n = len(images)
+            totals["total"] += float(loss) / n * n
+            for k, v in parts.items():
+                totals[k] += v * n
+            count += n
+    model.train()
+    return {k: v / max(count, 1) for k, v in totals.items()}
+
+
+def export(model, channels, anchors, height, width, path):
+    import onnx
+
+    model.eval()
+    dummy = torch.zeros(1, channels, height, width)
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.onnx.export(model, (dummy,), str(path), input_names=["images"], output_names=["head_32", "head_16"], opset_version=17, dynamo=False)
+    m = onnx.load(str(path))
+    fmt = lambda rows: ",".join(f"{v:g}" for row in rows for v in row)
+    props = {
+        "pitchvision.version": "1",
+        "pitchvision.classes": ",".join(CLASSES),
+        "pitchvision.anchors": fmt(anchors[3:6].tolist()) + ";" + fmt(anchors[0:3].tolist()),
+        "pitchvision.strides": "32,16",
+        "pitchvision.input": "rgb01-letterbox",
+        "pitchvision.s_channel": S_CHANNEL_VERSION if channels == 4 else "none",
+        "pitchvision.output": "yolo_heads",
+    }
+    onnx.helper.set_model_props(m, props)
+    onnx.checker.check_model(m)
+    onnx.save(m, str(path))
+
+
+def plot(log_rows, path, title):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    epochs = [r["epoch"] for r in log_rows]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    axes[0].plot(epochs, [r["train_total"] for r in log_rows], label="train")
+    axes[0].plot(epochs, [r["val_total"] for r in log_rows], label="val")
+    axes[0].set_title(f"{title}: loss per image")
+    axes[0].set_xlabel("epoch")
+    axes[0].legend()
+    for key in ("box", "obj", "cls"):
+        axes[1].plot(epochs, [r[f"val_{key}"] for r in log_rows], label=f"val {key}")
+    axes[1].set_title("validation loss terms")
+    axes[1].set_xlabel("epoch")
+    axes[1].set_yscale("log")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main():
+    args = parse()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    limit = args.limit or None
+    started = time.time()
+    train = Frames(args.data, "train", args.channels, limit)
+    val = Frames(args.data, "val", args.channels, limit and max(limit // 4, 2))
+    print(f"{len(train)} training and {len(val)} validation frames loaded in {time.time() - started:.0f} s", flush=True)
+    anchors = anchors_for(train, out, args.seed)
+    height, width = train.rgb[0].shape[:2]
+    model = YoloV3Tiny(args.channels, len(CLASSES), args.width)
+    decay = [p for n, p in model.named_parameters() if p.ndim == 4]
+    no_decay = [p for n, p in model.named_parameters() if p.ndim != 4]
+    optimiser = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
+    per_epoch = math.ceil(len(train) / args.batch)
+    total = args.iterations or per_epoch * args.epochs
+    warmup = min(200, total // 5 + 1)
+
+    def lr_at(i):
+        if i < warmup:
+            return args.lr * (i + 1) / warmup
+        progress = (i - warmup) / max(total - warmup, 1)
+        return args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress)))
+
+    log_rows, iteration = [], 0
+    epochs = math.ceil(total / per_epoch)
+    for epoch in range(1, epochs + 1):
+        order = rng.permutation(len(train))
+        sums, seen, epoch_start = {"total": 0.0, "box": 0.0, "obj": 0.0, "cls": 0.0}, 0, time.time()
+        for start in range(0, len(order), args.batch):
+            if iteration >= total:
+                break
+            for group in optimiser.param_groups:
+                group["lr"] = lr_at(iteration)
+            images, targets = train.batch(order[start : start + args.batch], rng)
+            loss, parts = yolo_loss(model(images), targets, anchors)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+            optimiser.step()
+            if not torch.isfinite(loss):
+                raise SystemExit(f"loss is {float(loss)} at iteration {iteration}")
+            n = len(images)
+            sums["total"] += float(loss.detach())
+            for k, v in parts.items():
+                sums[k] += v * n
+            seen += n
+            iteration += 1
+        seconds = time.time() - epoch_start
+        val_loss = evaluate_loss(model, val, anchors, args.batch)
+        row = {"epoch": epoch, "iterations": iteration, "images_per_s": seen / seconds, "lr": lr_at(iteration - 1)}
+        row.update({f"train_{k}": v / max(seen, 1) for k, v in sums.items()})
+        row.update({f"val_{k}": v for k, v in val_loss.items()})
+        log_rows.append(row)
+        print(json.dumps({k: round(v, 5) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
+        with open(out / "log.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            writer.writeheader()
+            writer.writerows(log_rows)
+        torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args)}, out / "last.pt")
+    plot(log_rows, out / "curves.png", f"YOLOv3-tiny x{args.width:g} {'RGB-S' if args.channels == 4 else 'RGB'}")
+    wall = time.time() - started
+    summary = {"wall_s": wall, "iterations": iteration, "images_per_s": float(np.mean([r["images_per_s"] for r in log_rows]))}
+    (out / "summary.json").write_text(json.dumps(summary) + "\n")
+    print(json.dumps(summary), flush=True)
+    if args.export:
+        export(model, args.channels, anchors, height, width, args.export)
+        print(f"exported {args.export}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
