@@ -115,8 +115,15 @@ fn axis_table(output: u32, input: u32, scale: f32, index: &mut [u32], weight: &m
     {
         let source = ((o as f32 + 0.5) / scale - 0.5).clamp(0.0, (input - 1) as f32);
         let base = (source as u32).min(input - 1);
-        *i = base;
-        *w = ((source - base as f32) * 256.0 + 0.5) as u16;
+        let fraction = ((source - base as f32) * 256.0 + 0.5) as u16;
+        // The last sample becomes full weight on the last pixel with its left
+        // neighbour at zero weight (the same value), so every sample has a
+        // right neighbour and the inner loop needs no clamp.
+        (*i, *w) = if base + 1 == input && input > 1 {
+            (base - 1, 256)
+        } else {
+            (base, fraction)
+        };
     }
 }
 
@@ -182,24 +189,40 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
         ChannelOrder::Rgb => (0, 1, 2),
         ChannelOrder::Bgr => (2, 1, 0),
     };
-    let last_column = frame.width() - 1;
+    let (red_plane, rest) = out.split_at_mut(plane);
+    let (green_plane, rest) = rest.split_at_mut(plane);
+    let blue_plane = &mut rest[..plane];
+    // Q16 of 0..255 to 0..1.
+    const UNIT: f32 = 1.0 / (65536.0 * 255.0);
     let last_row = frame.height() - 1;
+    // One-pixel-wide frames have no right neighbour: their column table
+    // points at pixel 0 with weight 0, and the neighbour read repeats it.
+    let step = if frame.width() > 1 { 3 } else { 0 };
     for y in 0..ih {
         let (y0, wy) = (rows[y], row_weights[y] as u32);
         let (top, bottom) = (frame.row(y0), frame.row((y0 + 1).min(last_row)));
-        let out_row =
+        let start =
             (y + letterbox.pad_y as usize) * letterbox.width as usize + letterbox.pad_x as usize;
-        for x in 0..iw {
-            let (x0, wx) = (columns[x], column_weights[x] as u32);
-            let x1 = (x0 + 1).min(last_column);
-            let (a, b) = (x0 as usize * 3, x1 as usize * 3);
-            for (channel, source) in [(0usize, red), (1, green), (2, blue)] {
-                let lerp =
-                    |row: &[u8]| row[a + source] as u32 * (256 - wx) + row[b + source] as u32 * wx;
-                let value = lerp(top) * (256 - wy) + lerp(bottom) * wy;
-                // value is Q16 of 0..255.
-                out[channel * plane + out_row + x] = value as f32 * (1.0 / (65536.0 * 255.0));
-            }
+        let outputs = red_plane[start..start + iw]
+            .iter_mut()
+            .zip(&mut green_plane[start..start + iw])
+            .zip(&mut blue_plane[start..start + iw]);
+        for ((&x0, &wx), ((r, g), b)) in
+            columns[..iw].iter().zip(&column_weights[..iw]).zip(outputs)
+        {
+            let a = x0 as usize * 3;
+            let (Some(t), Some(d)) = (top.get(a..a + step + 3), bottom.get(a..a + step + 3)) else {
+                continue;
+            };
+            let (wx, wx0, wy0) = (wx as u32, 256 - wx as u32, 256 - wy);
+            let sample = |c: usize| {
+                let upper = t[c] as u32 * wx0 + t[c + step] as u32 * wx;
+                let lower = d[c] as u32 * wx0 + d[c + step] as u32 * wx;
+                (upper * wy0 + lower * wy) as f32 * UNIT
+            };
+            *r = sample(red);
+            *g = sample(green);
+            *b = sample(blue);
         }
     }
     Ok(())

@@ -152,6 +152,9 @@ struct DetectArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Write the frame with its detections drawn (PNG).
+    #[arg(long)]
+    overlay: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -526,6 +529,15 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let (detections, times) = detector
         .detect(&frame.view()?, ChannelOrder::Rgb, &geometry)
         .with_context(|| format!("detections in {}", args.frame.display()))?;
+    if let Some(path) = &args.overlay {
+        let mut drawn = RgbFrame {
+            width: frame.width,
+            height: frame.height,
+            data: frame.data.clone(),
+        };
+        overlay::draw_detections(&mut drawn, &detections);
+        save_rgb(path, drawn.width, drawn.height, drawn.data)?;
+    }
     if args.json {
         let json = serde_json::json!({
             "frame": args.frame.display().to_string(),
