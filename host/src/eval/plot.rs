@@ -40,11 +40,11 @@ pub fn write_pr_curves(curves: &[Curve], path: &Path) -> anyhow::Result<()> {
         line(&mut frame, to_pixel(0.0, t), to_pixel(1.0, t), [shade; 3]);
     }
     for (class, curve) in curves.iter().enumerate() {
-        let mut previous = to_pixel(0.0, 1.0);
+        let mut previous = None;
         for (&recall, &precision) in curve.recall.iter().zip(&curve.precision) {
             let point = to_pixel(recall, precision);
-            line(&mut frame, previous, point, colour(class));
-            previous = point;
+            line(&mut frame, previous.unwrap_or(point), point, colour(class));
+            previous = Some(point);
         }
         // Key: a filled square per class.
         let x0 = WIDTH as i64 - MARGIN - 14 * (curves.len() as i64 - class as i64);
