@@ -3,18 +3,19 @@
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
+MODEL ?= fixtures/models/yolov3_tiny_rgbs.onnx
 
 setup:
 	scripts/setup
 
 # The main job on bundled data: `pitchvision run` replays every fixture frame
-# (camera and pose from each frame's sidecar) through the obstacle detector:
-# JSON lines, overlays and a summary in out/run/; then the S and L maps of
-# the Blackfly camera in out/.
+# (camera and pose from each frame's sidecar) through the obstacle detector
+# and the trained RGB-S detector: JSON lines, overlays and a summary in
+# out/run/; then the S and L maps of the Blackfly camera in out/.
 demo: setup
 	mkdir -p out
 	cargo build --release
-	./target/release/pitchvision run --source dir:fixtures/frames --out out/run --overlay-every 1
+	./target/release/pitchvision run --source dir:fixtures/frames --model $(MODEL) --out out/run --overlay-every 1
 	./target/release/pitchvision scale-map --camera $(CAMERA) --pose $(POSE) --out out/S.npy --line-width-out out/L.npy
 
 # The live capture backends, on in the tests and in `make robot`.

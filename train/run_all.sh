@@ -24,3 +24,9 @@ for variant in "rgb 3" "rgbs 4"; do
     --export "fixtures/models/yolov3_tiny_$1.onnx" > "train/runs/$1-seed$SEED.log" 2>&1 &
 done
 wait
+# Logs and curves beside the models.
+for variant in rgb rgbs; do
+  mkdir -p "fixtures/models/train/$variant"
+  cp "train/runs/$variant-seed$SEED"/{log.csv,curves.png,anchors.json,summary.json} "fixtures/models/train/$variant/"
+  grep -v Warning "train/runs/$variant-seed$SEED.log" > "fixtures/models/train/$variant/train.log" || true
+done
