@@ -757,30 +757,37 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         }
         let (xm, ym) = cell.middle();
         let [tl, tr, bl, br] = cell.corners;
+        let (x0, y0, x1, y1) = (cell.x0, cell.y0, cell.x1, cell.y1);
+        // Exact samples at the centre and the edge midpoints, kept once
+        // evaluated: the tests below and the split share them.
+        let (mut centre, mut top, mut bottom, mut left, mut right) = (None, None, None, None, None);
         let (split_x, split_y) = if cell.all_ground() {
             if w <= 1 && h <= 1 {
                 (w == 1, h == 1)
-            } else if self.predicts(&cell.predict(xm, ym), &self.sample_in(cell, xm, ym)) {
+            } else if self.predicts(
+                &cell.predict(xm, ym),
+                centre.insert(self.sample_in(cell, xm, ym)),
+            ) {
                 sink.bilinear(cell);
                 return;
             } else {
                 // Which direction bends: test the edge midpoints.
-                let along = |a: &Sample, b: &Sample, t: f32, exact: Sample| {
+                let along = |a: &Sample, b: &Sample, t: f32, exact: &Sample| {
                     let predicted = Sample {
                         scale: a.scale + (b.scale - a.scale) * t,
                         line_width: a.line_width + (b.line_width - a.line_width) * t,
                         normalised: a.normalised.lerp(b.normalised, t),
                     };
-                    self.predicts(&predicted, &exact)
+                    self.predicts(&predicted, exact)
                 };
-                let tx = fraction(xm - cell.x0, w);
-                let ty = fraction(ym - cell.y0, h);
+                let tx = fraction(xm - x0, w);
+                let ty = fraction(ym - y0, h);
                 let x_bad = w >= 2
-                    && !(along(&tl, &tr, tx, self.sample_in(cell, xm, cell.y0))
-                        && along(&bl, &br, tx, self.sample_in(cell, xm, cell.y1)));
+                    && (!along(&tl, &tr, tx, top.insert(self.sample_in(cell, xm, y0)))
+                        || !along(&bl, &br, tx, bottom.insert(self.sample_in(cell, xm, y1))));
                 let y_bad = h >= 2
-                    && !(along(&tl, &bl, ty, self.sample_in(cell, cell.x0, ym))
-                        && along(&tr, &br, ty, self.sample_in(cell, cell.x1, ym)));
+                    && (!along(&tl, &bl, ty, left.insert(self.sample_in(cell, x0, ym)))
+                        || !along(&tr, &br, ty, right.insert(self.sample_in(cell, x1, ym))));
                 if x_bad || y_bad {
                     (x_bad || w == 1, y_bad || h == 1)
                 } else {
@@ -797,6 +804,10 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 (w >= 1, h >= 1)
             }
         };
+        let top = || top.unwrap_or_else(|| self.sample_in(cell, xm, y0));
+        let bottom = || bottom.unwrap_or_else(|| self.sample_in(cell, xm, y1));
+        let left = || left.unwrap_or_else(|| self.sample_in(cell, x0, ym));
+        let right = || right.unwrap_or_else(|| self.sample_in(cell, x1, ym));
         let part = |x0, y0, x1, y1, corners| Cell {
             x0,
             y0,
@@ -804,20 +815,15 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             y1,
             corners,
         };
-        let (x0, y0, x1, y1) = (cell.x0, cell.y0, cell.x1, cell.y1);
         if split_x && split_y && w >= 2 && h >= 2 {
-            let top = self.sample_in(cell, xm, y0);
-            let left = self.sample_in(cell, x0, ym);
-            let centre = self.sample_in(cell, xm, ym);
-            let right = self.sample_in(cell, x1, ym);
-            let bottom = self.sample_in(cell, xm, y1);
+            let (top, left, right, bottom) = (top(), left(), right(), bottom());
+            let centre = centre.unwrap_or_else(|| self.sample_in(cell, xm, ym));
             self.expand_refined(sink, &part(x0, y0, xm, ym, [tl, top, left, centre]));
             self.expand_refined(sink, &part(xm, y0, x1, ym, [top, tr, centre, right]));
             self.expand_refined(sink, &part(x0, ym, xm, y1, [left, centre, bl, bottom]));
             self.expand_refined(sink, &part(xm, ym, x1, y1, [centre, right, bottom, br]));
         } else if split_y && h >= 2 {
-            let left = self.sample_in(cell, x0, ym);
-            let right = self.sample_in(cell, x1, ym);
+            let (left, right) = (left(), right());
             self.expand_refined(sink, &part(x0, y0, x1, ym, [tl, tr, left, right]));
             self.expand_refined(sink, &part(x0, ym, x1, y1, [left, right, bl, br]));
         } else if split_y && h == 1 {
@@ -825,12 +831,8 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             self.expand_refined(sink, &part(x0, y0, x1, y0, [tl, tr, tl, tr]));
             self.expand_refined(sink, &part(x0, y1, x1, y1, [bl, br, bl, br]));
         } else if split_x && w >= 2 {
-            let top = self.sample_in(cell, xm, y0);
-            let bottom = if h == 0 {
-                top
-            } else {
-                self.sample_in(cell, xm, y1)
-            };
+            let top = top();
+            let bottom = if h == 0 { top } else { bottom() };
             self.expand_refined(sink, &part(x0, y0, xm, y1, [tl, top, bl, bottom]));
             self.expand_refined(sink, &part(xm, y0, x1, y1, [top, tr, bottom, br]));
         } else {
