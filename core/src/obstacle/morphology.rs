@@ -7,7 +7,9 @@
 //! a horizontal pass keeps a running count along the row. A square is the
 //! vertical pass followed by the horizontal pass on its result; a cross is
 //! the intersection (erosion) or union (dilation) of both passes on the
-//! source. The cost per pixel does not depend on the radius.
+//! source. The cost per pixel does not depend on the radius. Radius 1, the
+//! default, has a three-tap path (a minimum or maximum of three rows, then of
+//! three columns) without running counts, which the compiler vectorises.
 //!
 //! Border: pixels outside the image are ignored, as with OpenCV's default
 //! border for `erode` / `dilate`: erosion does not eat in from the edge and
@@ -75,6 +77,67 @@ fn horizontal(source: &[u8], out: &mut [u8], radius: usize, operation: Operation
         } else {
             0
         };
+    }
+}
+
+/// The three-tap operation (radius 1) on whether `a`, `b`, `c` are set.
+#[inline(always)]
+fn three(a: u8, b: u8, c: u8, operation: Operation, set: u8) -> u8 {
+    let on = match operation {
+        Operation::Erode => (a != 0) & (b != 0) & (c != 0),
+        Operation::Dilate => (a != 0) | (b != 0) | (c != 0),
+    };
+    on as u8 * set
+}
+
+/// [`horizontal`] for radius 1, branch-free so it vectorises. A missing
+/// neighbour at the border is replaced by the pixel itself, which for a
+/// minimum or maximum is the same as leaving it out.
+fn horizontal3(source: &[u8], out: &mut [u8], operation: Operation, set: u8) {
+    let len = source.len().min(out.len());
+    let (source, out) = (&source[..len], &mut out[..len]);
+    match len {
+        0 => {}
+        1 => out[0] = three(source[0], source[0], source[0], operation, set),
+        _ => {
+            out[0] = three(source[0], source[0], source[1], operation, set);
+            out[len - 1] = three(
+                source[len - 2],
+                source[len - 1],
+                source[len - 1],
+                operation,
+                set,
+            );
+            let inner = source[..len - 2]
+                .iter()
+                .zip(&source[1..len - 1])
+                .zip(&source[2..]);
+            for (pixel, ((a, b), c)) in out[1..len - 1].iter_mut().zip(inner) {
+                *pixel = three(*a, *b, *c, operation, set);
+            }
+        }
+    }
+}
+
+/// [`vertical`] for radius 1, with the same border rule as [`horizontal3`].
+fn vertical3<CS, CD>(source: &Image<CS, u8>, out: &mut Image<CD, u8>, operation: Operation, set: u8)
+where
+    CS: AsRef<[u8]>,
+    CD: AsRef<[u8]> + AsMut<[u8]>,
+{
+    let height = source.height();
+    for y in 0..height {
+        let here = source.row(y);
+        let above = if y > 0 { source.row(y - 1) } else { here };
+        let below = if y + 1 < height {
+            source.row(y + 1)
+        } else {
+            here
+        };
+        let rows = above.iter().zip(here).zip(below);
+        for (pixel, ((a, b), c)) in out.row_mut(y).iter_mut().zip(rows) {
+            *pixel = three(*a, *b, *c, operation, set);
+        }
     }
 }
 
@@ -173,15 +236,27 @@ where
     }
     let radius = radius as usize;
     let row = &mut scratch.row[..needed];
-    vertical(source, out, radius, operation, set, scratch.counts);
+    // Radius 1 (the default opening) has a three-tap path that vectorises.
+    let along_row = |source: &[u8], out: &mut [u8]| {
+        if radius == 1 {
+            horizontal3(source, out, operation, set);
+        } else {
+            horizontal(source, out, radius, operation, set);
+        }
+    };
+    if radius == 1 {
+        vertical3(source, out, operation, set);
+    } else {
+        vertical(source, out, radius, operation, set, scratch.counts);
+    }
     for y in 0..height {
         match element {
             Element::Square => {
                 row.copy_from_slice(out.row(y));
-                horizontal(row, out.row_mut(y), radius, operation, set);
+                along_row(row, out.row_mut(y));
             }
             Element::Cross => {
-                horizontal(source.row(y), row, radius, operation, set);
+                along_row(source.row(y), row);
                 for (pixel, along_row) in out.row_mut(y).iter_mut().zip(row.iter()) {
                     let on = match operation {
                         Operation::Erode => *pixel != 0 && *along_row != 0,
@@ -390,7 +465,8 @@ mod tests {
             erode in proptest::bool::ANY,
             seed in proptest::collection::vec(0u8..3, 24 * 24),
         ) {
-            let data: Vec<u8> = seed[..width * height].iter().map(|v| (*v != 0) as u8).collect();
+            // Set pixels of different values (1 and 2): only non-zero counts.
+            let data: Vec<u8> = seed[..width * height].to_vec();
             let element = if cross { Element::Cross } else { Element::Square };
             let operation = if erode { Operation::Erode } else { Operation::Dilate };
             let mut out = vec![0u8; data.len()];
