@@ -141,8 +141,41 @@ where
     Ok(())
 }
 
+/// `row[x] = min(row[x], near[x] + 5, near[x ± 1] + 7, near[x ± 2] + 11,
+/// far[x ± 1] + 11)` over the interior `2 ≤ x < w - 2`: the neighbours in the
+/// rows already done, which do not depend on each other, so this loop
+/// vectorises. Green pixels stay 0 (a minimum with 0).
+fn from_done_rows(row: &mut [u16], near: &[u16], far: &[u16]) {
+    let w = row.len().min(near.len()).min(far.len());
+    if w < 5 {
+        return;
+    }
+    let n = w - 4;
+    let near_terms = near[..n]
+        .iter()
+        .zip(&near[1..n + 1])
+        .zip(&near[2..n + 2])
+        .zip(&near[3..n + 3])
+        .zip(&near[4..n + 4]);
+    let far_terms = far[1..n + 1].iter().zip(&far[3..n + 3]);
+    for ((value, ((((n_2, n_1), n0), n1), n2)), (f_1, f1)) in
+        row[2..n + 2].iter_mut().zip(near_terms).zip(far_terms)
+    {
+        *value = (*value)
+            .min(n0.saturating_add(UNITS_PER_PX))
+            .min(n_1.saturating_add(DIAGONAL))
+            .min(n1.saturating_add(DIAGONAL))
+            .min(n_2.saturating_add(KNIGHT))
+            .min(n2.saturating_add(KNIGHT))
+            .min(f_1.saturating_add(KNIGHT))
+            .min(f1.saturating_add(KNIGHT));
+    }
+}
+
 /// Forward pass over the interior of row `y` (`2 ≤ x < w - 2`), reading rows
-/// `y - 1` and `y - 2` and the already updated left neighbour.
+/// `y - 1` and `y - 2` and the already updated left neighbour: first the
+/// vectorised minimum over the rows above, then the sequential left-to-right
+/// minimum with the left neighbour (the same result as one combined pass).
 fn forward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     let (before, rest) = data.split_at_mut(y * stride);
     let (Some(above), Some(above2), Some(row)) = (
@@ -152,27 +185,16 @@ fn forward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     ) else {
         return;
     };
+    from_done_rows(row, above, above2);
     let mut left = row[1];
-    for x in 2..w - 2 {
-        let mut best = row[x];
-        if best != 0 {
-            best = best
-                .min(left.saturating_add(UNITS_PER_PX))
-                .min(above[x].saturating_add(UNITS_PER_PX))
-                .min(above[x - 1].saturating_add(DIAGONAL))
-                .min(above[x + 1].saturating_add(DIAGONAL))
-                .min(above[x - 2].saturating_add(KNIGHT))
-                .min(above[x + 2].saturating_add(KNIGHT))
-                .min(above2[x - 1].saturating_add(KNIGHT))
-                .min(above2[x + 1].saturating_add(KNIGHT));
-            row[x] = best;
-        }
-        left = best;
+    for value in &mut row[2..w - 2] {
+        left = (*value).min(left.saturating_add(UNITS_PER_PX));
+        *value = left;
     }
 }
 
 /// Backward pass over the interior of row `y`, reading rows `y + 1`, `y + 2`
-/// and the already updated right neighbour.
+/// and the already updated right neighbour (the mirror of [`forward_row`]).
 fn backward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     let (head, after) = data.split_at_mut((y + 1) * stride);
     let (Some(row), Some(below), Some(below2)) = (
@@ -182,22 +204,11 @@ fn backward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     ) else {
         return;
     };
+    from_done_rows(row, below, below2);
     let mut right = row[w - 2];
-    for x in (2..w - 2).rev() {
-        let mut best = row[x];
-        if best != 0 {
-            best = best
-                .min(right.saturating_add(UNITS_PER_PX))
-                .min(below[x].saturating_add(UNITS_PER_PX))
-                .min(below[x + 1].saturating_add(DIAGONAL))
-                .min(below[x - 1].saturating_add(DIAGONAL))
-                .min(below[x + 2].saturating_add(KNIGHT))
-                .min(below[x - 2].saturating_add(KNIGHT))
-                .min(below2[x + 1].saturating_add(KNIGHT))
-                .min(below2[x - 1].saturating_add(KNIGHT));
-            row[x] = best;
-        }
-        right = best;
+    for value in row[2..w - 2].iter_mut().rev() {
+        right = (*value).min(right.saturating_add(UNITS_PER_PX));
+        *value = right;
     }
 }
 
