@@ -159,6 +159,8 @@ pub struct RunSummary {
     pub reconnects: u64,
     /// JSON lines that could not be sent (UDP errors, oversized lines).
     pub emit_errors: u64,
+    /// Frames whose detector run failed (their lines carry no detections).
+    pub detector_errors: u64,
 }
 
 #[derive(Serialize)]
@@ -175,7 +177,7 @@ struct FrameLine<'a> {
 #[derive(Serialize)]
 struct Timings {
     obstacles: f64,
-    /// Each obstacle stage, ms, in pipeline order.
+    /// Each obstacle stage, ms, by stage name.
     obstacle_stages: std::collections::BTreeMap<&'static str, f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     detector: Option<StageTimes>,
@@ -300,11 +302,16 @@ pub fn run(
         };
         let obstacles_ms = obstacles_start.elapsed().as_secs_f64() * 1e3;
         let (detections, detector_times) = match detector.as_deref_mut() {
-            Some(d) => {
-                let (detections, times) =
-                    d.detect(&view, options.obstacles.channel_order, &geometry)?;
-                (Some(detections), Some(times))
-            }
+            Some(d) => match d.detect(&view, options.obstacles.channel_order, &geometry) {
+                Ok((detections, times)) => (Some(detections), Some(times)),
+                Err(error) => {
+                    // The obstacles of the frame still go out; the line has
+                    // no detections and the failure is counted.
+                    summary.detector_errors += 1;
+                    log::error!("{}: detector: {error:#}", frame.name);
+                    (None, None)
+                }
+            },
             None => (None, None),
         };
         let total = start.elapsed().as_secs_f64() * 1e3;
