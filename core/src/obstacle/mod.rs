@@ -417,21 +417,23 @@ where
     grid.fill_line_width(&mut labels)?;
     stage_done(Stage::LineWidthMap);
     // Survive when d/5 px > factor · L/2 + margin (d in 1/5 px, L in Q10.6).
-    // The labelling hands over L at each pixel before overwriting it.
     let margin_q6 = (config.line_margin_px * 64.0) as u32;
     // The junction factor in Q8; with it the test reads
     // 128·256·d > 5·(factor_q8·L_q6 + 512·margin_q6), all within u32.
     let factor_q8 = (config.junction_factor * 256.0) as u32;
-    let distances = distance.as_slice();
-    let w = width as usize;
-    let clusters = label_clusters(&mut labels, parents, |line_width_q6, x, y| {
-        line_width_q6 != NO_GROUND_LINE_WIDTH
-            && distances.get(y as usize * w + x as usize).is_some_and(|d| {
-                128 * 256 * *d as u32
-                    > UNITS_PER_PX as u32 * (factor_q8 * line_width_q6 as u32 + 512 * margin_q6)
-            })
-    })
-    .map_err(
+    // First the test for every pixel, row by row without branches (so it
+    // vectorises): survivors become 1, the rest 0; then the labelling only
+    // looks at which pixels are set.
+    for y in 0..height {
+        for (value, d) in labels.row_mut(y).iter_mut().zip(distance.row(y)) {
+            let line_width_q6 = *value;
+            let survives = (line_width_q6 != NO_GROUND_LINE_WIDTH)
+                & (128 * 256 * *d as u32
+                    > UNITS_PER_PX as u32 * (factor_q8 * line_width_q6 as u32 + 512 * margin_q6));
+            *value = survives as u16;
+        }
+    }
+    let clusters = label_clusters(&mut labels, parents, |survivor, _, _| survivor != 0).map_err(
         |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
     )?;
     out.clusters = clusters;
