@@ -780,7 +780,7 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 }
 
 fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    use crate::eval::{metrics, predict, score, CocoDataset, CocoResult, EvalOptions};
+    use crate::eval::{load_ground_truth, metrics, predict, score, CocoResult, EvalOptions};
 
     let (dataset, results) = match (&args.model, &args.predictions) {
         (Some(model), _) => predict(&EvalOptions {
@@ -792,14 +792,10 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         })?,
         (None, Some(path)) => {
-            let read = |path: &Path| {
-                std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read {}", path.display()))
-            };
-            let gt = args.dataset.join(format!("coco_{}.json", args.split));
-            let dataset: CocoDataset = serde_json::from_str(&read(&gt)?)
-                .with_context(|| format!("{}: not a COCO ground-truth file", gt.display()))?;
-            let results: Vec<CocoResult> = serde_json::from_str(&read(path)?)
+            let dataset = load_ground_truth(&args.dataset, &args.split)?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let results: Vec<CocoResult> = serde_json::from_str(&text)
                 .with_context(|| format!("{}: not a COCO results file", path.display()))?;
             (dataset, results)
         }

@@ -33,6 +33,7 @@ use pitchvision_core::Image;
 pub use settings::CaptureSettings;
 
 use crate::frame_file::RgbFrame;
+use crate::runtime::live::{LiveSource, Opener};
 use crate::runtime::source::{FrameSource, ReplaySource, SourceError};
 
 /// Opens the frame source a `--source` string names.
@@ -41,78 +42,57 @@ pub fn open_source(
     settings: &CaptureSettings,
     stop: Arc<AtomicBool>,
 ) -> anyhow::Result<Box<dyn FrameSource>> {
-    let max_retry = Duration::from_secs_f64(settings.reconnect_max_s);
-    match spec.split_once(':') {
-        Some(("dir", path)) => Ok(Box::new(ReplaySource::open(&PathBuf::from(path))?)),
-        Some(("v4l2", device)) => open_v4l2(spec, device, settings, max_retry, stop),
-        Some(("aravis", id)) => open_aravis(spec, id, settings, max_retry, stop),
+    let opener = match spec.split_once(':') {
+        Some(("dir", path)) => return Ok(Box::new(ReplaySource::open(&PathBuf::from(path))?)),
+        Some(("v4l2", device)) => v4l2_opener(device, settings),
+        Some(("aravis", id)) => aravis_opener(id, settings),
         Some((kind, _)) if !kind.contains('/') && !kind.contains('.') && kind.len() > 1 => {
             anyhow::bail!("--source {spec}: unknown source kind {kind:?} (dir:, v4l2:, aravis:)")
         }
-        _ => Ok(Box::new(ReplaySource::open(&PathBuf::from(spec))?)),
+        _ => return Ok(Box::new(ReplaySource::open(&PathBuf::from(spec))?)),
     }
+    .with_context(|| format!("--source {spec}"))?;
+    let max_retry = Duration::from_secs_f64(settings.reconnect_max_s);
+    Ok(Box::new(LiveSource::start(spec, opener, max_retry, stop)?))
+}
+
+/// The error for a backend this build left out.
+#[cfg(not(all(feature = "v4l2", feature = "aravis")))]
+fn unbuilt(backend: &str, feature: &str, packages: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "this build has no {backend} backend; build with `--features {feature}` \
+         (scripts/setup --live installs {packages} for it)"
+    )
 }
 
 #[cfg(feature = "v4l2")]
-fn open_v4l2(
-    spec: &str,
-    device: &str,
-    settings: &CaptureSettings,
-    max_retry: Duration,
-    stop: Arc<AtomicBool>,
-) -> anyhow::Result<Box<dyn FrameSource>> {
+fn v4l2_opener(device: &str, settings: &CaptureSettings) -> anyhow::Result<Opener> {
     let (device, settings) = (device.to_owned(), settings.clone());
-    let opener: crate::runtime::live::Opener = Box::new(move || {
+    Ok(Box::new(move || {
         Ok(Box::new(v4l2::V4l2Source::open(&device, &settings)?) as Box<dyn FrameSource>)
-    });
-    Ok(Box::new(crate::runtime::live::LiveSource::start(
-        spec, opener, max_retry, stop,
-    )?))
+    }))
 }
 
 #[cfg(not(feature = "v4l2"))]
-fn open_v4l2(
-    spec: &str,
-    _: &str,
-    _: &CaptureSettings,
-    _: Duration,
-    _: Arc<AtomicBool>,
-) -> anyhow::Result<Box<dyn FrameSource>> {
-    anyhow::bail!(
-        "--source {spec}: this build has no V4L2 backend; build with `--features v4l2` \
-         (scripts/setup installs libclang-dev for it)"
-    )
+fn v4l2_opener(_: &str, _: &CaptureSettings) -> anyhow::Result<Opener> {
+    Err(unbuilt("V4L2", "v4l2", "libclang-dev"))
 }
 
 #[cfg(feature = "aravis")]
-fn open_aravis(
-    spec: &str,
-    id: &str,
-    settings: &CaptureSettings,
-    max_retry: Duration,
-    stop: Arc<AtomicBool>,
-) -> anyhow::Result<Box<dyn FrameSource>> {
+fn aravis_opener(id: &str, settings: &CaptureSettings) -> anyhow::Result<Opener> {
     let (id, settings) = (id.to_owned(), settings.clone());
-    let opener: crate::runtime::live::Opener = Box::new(move || {
+    Ok(Box::new(move || {
         Ok(Box::new(aravis::AravisSource::open(&id, &settings)?) as Box<dyn FrameSource>)
-    });
-    Ok(Box::new(crate::runtime::live::LiveSource::start(
-        spec, opener, max_retry, stop,
-    )?))
+    }))
 }
 
 #[cfg(not(feature = "aravis"))]
-fn open_aravis(
-    spec: &str,
-    _: &str,
-    _: &CaptureSettings,
-    _: Duration,
-    _: Arc<AtomicBool>,
-) -> anyhow::Result<Box<dyn FrameSource>> {
-    anyhow::bail!(
-        "--source {spec}: this build has no Aravis backend; build with `--features aravis` \
-         (scripts/setup installs libaravis-dev and libusb-1.0-0-dev for it)"
-    )
+fn aravis_opener(_: &str, _: &CaptureSettings) -> anyhow::Result<Opener> {
+    Err(unbuilt(
+        "Aravis",
+        "aravis",
+        "libaravis-dev and libusb-1.0-0-dev",
+    ))
 }
 
 /// Converts one raw camera buffer to RGB8. A buffer shorter than its

@@ -210,15 +210,19 @@ pub struct EvalOptions {
     pub progress: bool,
 }
 
+/// Reads `DIR/coco_SPLIT.json`.
+pub fn load_ground_truth(dataset: &Path, split: &str) -> anyhow::Result<CocoDataset> {
+    let path = dataset.join(format!("coco_{split}.json"));
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a COCO ground-truth file", path.display()))
+}
+
 /// Runs the detector over the split; returns the ground truth and the
 /// detections in COCO results format.
 pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoResult>)> {
-    let gt_path = options.dataset.join(format!("coco_{}.json", options.split));
-    let dataset: CocoDataset = serde_json::from_str(
-        &std::fs::read_to_string(&gt_path)
-            .with_context(|| format!("cannot read {}", gt_path.display()))?,
-    )
-    .with_context(|| format!("{}: not a COCO ground-truth file", gt_path.display()))?;
+    let dataset = load_ground_truth(&options.dataset, &options.split)?;
     let mut config = DetectorConfig {
         confidence: options.confidence,
         ..DetectorConfig::default()
