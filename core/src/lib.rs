@@ -47,4 +47,6 @@ pub use frame::{Camera, Ground, Isometry, Pixel, Point2, Point3};
 pub use image::{Image, ImageError};
 pub use pose::{CameraPose, PoseError};
 pub use projection::{CameraGeometry, HorizonCrossing, LocalScale, ProjectionError};
-pub use scale_map::{MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError};
+pub use scale_map::{
+    LineWidthRow, LinearRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError,
+};

@@ -622,6 +622,63 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         Ok(())
     }
 
+    /// The L map row span by row span, without storing what a caller can
+    /// compute itself: `visit(span, y, x_start, row)` is called once for every
+    /// pixel of the map, in spans of one row, where `span` is `out`'s row `y`
+    /// from `x_start` on. A [`LineWidthRow::Linear`] span has not been
+    /// written (its values are an arithmetic sequence in fixed point), a
+    /// [`LineWidthRow::Stored`] one holds its values, as
+    /// [`ScaleGrid::fill_line_width`] would have written them; a
+    /// [`LineWidthRow::Sky`] span sees no ground. Whatever `visit` writes into
+    /// its span stays: every pixel is visited after anything the expansion
+    /// writes there; a `Linear` span holds stale values until `visit` writes
+    /// it. The obstacle detector thresholds against L this way without
+    /// filling the map.
+    pub fn visit_line_width<C: AsRef<[u16]> + AsMut<[u16]>>(
+        &self,
+        out: &mut Image<C, u16>,
+        mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
+    ) -> Result<(), ScaleMapError> {
+        self.check_output(out)?;
+        let cell_rows = self.rows.saturating_sub(1).max(1);
+        let cell_columns = self.columns.saturating_sub(1).max(1);
+        for row in 0..cell_rows {
+            for column in 0..cell_columns {
+                let cell = self.cell(column, row);
+                // A cell owns its pixels up to, not including, its right and
+                // bottom edges, which belong to the next cell (the last cell
+                // of a row or column owns its edge): the fill writes cells in
+                // this order, so the owner's value is the one that stays.
+                let x_end = if column + 1 == cell_columns {
+                    cell.x1 + 1
+                } else {
+                    cell.x1
+                };
+                let y_end = if row + 1 == cell_rows {
+                    cell.y1 + 1
+                } else {
+                    cell.y1
+                };
+                let kind = self.nodes[(row * self.columns + column) as usize].cell;
+                if kind == CellKind::Refined {
+                    self.expand_refined(&mut MapSink::<LineWidthFormat, C>::new(out), &cell);
+                }
+                let linear = LinearCell::<LineWidthFormat>::new(&cell);
+                for y in cell.y0..y_end {
+                    let line = match kind {
+                        CellKind::Sky => LineWidthRow::Sky,
+                        CellKind::Refined => LineWidthRow::Stored,
+                        CellKind::Plain => LineWidthRow::Linear(linear.row(y - cell.y0)),
+                    };
+                    if let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..x_end as usize) {
+                        visit(span, y, cell.x0, line);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Expands both maps in one pass, so refined cells are evaluated once.
     pub fn fill_maps<CS, CL>(
         &self,
@@ -909,32 +966,110 @@ impl<A: Sink, B: Sink> Sink for (A, B) {
     }
 }
 
+/// How [`ScaleGrid::visit_line_width`] hands over one row span of L.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineWidthRow {
+    /// No ground: every value is [`NO_GROUND_LINE_WIDTH`].
+    Sky,
+    /// The span holds its values.
+    Stored,
+    /// The values follow [`LinearRow::value`]; the span was not written.
+    Linear(LinearRow),
+}
+
+/// One row of a bilinear cell in fixed point: the value of pixel `j` of the
+/// row is `(start + j · step) >> 16`, clamped below the sentinel, which is
+/// monotonic in `j`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LinearRow {
+    start: i64,
+    step: i64,
+}
+
+impl LinearRow {
+    /// Value of pixel `j` of the row, Q10.6 px (what the fill stores).
+    #[inline(always)]
+    pub fn value(&self, j: u32) -> u16 {
+        LineWidthFormat::from_raw((self.start + j as i64 * self.step) >> EXTRA_BITS)
+    }
+
+    /// The smallest and largest value of pixels `0 .. len` (`len` ≥ 1).
+    pub fn bounds(&self, len: u32) -> (u16, u16) {
+        let (first, last) = (self.value(0), self.value(len.saturating_sub(1)));
+        (first.min(last), first.max(last))
+    }
+}
+
+/// The integer bilinear interpolation of a cell whose corners all see the
+/// ground: per row one division for the step; then pixel `j` of the row is
+/// `start + j · step` (the fill adds the step pixel by pixel, which is the
+/// same integer).
+struct LinearCell<F> {
+    corners: [i64; 4],
+    width: i64,
+    height: i64,
+    format: core::marker::PhantomData<F>,
+}
+
+impl<F: MapFormat> LinearCell<F> {
+    fn new(cell: &Cell) -> Self {
+        Self {
+            corners: cell.corners.map(|s| to_fixed::<F>(&s)),
+            width: (cell.x1 - cell.x0) as i64,
+            height: (cell.y1 - cell.y0) as i64,
+            format: core::marker::PhantomData,
+        }
+    }
+
+    /// Row `k` of the cell (0 = its top row).
+    fn row(&self, k: u32) -> LinearRow {
+        let [a, b, c, d] = self.corners;
+        let k = k as i64;
+        let (left, right) = if self.height == 0 {
+            (a, b)
+        } else {
+            (
+                a + divide((c - a) * k, self.height),
+                b + divide((d - b) * k, self.height),
+            )
+        };
+        let step = if self.width == 0 {
+            0
+        } else {
+            divide(right - left, self.width)
+        };
+        LinearRow {
+            start: left + (1i64 << (EXTRA_BITS - 1)),
+            step,
+        }
+    }
+}
+
+/// `numerator / divisor` (truncating, as `/`), with the grid stride as a
+/// constant: almost every cell spans 32 pixels, and a 64-bit division by a
+/// constant power of two is a shift instead of a division instruction.
+#[inline(always)]
+fn divide(numerator: i64, divisor: i64) -> i64 {
+    if divisor == GRID_STRIDE_PX as i64 {
+        numerator / GRID_STRIDE_PX as i64
+    } else {
+        numerator / divisor
+    }
+}
+
 /// Bilinear expansion of a cell whose corners all see the ground, in integer
 /// arithmetic: per row one division for the step, per pixel an add and a shift.
 fn fill_bilinear<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
     out: &mut Image<C, F::Value>,
     cell: &Cell,
 ) {
-    let [a, b, c, d] = cell.corners.map(|s| to_fixed::<F>(&s));
-    let height = (cell.y1 - cell.y0) as i64;
-    let width = (cell.x1 - cell.x0) as i64;
-    let half = 1i64 << (EXTRA_BITS - 1);
+    let linear = LinearCell::<F>::new(cell);
     for (k, y) in (cell.y0..=cell.y1).enumerate() {
-        let k = k as i64;
-        let (left, right) = if height == 0 {
-            (a, b)
-        } else {
-            (a + (c - a) * k / height, b + (d - b) * k / height)
-        };
-        let step = if width == 0 {
-            0
-        } else {
-            (right - left) / width
-        };
+        let LinearRow { start, step } = linear.row(k as u32);
         let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) else {
             continue;
         };
-        let mut accumulator = left + half;
+        let mut accumulator = start;
         for pixel in span {
             *pixel = F::from_raw(accumulator >> EXTRA_BITS);
             accumulator += step;
@@ -1130,6 +1265,48 @@ mod tests {
         // Camera pixel 401.5 vs 401: the maps vary slowly, 0.2 % is ample.
         assert!((s_map * 4.0 - s_camera).abs() < s_camera * 2e-3);
         assert!((l_map * 4.0 - l_camera).abs() < l_camera * 2e-3);
+    }
+
+    #[test]
+    fn visiting_sees_the_filled_line_width_map() {
+        // Horizon in view (plain, refined and sky cells), an odd size whose
+        // last cells are partial, and a fisheye; every pixel visited once.
+        let cases = [
+            (small_wide_camera(), pose(0.5, 4.0, 3.0), 640, 480),
+            (small_wide_camera(), pose(0.5, 12.0, -6.0), 333, 250),
+            (fisheye(), pose(0.5, 20.0, 5.0), 1440, 1088),
+        ];
+        for (camera, camera_pose, width, height) in cases {
+            let geometry = CameraGeometry::new(camera, camera_pose);
+            let mut grid = Grid::new();
+            let config = ScaleGridConfig::default();
+            grid.compute(&geometry, width, height, MapTransform::IDENTITY, config)
+                .unwrap();
+            let counts = grid.cell_counts();
+            let mut filled = vec![0u16; (width * height) as usize];
+            grid.fill_line_width(&mut Image::new(&mut filled[..], width, height).unwrap())
+                .unwrap();
+            let mut visited = vec![7u16; filled.len()];
+            let mut seen = vec![0u8; filled.len()];
+            let mut image = Image::new(&mut visited[..], width, height).unwrap();
+            grid.visit_line_width(&mut image, |span, y, x_start, line| {
+                for (j, value) in span.iter_mut().enumerate() {
+                    *value = match line {
+                        LineWidthRow::Sky => NO_GROUND_LINE_WIDTH,
+                        LineWidthRow::Stored => *value,
+                        LineWidthRow::Linear(row) => row.value(j as u32),
+                    };
+                    seen[(y * width + x_start) as usize + j] += 1;
+                }
+                if let LineWidthRow::Linear(row) = line {
+                    let (low, high) = row.bounds(span.len() as u32);
+                    assert!(span.iter().all(|v| (low..=high).contains(v)));
+                }
+            })
+            .unwrap();
+            assert!(seen.iter().all(|&n| n == 1));
+            assert_eq!(visited, filled, "{width}x{height} {counts:?}");
+        }
     }
 
     #[test]

@@ -37,68 +37,102 @@ fn union(parents: &mut [u16], a: u16, b: u16) -> u16 {
     low
 }
 
-/// Labels the pixels where `survives(value, x, y)` holds, in place in
-/// `labels` (0 = background, clusters numbered 1, 2, … in raster order of
-/// their first pixel). `value` is what `labels` held at `(x, y)` before (the
-/// detector keeps its line-width map there). `parents` is the equivalence
-/// table; returns the number of clusters.
+/// What [`label_clusters`] found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Labelling {
+    /// Number of clusters.
+    pub clusters: u16,
+    /// The rows that hold any cluster pixel (empty when there are none):
+    /// everything outside is background.
+    pub rows: core::ops::Range<u32>,
+}
+
+/// Labels the set (non-zero) pixels of `labels` in place: 0 stays
+/// background, clusters are numbered 1, 2, … in raster order of their first
+/// pixel. `parents` is the equivalence table.
+///
+/// One raster pass with the decision tree of Wu, Otoo and Suzuki (2009):
+/// the north neighbour, when set, is already joined to every other causal
+/// neighbour, so most pixels copy one label and at most one union is needed;
+/// runs of background are skipped eight pixels at a time.
+///
+/// ```
+/// use pitchvision_core::Image;
+/// use pitchvision_core::obstacle::clusters::label_clusters;
+///
+/// // Diagonal neighbours join: (0, 0) and (1, 1) are one cluster.
+/// let mut pixels = [1, 0, 0, 1, 0, 1, 0, 0, 0, 0, 0, 1];
+/// let mut labels = Image::new(&mut pixels[..], 4, 3).unwrap();
+/// let found = label_clusters(&mut labels, &mut [0; 8]).unwrap();
+/// assert_eq!(found.clusters, 3);
+/// assert_eq!(found.rows, 0..3);
+/// assert_eq!(pixels, [1, 0, 0, 2, 0, 1, 0, 0, 0, 0, 0, 3]);
+/// ```
 pub fn label_clusters<C>(
     labels: &mut Image<C, u16>,
     parents: &mut [u16],
-    mut survives: impl FnMut(u16, u32, u32) -> bool,
-) -> Result<u16, ClusterError>
+) -> Result<Labelling, ClusterError>
 where
     C: AsRef<[u16]> + AsMut<[u16]>,
 {
     // Labels stay below the renumbering mark (0x8000).
     let capacity = parents.len().min(0x8000);
-    let (width, height) = (labels.width(), labels.height());
     let mut next: u16 = 1;
     if let Some(zero) = parents.get_mut(0) {
         *zero = 0;
     }
+    let (w, h) = (labels.width() as usize, labels.height() as usize);
     let stride = labels.stride();
-    let (w, h) = (width as usize, height as usize);
     let data = labels.as_mut_slice();
+    let (mut first_row, mut end_row) = (h, 0);
     for y in 0..h {
-        for x in 0..w {
-            let index = y * stride + x;
-            let previous = data[index];
-            if !survives(previous, x as u32, y as u32) {
-                data[index] = 0;
-                continue;
-            }
-            // Causal 8-neighbours: W, NW, N, NE.
-            let west = if x > 0 { data[index - 1] } else { 0 };
-            let (north_west, north, north_east) = if y > 0 {
-                let above = index - stride;
-                (
-                    if x > 0 { data[above - 1] } else { 0 },
-                    data[above],
-                    if x + 1 < w { data[above + 1] } else { 0 },
-                )
+        let (done, rest) = data.split_at_mut(y * stride);
+        let Some(row) = rest.get_mut(..w) else {
+            break;
+        };
+        let above = match y.checked_sub(1) {
+            Some(previous) => done.get(previous * stride..previous * stride + w),
+            None => None,
+        };
+        let at = |row: Option<&[u16]>, x: usize| row.and_then(|r| r.get(x)).copied().unwrap_or(0);
+        let mut x = next_set(row, 0);
+        if x < w {
+            first_row = first_row.min(y);
+            end_row = y + 1;
+        }
+        while x < w {
+            let north = at(above, x);
+            let label = if north != 0 {
+                north
             } else {
-                (0, 0, 0)
+                let west = if x > 0 { row[x - 1] } else { 0 };
+                let north_west = if x > 0 { at(above, x - 1) } else { 0 };
+                let north_east = at(above, x + 1);
+                if north_east != 0 {
+                    // North-east is joined to neither west nor north-west yet.
+                    match (west, north_west) {
+                        (0, 0) => north_east,
+                        (0, other) | (other, _) => union(parents, north_east, other),
+                    }
+                } else if west != 0 {
+                    west
+                } else if north_west != 0 {
+                    north_west
+                } else {
+                    if next as usize >= capacity {
+                        return Err(ClusterError::TooManyLabels { capacity });
+                    }
+                    parents[next as usize] = next;
+                    next += 1;
+                    next - 1
+                }
             };
-            let mut label = 0u16;
-            for neighbour in [west, north_west, north, north_east] {
-                if neighbour != 0 && neighbour != label {
-                    label = if label == 0 {
-                        neighbour
-                    } else {
-                        union(parents, label, neighbour)
-                    };
-                }
-            }
-            if label == 0 {
-                if next as usize >= capacity {
-                    return Err(ClusterError::TooManyLabels { capacity });
-                }
-                parents[next as usize] = next;
-                label = next;
-                next += 1;
-            }
-            data[index] = label;
+            row[x] = label;
+            x = if row.get(x + 1).is_some_and(|&v| v != 0) {
+                x + 1
+            } else {
+                next_set(row, x + 1)
+            };
         }
     }
     // Roots to consecutive cluster numbers, reusing the table: a root's
@@ -112,15 +146,49 @@ where
             parents[label as usize] = clusters | NUMBERED;
         }
     }
-    for y in 0..height {
-        for pixel in labels.row_mut(y).iter_mut() {
-            if *pixel != 0 {
-                let root = find_numbered(parents, *pixel);
-                *pixel = parents.get(root as usize).map_or(0, |n| n & !NUMBERED);
+    for y in first_row..end_row {
+        let Some(row) = data.get_mut(y * stride..y * stride + w) else {
+            break;
+        };
+        // Neighbouring pixels mostly share a provisional label.
+        let (mut last, mut number) = (0u16, 0u16);
+        let mut x = next_set(row, 0);
+        while x < w {
+            if row[x] != last {
+                last = row[x];
+                let root = find_numbered(parents, last);
+                number = parents.get(root as usize).map_or(0, |n| n & !NUMBERED);
             }
+            row[x] = number;
+            x = if row.get(x + 1).is_some_and(|&v| v != 0) {
+                x + 1
+            } else {
+                next_set(row, x + 1)
+            };
         }
     }
-    Ok(clusters)
+    let rows = if first_row < end_row {
+        first_row as u32..end_row as u32
+    } else {
+        0..0
+    };
+    Ok(Labelling { clusters, rows })
+}
+
+/// The first non-zero entry of `row` at or after `from`, or `row.len()`:
+/// eight entries at a time while they are all zero.
+fn next_set(row: &[u16], from: usize) -> usize {
+    let mut x = from;
+    while let Some(chunk) = row.get(x..x + 8) {
+        if chunk.iter().fold(0, |any, &v| any | v) != 0 {
+            break;
+        }
+        x += 8;
+    }
+    while x < row.len() && row[x] == 0 {
+        x += 1;
+    }
+    x.min(row.len())
 }
 
 /// `find` that stops at entries already renumbered (high bit set).
@@ -143,15 +211,14 @@ mod tests {
 
     fn label(mask: &str) -> (u16, std::vec::Vec<u16>, u32) {
         let (width, height, data) = parse(mask);
-        let mut labels = vec![0u16; data.len()];
+        let mut labels: std::vec::Vec<u16> = data.iter().map(|&v| v as u16).collect();
         let mut parents = [0u16; 64];
-        let count = label_clusters(
+        let found = label_clusters(
             &mut Image::new(&mut labels[..], width, height).unwrap(),
             &mut parents,
-            |_, x, y| data[(y * width + x) as usize] != 0,
         )
         .unwrap();
-        (count, labels, width)
+        (found.clusters, labels, width)
     }
 
     #[test]
@@ -192,15 +259,71 @@ mod tests {
             "
             #.#.#.#.#",
         );
-        let mut labels = vec![0u16; data.len()];
+        let mut labels: std::vec::Vec<u16> = data.iter().map(|&v| v as u16).collect();
         let mut parents = [0u16; 4];
         assert_eq!(
             label_clusters(
                 &mut Image::new(&mut labels[..], width, height).unwrap(),
-                &mut parents,
-                |_, x, y| data[(y * width + x) as usize] != 0,
+                &mut parents
             ),
             Err(ClusterError::TooManyLabels { capacity: 4 })
         );
+    }
+
+    /// Flood fill from each unlabelled set pixel in raster order: the
+    /// numbering the labelling promises.
+    fn flood_fill(width: usize, height: usize, set: &[bool]) -> std::vec::Vec<u16> {
+        let mut labels = vec![0u16; set.len()];
+        let mut next = 0;
+        for start in 0..set.len() {
+            if !set[start] || labels[start] != 0 {
+                continue;
+            }
+            next += 1;
+            labels[start] = next;
+            let mut stack = vec![start];
+            while let Some(index) = stack.pop() {
+                let (x, y) = ((index % width) as i64, (index / width) as i64);
+                for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= width as i64 || ny >= height as i64 {
+                        continue;
+                    }
+                    let neighbour = ny as usize * width + nx as usize;
+                    if set[neighbour] && labels[neighbour] == 0 {
+                        labels[neighbour] = next;
+                        stack.push(neighbour);
+                    }
+                }
+            }
+        }
+        labels
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn labels_equal_a_flood_fill(
+            width in 1usize..40,
+            height in 1usize..30,
+            density in 1u32..9,
+            seed in proptest::collection::vec(0u32..10, 40 * 30),
+        ) {
+            let set: std::vec::Vec<bool> =
+                seed[..width * height].iter().map(|&v| v < density).collect();
+            let mut labels: std::vec::Vec<u16> = set.iter().map(|&v| v as u16).collect();
+            let mut parents = [0u16; 1024];
+            let image = &mut Image::new(&mut labels[..], width as u32, height as u32).unwrap();
+            let found = label_clusters(image, &mut parents).unwrap();
+            let expected = flood_fill(width, height, &set);
+            proptest::prop_assert_eq!(&labels, &expected);
+            proptest::prop_assert_eq!(found.clusters, expected.iter().copied().max().unwrap_or(0));
+            let rows: std::vec::Vec<usize> =
+                (0..height).filter(|y| set[y * width..(y + 1) * width].contains(&true)).collect();
+            let expected_rows = match (rows.first(), rows.last()) {
+                (Some(&first), Some(&last)) => first as u32..last as u32 + 1,
+                _ => 0..0,
+            };
+            proptest::prop_assert_eq!(found.rows, expected_rows);
+        }
     }
 }

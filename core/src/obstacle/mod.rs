@@ -34,7 +34,7 @@ use crate::frame::{Ground, Pixel, Point2};
 use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{
-    MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError, NO_GROUND_LINE_WIDTH,
+    LineWidthRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError, NO_GROUND_LINE_WIDTH,
 };
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, UNITS_PER_PX};
@@ -279,9 +279,9 @@ pub enum Stage {
     Opening,
     /// Two-pass chamfer distance.
     DistanceTransform,
-    /// Scale grid and line-width map.
-    LineWidthMap,
-    /// Line removal and 8-connected labelling.
+    /// Scale grid, line-width map and the survivor test against it.
+    LineRemoval,
+    /// 8-connected labelling of the survivors.
     Clusters,
     /// Boundary scan, projection and range filter.
     BoundaryScan,
@@ -293,7 +293,7 @@ impl Stage {
         Self::GreenFilter,
         Self::Opening,
         Self::DistanceTransform,
-        Self::LineWidthMap,
+        Self::LineRemoval,
         Self::Clusters,
         Self::BoundaryScan,
     ];
@@ -304,7 +304,7 @@ impl Stage {
             Self::GreenFilter => "green_filter",
             Self::Opening => "opening",
             Self::DistanceTransform => "distance_transform",
-            Self::LineWidthMap => "line_width_map",
+            Self::LineRemoval => "line_removal",
             Self::Clusters => "clusters",
             Self::BoundaryScan => "boundary_scan",
         }
@@ -408,40 +408,101 @@ where
     // 3. Distance transform.
     let _ = distance_transform(&mask, &mut distance);
     stage_done(Stage::DistanceTransform);
-    // 4. Line-width map into the label buffer, then survivors → labels.
+    // 4. Line removal: the scale grid, and the survivor test against the
+    // line-width map span by span, into the label buffer (survivors 1, the
+    // rest 0). Plain spans are never stored: the test needs only two
+    // distance thresholds per span.
     let grid_config = ScaleGridConfig {
         line_width_m: config.line_width_m,
         refine_tolerance: LINE_WIDTH_TOLERANCE,
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
-    grid.fill_line_width(&mut labels)?;
-    stage_done(Stage::LineWidthMap);
-    // Survive when d/5 px > factor · L/2 + margin (d in 1/5 px, L in Q10.6).
-    let margin_q6 = (config.line_margin_px * 64.0) as u32;
-    // The junction factor in Q8; with it the test reads
-    // 128·256·d > 5·(factor_q8·L_q6 + 512·margin_q6), all within u32.
-    let factor_q8 = (config.junction_factor * 256.0) as u32;
-    // First the test for every pixel, row by row without branches (so it
-    // vectorises): survivors become 1, the rest 0; then the labelling only
-    // looks at which pixels are set.
-    for y in 0..height {
-        for (value, d) in labels.row_mut(y).iter_mut().zip(distance.row(y)) {
-            let line_width_q6 = *value;
-            let survives = (line_width_q6 != NO_GROUND_LINE_WIDTH)
-                & (128 * 256 * *d as u32
-                    > UNITS_PER_PX as u32 * (factor_q8 * line_width_q6 as u32 + 512 * margin_q6));
-            *value = survives as u16;
-        }
-    }
-    let clusters = label_clusters(&mut labels, parents, |survivor, _, _| survivor != 0).map_err(
+    let test = SurvivorTest::new(config);
+    grid.visit_line_width(&mut labels, |span, y, x_start, line| {
+        let x_start = x_start as usize;
+        let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
+            span.fill(0);
+            return;
+        };
+        test.apply(span, distances, line);
+    })?;
+    stage_done(Stage::LineRemoval);
+    let labelling = label_clusters(&mut labels, parents).map_err(
         |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
     )?;
-    out.clusters = clusters;
+    out.clusters = labelling.clusters;
     stage_done(Stage::Clusters);
     // 5 + 6. Boundary scan, foot compensation, projection, range filter.
-    scan_boundaries(&labels, &distance, geometry, config, seen, out);
+    scan_boundaries(
+        &labels,
+        labelling.rows,
+        &distance,
+        geometry,
+        config,
+        seen,
+        out,
+    );
     stage_done(Stage::BoundaryScan);
     Ok(())
+}
+
+/// The line-removal test: a pixel survives when `d / 5 px > factor · L / 2 +
+/// margin`, with `d` in 1/5 px and `L` in Q10.6 px. In integers (factor in
+/// Q8, margin in Q6): `128 · 256 · d > 5 · (factor · L + 512 · margin)`, all
+/// within `u32`.
+struct SurvivorTest {
+    factor_q8: u32,
+    margin_q6: u32,
+}
+
+impl SurvivorTest {
+    fn new(config: &ObstacleConfig) -> Self {
+        Self {
+            factor_q8: (config.junction_factor * 256.0) as u32,
+            margin_q6: (config.line_margin_px * 64.0) as u32,
+        }
+    }
+
+    /// The right-hand side for a line width `L` (Q10.6, below the sentinel).
+    fn bound(&self, line_width_q6: u16) -> u32 {
+        UNITS_PER_PX as u32 * (self.factor_q8 * line_width_q6 as u32 + 512 * self.margin_q6)
+    }
+
+    fn survives(&self, distance: u16, line_width_q6: u16) -> bool {
+        (line_width_q6 != NO_GROUND_LINE_WIDTH)
+            & (128 * 256 * distance as u32 > self.bound(line_width_q6))
+    }
+
+    /// Writes 1 for the survivors of one span, 0 for the rest.
+    fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) {
+        match line {
+            LineWidthRow::Sky => span.fill(0),
+            LineWidthRow::Stored => {
+                // Branch-free, so it vectorises.
+                for (value, &d) in span.iter_mut().zip(distances) {
+                    *value = self.survives(d, *value) as u16;
+                }
+            }
+            LineWidthRow::Linear(row) => {
+                // L is monotonic along the span: every distance above the
+                // bound of the widest L survives, none at or below the bound of
+                // the narrowest; only distances in between need L itself.
+                let (narrowest, widest) = row.bounds(span.len() as u32);
+                let dead_up_to = self.bound(narrowest) / (128 * 256);
+                let sure_from = self.bound(widest) / (128 * 256) + 1;
+                for (value, &d) in span.iter_mut().zip(distances) {
+                    *value = (d as u32 >= sure_from) as u16;
+                }
+                if sure_from > dead_up_to + 1 {
+                    for (j, (value, &d)) in span.iter_mut().zip(distances).enumerate() {
+                        if (d as u32) > dead_up_to && (d as u32) < sure_from {
+                            *value = self.survives(d, row.value(j as u32)) as u16;
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// For each scanned column, bottom to top, the lowest pixel of each cluster;
@@ -449,6 +510,7 @@ where
 /// and kept within range.
 fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
     labels: &Image<CL, u16>,
+    rows: core::ops::Range<u32>,
     distance: &Image<CD, u16>,
     geometry: &CameraGeometry,
     config: &ObstacleConfig,
@@ -460,15 +522,22 @@ fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
 {
     let (width, height) = (labels.width(), labels.height());
     seen.fill(0);
-    let label_at = |x: u32, y: u32| labels.get(x, y).copied().unwrap_or(0);
     let distance_at = |x: u32, y: u32| distance.get(x, y).copied().unwrap_or(0);
+    // Outside `rows` every label is 0.
+    let (stride, data) = (labels.stride(), labels.as_slice());
+    let rows = rows.start..rows.end.min(height);
     let mut x = 0;
     while x < width {
         // Columns are remembered as x + 1 (0 = never), modulo 2¹⁶.
         let column_mark = (x as u16).wrapping_add(1);
-        for y in (0..height).rev() {
-            let label = label_at(x, y);
-            if label == 0 || (y + 1 < height && label_at(x, y + 1) == label) {
+        let column = data.get(x as usize..).unwrap_or_default();
+        let label_at = |y: u32| column.get(y as usize * stride).copied().unwrap_or(0);
+        let mut below = 0;
+        for y in rows.clone().rev() {
+            let label = label_at(y);
+            let same_as_below = label == below;
+            below = label;
+            if label == 0 || same_as_below {
                 continue;
             }
             let Some(mark) = seen.get_mut(label as usize) else {
@@ -608,6 +677,7 @@ impl<const PIXELS: usize, const WIDTH: usize, const LABELS: usize>
 #[cfg(test)]
 mod tests {
     use std::vec;
+    use std::vec::Vec;
 
     use super::*;
     use crate::camera::{CameraModel, Distortion, Intrinsics};
@@ -637,6 +707,60 @@ mod tests {
     }
 
     type Small = ObstacleWorkspace<{ 48 * 36 }, 48, 256>;
+
+    #[test]
+    fn span_thresholds_equal_the_per_pixel_test() {
+        // Every linear span of a real map, with distances sweeping through
+        // each span's thresholds: the two-threshold shortcut must give what
+        // the test gives with L pixel by pixel. A small margin and a large
+        // factor widen the band where L itself is needed.
+        let geometry = CameraGeometry::new(
+            camera(640, 480, true),
+            CameraPose::from_height_and_angles(0.5, 0.0, 0.5, 0.05).unwrap(),
+        );
+        let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(640, 480) }>::new();
+        let grid_config = ScaleGridConfig {
+            line_width_m: 0.4,
+            refine_tolerance: LINE_WIDTH_TOLERANCE,
+        };
+        grid.compute(&geometry, 640, 480, MapTransform::IDENTITY, grid_config)
+            .unwrap();
+        for config in [
+            ObstacleConfig::default(),
+            ObstacleConfig {
+                line_margin_px: 0.0,
+                junction_factor: 4.0,
+                ..ObstacleConfig::default()
+            },
+        ] {
+            let test = SurvivorTest::new(&config);
+            let mut buffer = vec![0u16; 640 * 480];
+            let mut image = Image::new(&mut buffer[..], 640, 480).unwrap();
+            let (mut spans, mut in_band) = (0, 0);
+            grid.visit_line_width(&mut image, |span, y, _, line| {
+                let LineWidthRow::Linear(row) = line else {
+                    return;
+                };
+                spans += 1;
+                let centre = test.bound(row.value(0)) / (128 * 256);
+                let distances: Vec<u16> = (0..span.len() as u32)
+                    .map(|j| (centre + (j * 7 + y) % 9).saturating_sub(4) as u16)
+                    .collect();
+                test.apply(span, &distances, line);
+                for (j, (&result, &d)) in span.iter().zip(&distances).enumerate() {
+                    let expected = test.survives(d, row.value(j as u32));
+                    assert_eq!(result != 0, expected, "y {y} j {j} d {d}");
+                }
+                let (low, high) = row.bounds(span.len() as u32);
+                in_band += (test.bound(high) / 32768 > test.bound(low) / 32768) as u32;
+            })
+            .unwrap();
+            assert!(
+                spans > 100 && in_band > 0,
+                "{spans} spans, {in_band} with a band"
+            );
+        }
+    }
 
     #[test]
     fn wrong_frames_and_settings_are_errors() {
