@@ -187,7 +187,19 @@ fn forward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     };
     from_done_rows(row, above, above2);
     let mut left = row[1];
-    for value in &mut row[2..w - 2] {
+    let mut blocks = row[2..w - 2].chunks_exact_mut(8);
+    for block in &mut blocks {
+        // A green block (all 0) stays green and resets the chain.
+        if *block == [0; 8] {
+            left = 0;
+            continue;
+        }
+        for value in block {
+            left = (*value).min(left.saturating_add(UNITS_PER_PX));
+            *value = left;
+        }
+    }
+    for value in blocks.into_remainder() {
         left = (*value).min(left.saturating_add(UNITS_PER_PX));
         *value = left;
     }
@@ -206,7 +218,18 @@ fn backward_row(data: &mut [u16], y: usize, stride: usize, w: usize) {
     };
     from_done_rows(row, below, below2);
     let mut right = row[w - 2];
-    for value in row[2..w - 2].iter_mut().rev() {
+    let mut blocks = row[2..w - 2].rchunks_exact_mut(8);
+    for block in &mut blocks {
+        if *block == [0; 8] {
+            right = 0;
+            continue;
+        }
+        for value in block.iter_mut().rev() {
+            right = (*value).min(right.saturating_add(UNITS_PER_PX));
+            *value = right;
+        }
+    }
+    for value in blocks.into_remainder().iter_mut().rev() {
         right = (*value).min(right.saturating_add(UNITS_PER_PX));
         *value = right;
     }
