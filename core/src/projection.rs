@@ -234,6 +234,20 @@ impl CameraGeometry {
         guess: Option<Vec2>,
     ) -> Result<LocalScale, ProjectionError> {
         let normalised = self.model.undistort_near(pixel, guess)?;
+        let (_, lens) = self.model.distort(normalised)?;
+        self.local_scale_of_ray(normalised, lens)
+    }
+
+    /// The part of [`CameraGeometry::local_scale_near`] that depends on the
+    /// pose: from a pixel's normalised coordinates and the lens Jacobian
+    /// there, which depend on the camera model alone
+    /// ([`CameraModel::undistort_near`], [`CameraModel::distort`]), so a
+    /// caller that sees the same pixels every frame can keep them.
+    pub fn local_scale_of_ray(
+        &self,
+        normalised: Vec2,
+        lens: Mat2,
+    ) -> Result<LocalScale, ProjectionError> {
         let ray = Vec3::new(normalised.x, normalised.y, 1.0);
         let (ground, depth) = self.intersect(ray, 0.0)?;
         // Camera point P = depth · (x, y, 1); n = (X/Z, Y/Z).
@@ -248,7 +262,6 @@ impl CameraGeometry {
         };
         let ground_to_normalised =
             Mat2::from_cols(d_normalised(rotation.x_axis), d_normalised(rotation.y_axis));
-        let (_, lens) = self.model.distort(normalised)?;
         let intrinsics = self.model.intrinsics();
         let focal = Mat2::from_diagonal(Vec2::new(intrinsics.fx, intrinsics.fy));
         let jacobian = focal * lens * ground_to_normalised;

@@ -38,9 +38,10 @@
 
 use glam::Vec2;
 
+use crate::camera::CameraModel;
 use crate::frame::Point2;
 use crate::image::Image;
-use crate::projection::CameraGeometry;
+use crate::projection::{CameraGeometry, LocalScale};
 
 /// Distance between grid nodes, pixels.
 pub const GRID_STRIDE_PX: u32 = 32;
@@ -266,6 +267,22 @@ struct Node {
     sample: Sample,
     /// Kind of the cell whose top-left corner this node is.
     cell: CellKind,
+    /// The node pixel's ray (normalised coordinates), kept from frame to
+    /// frame: it depends on the camera model alone, not on the pose, and
+    /// undistortion is most of a sample's cost.
+    ray: Option<Vec2>,
+    /// The ray of the centre of the cell whose top-left corner this node is,
+    /// where all four corners have one.
+    centre_ray: Option<Vec2>,
+}
+
+/// What the kept rays were computed for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RayKey {
+    model: CameraModel,
+    transform: MapTransform,
+    width: u32,
+    height: u32,
 }
 
 /// Number of grid nodes along an axis of `size` pixels.
@@ -289,6 +306,8 @@ fn node_position(index: u32, size: u32) -> u32 {
 pub struct ScaleGrid<const NODES: usize> {
     nodes: [Node; NODES],
     geometry: Option<CameraGeometry>,
+    /// The camera and map the nodes' rays belong to.
+    rays_for: Option<RayKey>,
     transform: MapTransform,
     config: ScaleGridConfig,
     width: u32,
@@ -372,10 +391,17 @@ impl Cell {
         )
     }
 
+    /// Where `(x, y)` lies between the corners, per axis, 0 to 1.
+    fn fractions(&self, x: u32, y: u32) -> (f32, f32) {
+        (
+            fraction(x - self.x0, self.x1 - self.x0),
+            fraction(y - self.y0, self.y1 - self.y0),
+        )
+    }
+
     /// Bilinear prediction of both values at `(x, y)` inside the cell.
     fn predict(&self, x: u32, y: u32) -> Sample {
-        let tx = fraction(x - self.x0, self.x1 - self.x0);
-        let ty = fraction(y - self.y0, self.y1 - self.y0);
+        let (tx, ty) = self.fractions(x, y);
         let [a, b, c, d] = self.corners;
         let lerp2 = |a: f32, b: f32, c: f32, d: f32| {
             let top = a + (b - a) * tx;
@@ -385,12 +411,19 @@ impl Cell {
         Sample {
             scale: lerp2(a.scale, b.scale, c.scale, d.scale),
             line_width: lerp2(a.line_width, b.line_width, c.line_width, d.line_width),
-            normalised: a
-                .normalised
-                .lerp(b.normalised, tx)
-                .lerp(c.normalised.lerp(d.normalised, tx), ty),
+            normalised: predict_normalised(
+                [a.normalised, b.normalised, c.normalised, d.normalised],
+                tx,
+                ty,
+            ),
         }
     }
+}
+
+/// Bilinear interpolation of the corners' normalised coordinates: the seed
+/// of an undistortion inside a cell.
+fn predict_normalised([a, b, c, d]: [Vec2; 4], tx: f32, ty: f32) -> Vec2 {
+    a.lerp(b, tx).lerp(c.lerp(d, tx), ty)
 }
 
 fn fraction(offset: u32, span: u32) -> f32 {
@@ -419,8 +452,11 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             nodes: [Node {
                 sample: Sample::NO_GROUND,
                 cell: CellKind::Sky,
+                ray: None,
+                centre_ray: None,
             }; NODES],
             geometry: None,
+            rays_for: None,
             transform: MapTransform::IDENTITY,
             config: ScaleGridConfig::DEFAULT,
             width: 0,
@@ -458,20 +494,20 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             return Err(ScaleMapError::GridTooSmall { needed });
         }
         let (columns, rows) = (node_count(width), node_count(height));
-        *self = Self {
-            geometry: Some(*geometry),
-            transform,
-            config,
-            width,
-            height,
-            columns,
-            rows,
-            ..*self
-        };
+        // Field by field: the grid is too large to rebuild on the stack.
+        self.geometry = Some(*geometry);
+        self.transform = transform;
+        self.config = config;
+        self.width = width;
+        self.height = height;
+        self.columns = columns;
+        self.rows = rows;
+        self.keep_rays();
         for row in 0..rows {
             for column in 0..columns {
                 let (x, y) = (node_position(column, width), node_position(row, height));
-                let sample = self.sample(x, y);
+                let node = self.nodes[(row * columns + column) as usize];
+                let sample = self.sample_of_ray(node.ray);
                 if sample.scale > MAX_SCALE_PX_PER_M {
                     return Err(ScaleMapError::ScaleOutOfRange {
                         x,
@@ -493,9 +529,10 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         for row in 0..rows.saturating_sub(1).max(1) {
             for column in 0..columns.saturating_sub(1).max(1) {
                 let cell = self.cell(column, row);
+                let centre_ray = self.nodes[(row * columns + column) as usize].centre_ray;
                 let kind = if !cell.any_ground() {
                     CellKind::Sky
-                } else if self.is_accurate(&cell) {
+                } else if self.is_accurate(&cell, centre_ray) {
                     plain += 1;
                     CellKind::Plain
                 } else {
@@ -514,25 +551,96 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         self.sample_near(x, y, None)
     }
 
-    /// A sample inside a cell, seeded with the interpolated rays of its corners.
-    fn sample_in(&self, cell: &Cell, x: u32, y: u32) -> Sample {
-        self.sample_near(x, y, Some(cell.predict(x, y).normalised))
-    }
-
-    /// [`Self::sample`], seeded with the normalised ray of a nearby sample.
-    fn sample_near(&self, x: u32, y: u32, guess: Option<Vec2>) -> Sample {
-        let Some(geometry) = &self.geometry else {
-            return Sample::NO_GROUND;
-        };
+    /// The camera-pixel of map pixel `(x, y)`, if it lies in the image.
+    fn camera_pixel(&self, x: u32, y: u32) -> Option<Point2<crate::frame::Pixel>> {
+        let geometry = self.geometry.as_ref()?;
         let t = &self.transform;
         let pixel = Point2::new(
             x as f32 * t.scale + t.offset_x,
             y as f32 * t.scale + t.offset_y,
         );
-        if !geometry.model().contains(pixel) {
-            return Sample::NO_GROUND;
+        geometry.model().contains(pixel).then_some(pixel)
+    }
+
+    /// The ray of map pixel `(x, y)`, undistorted from `guess`: what
+    /// [`Self::sample_near`] computes before it looks at the pose.
+    fn ray_near(&self, x: u32, y: u32, guess: Option<Vec2>) -> Option<Vec2> {
+        let model = self.geometry.as_ref()?.model();
+        model.undistort_near(self.camera_pixel(x, y)?, guess).ok()
+    }
+
+    /// Recomputes the rays of the nodes and cell centres when the camera or
+    /// the map changed since they were computed. The centre ray is seeded as
+    /// [`Self::is_accurate`] seeds it (from the corners' rays, which are the
+    /// corners' `normalised` whenever all four see the ground), so a kept
+    /// ray is the one a fresh evaluation finds.
+    fn keep_rays(&mut self) {
+        let Some(geometry) = self.geometry else {
+            return;
+        };
+        let key = RayKey {
+            model: *geometry.model(),
+            transform: self.transform,
+            width: self.width,
+            height: self.height,
+        };
+        if self.rays_for == Some(key) {
+            return;
         }
-        match geometry.local_scale_near(pixel, guess) {
+        let (columns, rows) = (self.columns, self.rows);
+        for row in 0..rows {
+            for column in 0..columns {
+                let (x, y) = (
+                    node_position(column, self.width),
+                    node_position(row, self.height),
+                );
+                self.nodes[(row * columns + column) as usize].ray = self.ray_near(x, y, None);
+            }
+        }
+        for row in 0..rows.saturating_sub(1).max(1) {
+            for column in 0..columns.saturating_sub(1).max(1) {
+                let cell = self.cell(column, row);
+                let next_column = (column + 1).min(columns - 1);
+                let next_row = (row + 1).min(rows - 1);
+                let ray = |c: u32, r: u32| self.nodes[(r * columns + c) as usize].ray;
+                let corners = [
+                    ray(column, row),
+                    ray(next_column, row),
+                    ray(column, next_row),
+                    ray(next_column, next_row),
+                ];
+                let centre_ray = match corners {
+                    [Some(a), Some(b), Some(c), Some(d)] => {
+                        let (x, y) = cell.middle();
+                        let (tx, ty) = cell.fractions(x, y);
+                        let guess = predict_normalised([a, b, c, d], tx, ty);
+                        self.ray_near(x, y, Some(guess))
+                    }
+                    _ => None,
+                };
+                self.nodes[(row * columns + column) as usize].centre_ray = centre_ray;
+            }
+        }
+        self.rays_for = Some(key);
+    }
+
+    /// The sample of a kept ray under the current pose (the lens Jacobian
+    /// is cheap next to undistortion, so it is not kept).
+    fn sample_of_ray(&self, ray: Option<Vec2>) -> Sample {
+        let (Some(geometry), Some(normalised)) = (&self.geometry, ray) else {
+            return Sample::NO_GROUND;
+        };
+        let local = geometry
+            .model()
+            .distort(normalised)
+            .and_then(|(_, lens)| geometry.local_scale_of_ray(normalised, lens));
+        self.sample_from(local)
+    }
+
+    /// A sample from the geometry's answer, in map units.
+    fn sample_from(&self, local: Result<LocalScale, crate::ProjectionError>) -> Sample {
+        let t = &self.transform;
+        match local {
             Ok(local) => Sample {
                 scale: local.scale_px_per_m / t.scale,
                 line_width: self.config.line_width_m * local.max_stretch_px_per_m / t.scale,
@@ -540,6 +648,19 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             },
             Err(_) => Sample::NO_GROUND,
         }
+    }
+
+    /// A sample inside a cell, seeded with the interpolated rays of its corners.
+    fn sample_in(&self, cell: &Cell, x: u32, y: u32) -> Sample {
+        self.sample_near(x, y, Some(cell.predict(x, y).normalised))
+    }
+
+    /// [`Self::sample`], seeded with the normalised ray of a nearby sample.
+    fn sample_near(&self, x: u32, y: u32, guess: Option<Vec2>) -> Sample {
+        let (Some(geometry), Some(pixel)) = (&self.geometry, self.camera_pixel(x, y)) else {
+            return Sample::NO_GROUND;
+        };
+        self.sample_from(geometry.local_scale_near(pixel, guess))
     }
 
     /// The grid cell whose top-left node is `(column, row)`.
@@ -563,7 +684,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
 
     /// Whether bilinear interpolation of the cell is within tolerance at its
     /// centre (all corners must see the ground).
-    fn is_accurate(&self, cell: &Cell) -> bool {
+    fn is_accurate(&self, cell: &Cell, centre_ray: Option<Vec2>) -> bool {
         if !cell.all_ground() {
             return false;
         }
@@ -571,7 +692,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             return true;
         }
         let (x, y) = cell.middle();
-        self.predicts(&cell.predict(x, y), &self.sample_in(cell, x, y))
+        self.predicts(&cell.predict(x, y), &self.sample_of_ray(centre_ray))
     }
 
     /// Whether a prediction is within the refinement tolerance of the exact
@@ -1265,6 +1386,31 @@ mod tests {
         // Camera pixel 401.5 vs 401: the maps vary slowly, 0.2 % is ample.
         assert!((s_map * 4.0 - s_camera).abs() < s_camera * 2e-3);
         assert!((l_map * 4.0 - l_camera).abs() < l_camera * 2e-3);
+    }
+
+    #[test]
+    fn kept_rays_give_the_maps_of_a_fresh_grid() {
+        // One grid through three poses and a camera change, against a new
+        // grid for each: the maps must be the same bit for bit.
+        let wide = small_wide_camera();
+        let steps = [
+            (wide, pose(0.5, 12.0, 4.0)),
+            (wide, pose(0.45, 6.0, -3.0)),
+            (fisheye(), pose(0.5, 20.0, 5.0)),
+            (wide, pose(0.55, 30.0, 1.0)),
+        ];
+        let mut kept = Grid::new();
+        for (camera, camera_pose) in steps {
+            let geometry = CameraGeometry::new(camera, camera_pose);
+            let config = ScaleGridConfig::default();
+            let mut fresh = Grid::new();
+            for grid in [&mut kept, &mut fresh] {
+                grid.compute(&geometry, 640, 480, MapTransform::IDENTITY, config)
+                    .unwrap();
+            }
+            assert_eq!(kept.cell_counts(), fresh.cell_counts());
+            assert!(maps(&kept, false) == maps(&fresh, false));
+        }
     }
 
     #[test]
