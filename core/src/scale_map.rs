@@ -13,6 +13,10 @@
 //!    each 32×32 cell as *plain* (all four corners see the ground and the
 //!    bilinear prediction at the cell centre is within `refine_tolerance` of
 //!    the exact value), *sky* (no corner sees the ground) or *refined*.
+//!    The refinement test looks at both maps, or only at the one a caller
+//!    uses ([`GridMaps`]): S and L bend in different places near the horizon.
+//!    The nodes' and cell centres' rays (undistortion, most of a sample's
+//!    cost) depend on the camera alone and are kept from frame to frame.
 //! 2. [`ScaleGrid::fill_scale`] / [`ScaleGrid::fill_line_width`] expand plain
 //!    cells by bilinear interpolation in integer arithmetic only: per row a
 //!    fixed-point start value and step, per pixel one add, shift and store.
@@ -133,6 +137,9 @@ pub enum ScaleMapError {
     },
     /// [`ScaleGrid::compute`] has not succeeded yet.
     NotComputed,
+    /// The grid was refined for the other map only ([`GridMaps`]), so this
+    /// map would not keep its accuracy.
+    NotRefinedFor,
 }
 
 impl core::fmt::Display for ScaleMapError {
@@ -154,6 +161,7 @@ impl core::fmt::Display for ScaleMapError {
                 write!(f, "output must be a single-channel {width}×{height} image")
             }
             Self::NotComputed => write!(f, "the scale grid has not been computed"),
+            Self::NotRefinedFor => write!(f, "the scale grid was refined for the other map only"),
         }
     }
 }
@@ -198,6 +206,30 @@ impl MapTransform {
     }
 }
 
+/// The maps a grid is refined for. Near the horizon S and L bend in
+/// different places, so a grid that serves one map only refines fewer cells;
+/// filling the other map from it is refused ([`ScaleMapError::NotRefinedFor`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GridMaps {
+    /// S and L.
+    #[default]
+    Both,
+    /// S only (the network's S channel).
+    Scale,
+    /// L only (the obstacle detector).
+    LineWidth,
+}
+
+impl GridMaps {
+    fn scale(self) -> bool {
+        self != Self::LineWidth
+    }
+
+    fn line_width(self) -> bool {
+        self != Self::Scale
+    }
+}
+
 /// Settings of the scale grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScaleGridConfig {
@@ -206,13 +238,17 @@ pub struct ScaleGridConfig {
     /// Largest relative error of the bilinear prediction at a cell centre
     /// before the cell is refined.
     pub refine_tolerance: f32,
+    /// The maps whose accuracy the refinement keeps.
+    pub maps: GridMaps,
 }
 
 impl ScaleGridConfig {
-    /// 5 cm lines (the RoboCup humanoid field), 1 % refinement tolerance.
+    /// 5 cm lines (the RoboCup humanoid field), 1 % refinement tolerance,
+    /// both maps.
     pub const DEFAULT: Self = Self {
         line_width_m: 0.05,
         refine_tolerance: 1e-2,
+        maps: GridMaps::Both,
     };
 }
 
@@ -696,18 +732,30 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     }
 
     /// Whether a prediction is within the refinement tolerance of the exact
-    /// sample, for both maps. The floors are a quarter unit of each format.
+    /// sample, for the maps the grid serves. The floors are a quarter unit of
+    /// each format.
     fn predicts(&self, predicted: &Sample, exact: &Sample) -> bool {
         let tolerance = self.config.refine_tolerance;
+        let maps = self.config.maps;
         exact.sees_ground()
             && predicted.sees_ground()
-            && within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0)
-            && within_tolerance(
-                predicted.line_width,
-                exact.line_width,
-                tolerance,
-                0.25 / 64.0,
-            )
+            && (!maps.scale()
+                || within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0))
+            && (!maps.line_width()
+                || within_tolerance(
+                    predicted.line_width,
+                    exact.line_width,
+                    tolerance,
+                    0.25 / 64.0,
+                ))
+    }
+
+    fn check_refined_for(&self, scale: bool, line_width: bool) -> Result<(), ScaleMapError> {
+        let maps = self.config.maps;
+        if (scale && !maps.scale()) || (line_width && !maps.line_width()) {
+            return Err(ScaleMapError::NotRefinedFor);
+        }
+        Ok(())
     }
 
     fn check_output<C: AsRef<[T]>, T>(&self, out: &Image<C, T>) -> Result<(), ScaleMapError> {
@@ -729,6 +777,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         out: &mut Image<C, u32>,
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
+        self.check_refined_for(true, false)?;
         self.expand(&mut MapSink::<ScaleFormat, C>::new(out));
         Ok(())
     }
@@ -739,6 +788,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         out: &mut Image<C, u16>,
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
+        self.check_refined_for(false, true)?;
         self.expand(&mut MapSink::<LineWidthFormat, C>::new(out));
         Ok(())
     }
@@ -761,6 +811,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
+        self.check_refined_for(false, true)?;
         let cell_rows = self.rows.saturating_sub(1).max(1);
         let cell_columns = self.columns.saturating_sub(1).max(1);
         for row in 0..cell_rows {
@@ -812,6 +863,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     {
         self.check_output(scale)?;
         self.check_output(line_width)?;
+        self.check_refined_for(true, true)?;
         self.expand(&mut (
             MapSink::<ScaleFormat, CS>::new(scale),
             MapSink::<LineWidthFormat, CL>::new(line_width),
@@ -1386,6 +1438,73 @@ mod tests {
         // Camera pixel 401.5 vs 401: the maps vary slowly, 0.2 % is ample.
         assert!((s_map * 4.0 - s_camera).abs() < s_camera * 2e-3);
         assert!((l_map * 4.0 - l_camera).abs() < l_camera * 2e-3);
+    }
+
+    #[test]
+    fn a_grid_for_one_map_refines_less_and_keeps_that_map() {
+        let geometry = CameraGeometry::new(small_wide_camera(), pose(0.5, 4.0, 3.0));
+        let (w, h) = (640, 480);
+        let config = |maps| ScaleGridConfig {
+            refine_tolerance: 0.03,
+            maps,
+            ..ScaleGridConfig::default()
+        };
+        let mut both = Grid::new();
+        both.compute(
+            &geometry,
+            w,
+            h,
+            MapTransform::IDENTITY,
+            config(GridMaps::Both),
+        )
+        .unwrap();
+        let (mut exact_scale, mut exact_line) =
+            (vec![0u32; (w * h) as usize], vec![0u16; (w * h) as usize]);
+        both.fill_maps_exact(
+            &mut Image::new(&mut exact_scale[..], w, h).unwrap(),
+            &mut Image::new(&mut exact_line[..], w, h).unwrap(),
+        )
+        .unwrap();
+        let mut fewer = 0;
+        for maps in [GridMaps::Scale, GridMaps::LineWidth] {
+            let mut one = Grid::new();
+            one.compute(&geometry, w, h, MapTransform::IDENTITY, config(maps))
+                .unwrap();
+            assert!(one.cell_counts().refined <= both.cell_counts().refined);
+            fewer += (one.cell_counts().refined < both.cell_counts().refined) as u32;
+            let mut scale = vec![0u32; (w * h) as usize];
+            let mut line = vec![0u16; (w * h) as usize];
+            let mut scale_image = Image::new(&mut scale[..], w, h).unwrap();
+            let mut line_image = Image::new(&mut line[..], w, h).unwrap();
+            let mut errors = Vec::new();
+            if maps == GridMaps::Scale {
+                one.fill_scale(&mut scale_image).unwrap();
+                assert_eq!(
+                    one.fill_line_width(&mut line_image),
+                    Err(ScaleMapError::NotRefinedFor)
+                );
+                for (a, b) in scale.iter().zip(&exact_scale) {
+                    if let (Some(a), Some(b)) = (scale_px_per_m(*a), scale_px_per_m(*b)) {
+                        errors.push((a - b).abs() / b);
+                    }
+                }
+            } else {
+                one.fill_line_width(&mut line_image).unwrap();
+                assert_eq!(
+                    one.fill_scale(&mut scale_image),
+                    Err(ScaleMapError::NotRefinedFor)
+                );
+                for (a, b) in line.iter().zip(&exact_line) {
+                    if let (Some(a), Some(b)) = (line_width_px(*a), line_width_px(*b)) {
+                        if b > 0.5 {
+                            errors.push((a - b).abs() / b);
+                        }
+                    }
+                }
+            }
+            assert!(percentile(errors, 0.99) < 0.03, "{maps:?}");
+        }
+        assert!(fewer > 0);
     }
 
     #[test]

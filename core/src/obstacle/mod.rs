@@ -12,7 +12,10 @@
 //!    `√2 · L/2 + margin` (√2 for line crossings), where `L` is the
 //!    line-width map of the geometry core, so
 //!    field lines of any orientation and distance vanish while thicker things
-//!    stay; pixels above the horizon never survive;
+//!    stay; pixels above the horizon never survive. L is not stored: the
+//!    test runs span by span on the grid's expansion
+//!    ([`ScaleGrid::visit_line_width`]), and where L is linear along a span
+//!    two distance thresholds decide every pixel;
 //! 5. [`clusters`]: 8-connected clusters of the survivors, and for each
 //!    cluster its lowest pixel in each scanned column, moved down through
 //!    non-green pixels to the object's real boundary (the survivors lie
@@ -34,7 +37,8 @@ use crate::frame::{Ground, Pixel, Point2};
 use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{
-    LineWidthRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError, NO_GROUND_LINE_WIDTH,
+    GridMaps, LineWidthRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError,
+    NO_GROUND_LINE_WIDTH,
 };
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, UNITS_PER_PX};
@@ -43,7 +47,8 @@ use morphology::{Element, MorphologyScratch};
 
 /// Refinement tolerance of the detector's line-width map: 3 % of L, a
 /// fraction of a pixel for any line closer than about 20 px wide, well inside
-/// the default margin of 1.5 px (the S map for the network keeps 1 %).
+/// the default margin of 1.5 px. The grid is refined for L alone
+/// ([`GridMaps::LineWidth`]): S is not used here.
 pub const LINE_WIDTH_TOLERANCE: f32 = 0.03;
 
 /// Settings of the detector.
@@ -254,7 +259,7 @@ pub struct Buffers<'a> {
     pub temp: &'a mut [u8],
     /// Distance transform, 1/5 px.
     pub distance: &'a mut [u16],
-    /// The line-width map (Q10.6 px), then the cluster labels.
+    /// Survivors (1) of the line removal, then the cluster labels.
     pub labels: &'a mut [u16],
     /// Morphology column counts, `width` entries.
     pub counts: &'a mut [u16],
@@ -415,6 +420,7 @@ where
     let grid_config = ScaleGridConfig {
         line_width_m: config.line_width_m,
         refine_tolerance: LINE_WIDTH_TOLERANCE,
+        maps: GridMaps::LineWidth,
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     let test = SurvivorTest::new(config);
@@ -722,6 +728,7 @@ mod tests {
         let grid_config = ScaleGridConfig {
             line_width_m: 0.4,
             refine_tolerance: LINE_WIDTH_TOLERANCE,
+            maps: GridMaps::LineWidth,
         };
         grid.compute(&geometry, 640, 480, MapTransform::IDENTITY, grid_config)
             .unwrap();

@@ -20,7 +20,7 @@ use std::time::Instant;
 use anyhow::Context;
 use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
-use pitchvision_core::{CameraGeometry, Image, Point2, ScaleGridConfig};
+use pitchvision_core::{CameraGeometry, GridMaps, Image, Point2, ScaleGridConfig};
 use serde::Serialize;
 
 use crate::maps::HostScaleGrid;
@@ -29,7 +29,8 @@ use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 
 /// Refinement tolerance of the S channel's grid: 3 % of S, a small error
 /// next to what a network resolves (the same in training and inference, which
-/// both use this code path).
+/// both use this code path). The grid is refined for S alone
+/// ([`GridMaps::Scale`]).
 pub const S_CHANNEL_TOLERANCE: f32 = 0.03;
 
 /// The S channel at network resolution exactly as the detector feeds it: the
@@ -59,6 +60,7 @@ impl SChannelBuilder {
             letterbox.map_transform()?,
             ScaleGridConfig {
                 refine_tolerance: S_CHANNEL_TOLERANCE,
+                maps: GridMaps::Scale,
                 ..ScaleGridConfig::default()
             },
         )?;
