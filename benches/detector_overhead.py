@@ -3,8 +3,9 @@
 yolov3-tiny.cfg, 3 classes, batch norm folded into the convolutions) with
 random weights, exported twice, with 3 and with 4 input channels, and timed
 with `pitchvision bench --model` on the same frame (pre-processing, S,
-inference, decode and NMS, medians), three times alternating because this
-machine is noisy. The weights are random and every box is switched off, so
+inference, decode and NMS, medians), five times alternating because this
+machine is noisy: the ratio is taken within each back-to-back pair and
+its median over the pairs reported. The weights are random and every box is switched off, so
 only the timings mean something; the models live in a temporary directory.
 
     pip install onnx onnxruntime numpy
@@ -25,6 +26,7 @@ FRAME = sys.argv[1] if len(sys.argv) > 1 else "fixtures/frames/robots_near_1440x
 SIDECAR = sys.argv[2] if len(sys.argv) > 2 else "fixtures/frames/robots_near_1440x1088.json"
 W, H = (int(sys.argv[3]), int(sys.argv[4])) if len(sys.argv) > 4 else (416, 320)
 CLASSES = 3
+RUNS = 5
 
 
 def yolov3_tiny(channels, path):
@@ -110,11 +112,19 @@ with tempfile.TemporaryDirectory() as tmp:
     for channels in (3, 4):
         paths[channels] = pathlib.Path(tmp) / f"yolov3_tiny_{channels}ch.onnx"
         yolov3_tiny(channels, paths[channels])
-    for run in range(3):
+    ratios, shares = [], []
+    for run in range(RUNS):
+        # Each pair runs back to back, so the ratio within a pair sees the
+        # same machine load; the median over the pairs is what is reported.
         results = {channels: bench(paths[channels]) for channels in (3, 4)}
         print(f"run {run + 1}: frame {FRAME}, network input {W}x{H}, 30 frames each, medians in ms")
         for key in ("preprocess_ms", "s_channel_ms", "inference_ms", "decode_ms", "nms_ms", "total_ms"):
             print(f"  {key:14} RGB {results[3][key]:8.3f}   RGB-S {results[4][key]:8.3f}")
-        print(f"  RGB-S / RGB total: {results[4]['total_ms'] / results[3]['total_ms']:.3f}")
+        ratios.append(results[4]["total_ms"] / results[3]["total_ms"])
         pre_post = sum(results[4][k] for k in ("preprocess_ms", "s_channel_ms", "decode_ms", "nms_ms"))
-        print(f"  RGB-S pre- and post-processing / inference: {pre_post / results[4]['inference_ms']:.3f}")
+        shares.append(pre_post / results[4]["inference_ms"])
+        print(f"  RGB-S / RGB total: {ratios[-1]:.3f}")
+        print(f"  RGB-S pre- and post-processing / inference: {shares[-1]:.3f}")
+    print(f"median over {RUNS} pairs: RGB-S / RGB total {np.median(ratios):.3f} "
+          f"(range {min(ratios):.3f} to {max(ratios):.3f}); "
+          f"pre- and post-processing / inference {np.median(shares):.3f}")

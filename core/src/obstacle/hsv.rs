@@ -240,24 +240,57 @@ pub fn green_mask<CF, CM>(
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]> + AsMut<[u8]>,
 {
-    green_mask_with(frame, order, mask, |r, g, b| thresholds.is_green(r, g, b));
-}
-
-/// [`green_mask`] with any classifier (the direct filter or a [`GreenLut`]).
-pub(crate) fn green_mask_with<CF, CM>(
-    frame: &Image<CF, u8>,
-    order: ChannelOrder,
-    mask: &mut Image<CM, u8>,
-    mut is_green: impl FnMut(u8, u8, u8) -> bool,
-) where
-    CF: AsRef<[u8]>,
-    CM: AsRef<[u8]> + AsMut<[u8]>,
-{
     for y in 0..frame.height().min(mask.height()) {
         let source = frame.row(y);
         for (pixel, out) in source.chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
             let (r, g, b) = order.split(pixel);
-            *out = if is_green(r, g, b) { GREEN } else { NOT_GREEN };
+            *out = if thresholds.is_green(r, g, b) {
+                GREEN
+            } else {
+                NOT_GREEN
+            };
+        }
+    }
+}
+
+/// [`green_mask`] through a lookup table: one bit per pixel, looked up in a
+/// row loop with the table's size known, so no per-pixel bounds check or
+/// call remains. The same mask as the direct filter for the table's
+/// thresholds.
+pub fn green_mask_lut<CF, CM, CL>(
+    frame: &Image<CF, u8>,
+    lut: &GreenLut<CL>,
+    order: ChannelOrder,
+    mask: &mut Image<CM, u8>,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+    CL: AsRef<[u32]>,
+{
+    let Some(table) = lut
+        .bits
+        .as_ref()
+        .get(..LUT_WORDS)
+        .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
+    else {
+        // A table shorter than the cube cannot have been built; say nothing is green.
+        for y in 0..mask.height() {
+            mask.row_mut(y).fill(NOT_GREEN);
+        }
+        return;
+    };
+    let (first, third) = match order {
+        ChannelOrder::Rgb => (0, 2),
+        ChannelOrder::Bgr => (2, 0),
+    };
+    for y in 0..frame.height().min(mask.height()) {
+        for (pixel, out) in frame.row(y).chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
+            let colour = ((pixel[first] as usize) << 16)
+                | ((pixel[1] as usize) << 8)
+                | pixel[third] as usize;
+            let bit = (table[colour >> 5] >> (colour & 31)) & 1;
+            // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
+            *out = 0u8.wrapping_sub(bit as u8);
         }
     }
 }
@@ -326,6 +359,40 @@ mod tests {
             );
         }
         assert!(GreenLut::build(&thresholds, [0u32; 16]).is_none());
+    }
+
+    #[test]
+    fn mask_through_the_table_equals_the_direct_mask() {
+        // Every colour of the cube, one red value per 256×256 frame (x = blue,
+        // y = green), in both byte orders, with a row stride wider than the row.
+        let thresholds = GreenThresholds::default();
+        let lut = GreenLut::build(&thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+        let stride = 256 * 3 + 5;
+        let mut frame = std::vec![0u8; stride * 256];
+        let (mut direct, mut looked_up) = (std::vec![0u8; 256 * 256], std::vec![0u8; 256 * 256]);
+        for r in 0..=255u8 {
+            for g in 0..256 {
+                for b in 0..256 {
+                    frame[g * stride + b * 3..][..3].copy_from_slice(&[r, g as u8, b as u8]);
+                }
+            }
+            let image = Image::with_layout(&frame[..], 256, 256, 3, stride).unwrap();
+            for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+                green_mask(
+                    &image,
+                    &thresholds,
+                    order,
+                    &mut Image::new(&mut direct[..], 256, 256).unwrap(),
+                );
+                green_mask_lut(
+                    &image,
+                    &lut,
+                    order,
+                    &mut Image::new(&mut looked_up[..], 256, 256).unwrap(),
+                );
+                assert!(direct == looked_up, "red {r}, {order:?}");
+            }
+        }
     }
 
     #[test]

@@ -388,9 +388,7 @@ where
     let thresholds = config.thresholds;
     match green_lut {
         Some(lut) if *lut.thresholds() == thresholds => {
-            hsv::green_mask_with(frame, config.channel_order, &mut mask, |r, g, b| {
-                lut.is_green(r, g, b)
-            })
+            hsv::green_mask_lut(frame, &lut, config.channel_order, &mut mask)
         }
         Some(_) => return Err(ObstacleError::LutMismatch),
         None => hsv::green_mask(frame, &thresholds, config.channel_order, &mut mask),
