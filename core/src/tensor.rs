@@ -138,6 +138,8 @@ pub struct LetterboxScratch<'a> {
     pub rows: &'a mut [u32],
     /// Row weights, Q8.
     pub row_weights: &'a mut [u16],
+    /// One camera row blended vertically, at least `3 · camera width` entries.
+    pub blended: &'a mut [u16],
 }
 
 /// Writes the letterboxed frame as three planes (R, G, B) of `width · height`
@@ -165,11 +167,16 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
         column_weights,
         rows,
         row_weights,
+        blended,
     } = scratch;
     if columns.len() < iw || column_weights.len() < iw || rows.len() < ih || row_weights.len() < ih
     {
         return Err(TensorError::OutputTooSmall { needed: iw.max(ih) });
     }
+    let row_values = 3 * frame.width() as usize;
+    let Some(blended) = blended.get_mut(..row_values) else {
+        return Err(TensorError::OutputTooSmall { needed: row_values });
+    };
     axis_table(
         letterbox.inner_width,
         frame.width(),
@@ -184,7 +191,22 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
         rows,
         row_weights,
     );
-    out[..3 * plane].fill(PAD_VALUE);
+    // The padding only: the inner area is written below.
+    let (width, pad_x, pad_y) = (
+        letterbox.width as usize,
+        letterbox.pad_x as usize,
+        letterbox.pad_y as usize,
+    );
+    for channel in out[..3 * plane].chunks_exact_mut(plane) {
+        for (y, row) in channel.chunks_exact_mut(width).enumerate() {
+            if y < pad_y || y >= pad_y + ih {
+                row.fill(PAD_VALUE);
+            } else {
+                row[..pad_x].fill(PAD_VALUE);
+                row[pad_x + iw..].fill(PAD_VALUE);
+            }
+        }
+    }
     let (red, green, blue) = match order {
         ChannelOrder::Rgb => (0, 1, 2),
         ChannelOrder::Bgr => (2, 1, 0),
@@ -198,9 +220,17 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
     // One-pixel-wide frames have no right neighbour: their column table
     // points at pixel 0 with weight 0, and the neighbour read repeats it.
     let step = if frame.width() > 1 { 3 } else { 0 };
+    // Separable: each output row first blends its two camera rows (every
+    // value of the row, which vectorises; at most 255 · 256, so `u16`), then
+    // each output pixel blends two of those. The same integer as blending
+    // the four pixels at once, so the result is unchanged.
     for y in 0..ih {
-        let (y0, wy) = (rows[y], row_weights[y] as u32);
+        let (y0, wy) = (rows[y], row_weights[y]);
         let (top, bottom) = (frame.row(y0), frame.row((y0 + 1).min(last_row)));
+        let wy0 = 256 - wy;
+        for ((value, &t), &d) in blended.iter_mut().zip(top).zip(bottom) {
+            *value = t as u16 * wy0 + d as u16 * wy;
+        }
         let start =
             (y + letterbox.pad_y as usize) * letterbox.width as usize + letterbox.pad_x as usize;
         let outputs = red_plane[start..start + iw]
@@ -211,15 +241,12 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
             columns[..iw].iter().zip(&column_weights[..iw]).zip(outputs)
         {
             let a = x0 as usize * 3;
-            let (Some(t), Some(d)) = (top.get(a..a + step + 3), bottom.get(a..a + step + 3)) else {
+            let Some(pair) = blended.get(a..a + step + 3) else {
                 continue;
             };
-            let (wx, wx0, wy0) = (wx as u32, 256 - wx as u32, 256 - wy);
-            let sample = |c: usize| {
-                let upper = t[c] as u32 * wx0 + t[c + step] as u32 * wx;
-                let lower = d[c] as u32 * wx0 + d[c + step] as u32 * wx;
-                (upper * wy0 + lower * wy) as f32 * UNIT
-            };
+            let (wx, wx0) = (wx as u32, 256 - wx as u32);
+            let sample =
+                |c: usize| (pair[c] as u32 * wx0 + pair[c + step] as u32 * wx) as f32 * UNIT;
             *r = sample(red);
             *g = sample(green);
             *b = sample(blue);
@@ -282,16 +309,73 @@ mod tests {
             vec![0u16; 16],
         );
         let mut out = vec![0f32; 3 * 256];
+        let mut blended = vec![0u16; 3 * 64];
         let scratch = LetterboxScratch {
             columns: &mut c,
             column_weights: &mut cw,
             rows: &mut r,
             row_weights: &mut rw,
+            blended: &mut blended,
         };
         letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
         assert_eq!((l.inner_width, l.inner_height, l.pad_y), (16, 12, 2));
         assert!((out[0] - PAD_VALUE).abs() < 1e-6);
         assert!((out[3 * 16 + 5] - 200.0 / 255.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn separable_blend_equals_the_four_pixel_blend() {
+        // Random bytes, an odd size, both byte orders: each output is the
+        // integer blend of its four camera pixels with the Q8 weights of the
+        // axis tables, bit for bit.
+        let (w, h) = (53u32, 41u32);
+        let mut seed = 7u32;
+        let frame: std::vec::Vec<u8> = (0..w * h * 3)
+            .map(|_| {
+                seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                (seed >> 16) as u8
+            })
+            .collect();
+        let image = Image::with_layout(&frame[..], w, h, 3, (w * 3) as usize).unwrap();
+        let l = Letterbox::new(w, h, 24, 20).unwrap();
+        for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+            let (mut c, mut cw, mut r, mut rw) = (
+                vec![0u32; 24],
+                vec![0u16; 24],
+                vec![0u32; 20],
+                vec![0u16; 20],
+            );
+            let mut blended = vec![0u16; 3 * w as usize];
+            let mut out = vec![0f32; 3 * 480];
+            let scratch = LetterboxScratch {
+                columns: &mut c,
+                column_weights: &mut cw,
+                rows: &mut r,
+                row_weights: &mut rw,
+                blended: &mut blended,
+            };
+            letterbox_rgb(&image, order, &l, scratch, &mut out).unwrap();
+            let channels = match order {
+                ChannelOrder::Rgb => [0, 1, 2],
+                ChannelOrder::Bgr => [2, 1, 0],
+            };
+            let at = |x: u32, y: u32, k: usize| frame[((y * w + x) * 3) as usize + k] as u32;
+            for y in 0..l.inner_height {
+                for x in 0..l.inner_width {
+                    let (x0, wx) = (c[x as usize], cw[x as usize] as u32);
+                    let (y0, wy) = (r[y as usize], rw[y as usize] as u32);
+                    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+                    let index = ((y + l.pad_y) * 24 + x + l.pad_x) as usize;
+                    for (plane, &k) in channels.iter().enumerate() {
+                        let upper = at(x0, y0, k) * (256 - wx) + at(x1, y0, k) * wx;
+                        let lower = at(x0, y1, k) * (256 - wx) + at(x1, y1, k) * wx;
+                        let expected =
+                            (upper * (256 - wy) + lower * wy) as f32 * (1.0 / (65536.0 * 255.0));
+                        assert_eq!(out[plane * 480 + index], expected, "({x}, {y}) {plane}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
@@ -311,11 +395,13 @@ mod tests {
             vec![0u16; 20],
         );
         let mut out = vec![0f32; 3 * 400];
+        let mut blended = vec![0u16; 3 * 64];
         let scratch = LetterboxScratch {
             columns: &mut c,
             column_weights: &mut cw,
             rows: &mut r,
             row_weights: &mut rw,
+            blended: &mut blended,
         };
         letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
         for y in 0..l.inner_height {

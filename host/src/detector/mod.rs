@@ -140,6 +140,8 @@ pub struct Detector {
     column_weights: Vec<u16>,
     rows: Vec<u32>,
     row_weights: Vec<u16>,
+    /// One camera row blended vertically (grows once to the camera's width).
+    blended: Vec<u16>,
     candidates: Vec<Candidate>,
 }
 
@@ -198,6 +200,7 @@ impl Detector {
             column_weights: vec![0; contract.width],
             rows: vec![0; contract.height],
             row_weights: vec![0; contract.height],
+            blended: Vec::new(),
             candidates: Vec::new(),
             contract,
             config,
@@ -251,11 +254,16 @@ impl Detector {
         let (cw, ch) = (self.contract.width as u32, self.contract.height as u32);
         let letterbox = Letterbox::new(frame.width(), frame.height(), cw, ch)?;
         let start = Instant::now();
+        let row_values = 3 * frame.width() as usize;
+        if self.blended.len() < row_values {
+            self.blended.resize(row_values, 0);
+        }
         let scratch = LetterboxScratch {
             columns: &mut self.columns,
             column_weights: &mut self.column_weights,
             rows: &mut self.rows,
             row_weights: &mut self.row_weights,
+            blended: &mut self.blended,
         };
         letterbox_rgb(frame, order, &letterbox, scratch, &mut self.input)?;
         times.preprocess_ms = start.elapsed().as_secs_f64() * 1e3;
