@@ -283,6 +283,37 @@ mod tests {
 
     use super::*;
 
+    /// The letterboxed planes and the axis tables (columns, their weights,
+    /// rows, their weights).
+    struct Resampled {
+        out: std::vec::Vec<f32>,
+        columns: std::vec::Vec<u32>,
+        column_weights: std::vec::Vec<u16>,
+        rows: std::vec::Vec<u32>,
+        row_weights: std::vec::Vec<u16>,
+    }
+
+    fn resample(image: &Image<&[u8], u8>, order: ChannelOrder, l: &Letterbox) -> Resampled {
+        let (w, h) = (l.width as usize, l.height as usize);
+        let mut r = Resampled {
+            out: vec![0f32; 3 * w * h],
+            columns: vec![0; w],
+            column_weights: vec![0; w],
+            rows: vec![0; h],
+            row_weights: vec![0; h],
+        };
+        let mut blended = vec![0u16; 3 * image.width() as usize];
+        let scratch = LetterboxScratch {
+            columns: &mut r.columns,
+            column_weights: &mut r.column_weights,
+            rows: &mut r.rows,
+            row_weights: &mut r.row_weights,
+            blended: &mut blended,
+        };
+        letterbox_rgb(image, order, l, scratch, &mut r.out).unwrap();
+        r
+    }
+
     #[test]
     fn letterbox_geometry() {
         let l = Letterbox::new(1440, 1088, 416, 320).unwrap();
@@ -302,22 +333,7 @@ mod tests {
         let frame = vec![200u8; 40 * 30 * 3];
         let image = Image::with_layout(&frame[..], 40, 30, 3, 120).unwrap();
         let l = Letterbox::new(40, 30, 16, 16).unwrap();
-        let (mut c, mut cw, mut r, mut rw) = (
-            vec![0u32; 16],
-            vec![0u16; 16],
-            vec![0u32; 16],
-            vec![0u16; 16],
-        );
-        let mut out = vec![0f32; 3 * 256];
-        let mut blended = vec![0u16; 3 * 64];
-        let scratch = LetterboxScratch {
-            columns: &mut c,
-            column_weights: &mut cw,
-            rows: &mut r,
-            row_weights: &mut rw,
-            blended: &mut blended,
-        };
-        letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
+        let out = resample(&image, ChannelOrder::Rgb, &l).out;
         assert_eq!((l.inner_width, l.inner_height, l.pad_y), (16, 12, 2));
         assert!((out[0] - PAD_VALUE).abs() < 1e-6);
         assert!((out[3 * 16 + 5] - 200.0 / 255.0).abs() < 1e-5);
@@ -339,22 +355,13 @@ mod tests {
         let image = Image::with_layout(&frame[..], w, h, 3, (w * 3) as usize).unwrap();
         let l = Letterbox::new(w, h, 24, 20).unwrap();
         for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
-            let (mut c, mut cw, mut r, mut rw) = (
-                vec![0u32; 24],
-                vec![0u16; 24],
-                vec![0u32; 20],
-                vec![0u16; 20],
-            );
-            let mut blended = vec![0u16; 3 * w as usize];
-            let mut out = vec![0f32; 3 * 480];
-            let scratch = LetterboxScratch {
-                columns: &mut c,
-                column_weights: &mut cw,
-                rows: &mut r,
-                row_weights: &mut rw,
-                blended: &mut blended,
-            };
-            letterbox_rgb(&image, order, &l, scratch, &mut out).unwrap();
+            let Resampled {
+                out,
+                columns: c,
+                column_weights: cw,
+                rows: r,
+                row_weights: rw,
+            } = resample(&image, order, &l);
             let channels = match order {
                 ChannelOrder::Rgb => [0, 1, 2],
                 ChannelOrder::Bgr => [2, 1, 0],
@@ -388,22 +395,7 @@ mod tests {
             .collect();
         let image = Image::with_layout(&frame[..], w, h, 3, (w * 3) as usize).unwrap();
         let l = Letterbox::new(w, h, 20, 20).unwrap();
-        let (mut c, mut cw, mut r, mut rw) = (
-            vec![0u32; 20],
-            vec![0u16; 20],
-            vec![0u32; 20],
-            vec![0u16; 20],
-        );
-        let mut out = vec![0f32; 3 * 400];
-        let mut blended = vec![0u16; 3 * 64];
-        let scratch = LetterboxScratch {
-            columns: &mut c,
-            column_weights: &mut cw,
-            rows: &mut r,
-            row_weights: &mut rw,
-            blended: &mut blended,
-        };
-        letterbox_rgb(&image, ChannelOrder::Rgb, &l, scratch, &mut out).unwrap();
+        let out = resample(&image, ChannelOrder::Rgb, &l).out;
         for y in 0..l.inner_height {
             for x in 0..l.inner_width {
                 let (u, v) = l.to_camera((x + l.pad_x) as f32, (y + l.pad_y) as f32);
