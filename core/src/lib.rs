@@ -48,5 +48,6 @@ pub use image::{Image, ImageError};
 pub use pose::{CameraPose, PoseError};
 pub use projection::{CameraGeometry, HorizonCrossing, LocalScale, ProjectionError};
 pub use scale_map::{
-    GridMaps, LineWidthRow, LinearRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError,
+    GridMaps, LineWidthRow, LinearRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
+    ScaleMapError,
 };

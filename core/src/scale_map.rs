@@ -140,6 +140,13 @@ pub enum ScaleMapError {
     /// The grid was refined for the other map only ([`GridMaps`]), so this
     /// map would not keep its accuracy.
     NotRefinedFor,
+    /// The ray table was built for another camera, map size or transform.
+    RaysForOtherMap,
+    /// The ray table's storage holds fewer entries than the map has pixels.
+    RayStorageTooSmall {
+        /// Entries needed (`width · height`).
+        needed: usize,
+    },
 }
 
 impl core::fmt::Display for ScaleMapError {
@@ -162,6 +169,12 @@ impl core::fmt::Display for ScaleMapError {
             }
             Self::NotComputed => write!(f, "the scale grid has not been computed"),
             Self::NotRefinedFor => write!(f, "the scale grid was refined for the other map only"),
+            Self::RaysForOtherMap => {
+                write!(f, "the ray table belongs to another camera or map")
+            }
+            Self::RayStorageTooSmall { needed } => {
+                write!(f, "the ray table needs storage for {needed} rays")
+            }
         }
     }
 }
@@ -475,6 +488,99 @@ fn within_tolerance(predicted: f32, exact: f32, relative: f32, floor: f32) -> bo
     libm::fabsf(predicted - exact) <= relative * libm::fabsf(exact) + floor
 }
 
+/// Every map pixel's ray (its normalised coordinates; NaN where the pixel
+/// has none) for one camera, map size and transform: what undistortion gives,
+/// computed once. With it, the samples a refined cell needs cost a table
+/// lookup and the pose's arithmetic instead of an undistortion each. The
+/// storage (`width · height` entries, 8 bytes each) is the caller's: a `Vec`
+/// on the host. Each ray is undistorted from its left neighbour's, so the
+/// table is the same on every build.
+pub struct RayTable<C> {
+    rays: C,
+    key: RayKey,
+}
+
+impl<C: AsRef<[Vec2]> + AsMut<[Vec2]>> RayTable<C> {
+    /// Undistorts every pixel of the `width × height` map (camera pixel =
+    /// map pixel · transform) into `storage`.
+    pub fn build(
+        model: &CameraModel,
+        width: u32,
+        height: u32,
+        transform: MapTransform,
+        mut storage: C,
+    ) -> Result<Self, ScaleMapError> {
+        let needed = width as usize * height as usize;
+        let rays = storage
+            .as_mut()
+            .get_mut(..needed)
+            .ok_or(ScaleMapError::RayStorageTooSmall { needed })?;
+        let t = transform;
+        for (y, row) in rays.chunks_exact_mut(width.max(1) as usize).enumerate() {
+            let mut previous: Option<Vec2> = None;
+            for (x, ray) in row.iter_mut().enumerate() {
+                let pixel = Point2::new(
+                    x as f32 * t.scale + t.offset_x,
+                    y as f32 * t.scale + t.offset_y,
+                );
+                let found = if model.contains(pixel) {
+                    model.undistort_near(pixel, previous).ok()
+                } else {
+                    None
+                };
+                *ray = found.unwrap_or(Vec2::NAN);
+                previous = found;
+            }
+        }
+        Ok(Self {
+            rays: storage,
+            key: RayKey {
+                model: *model,
+                transform,
+                width,
+                height,
+            },
+        })
+    }
+}
+
+impl<C: AsRef<[Vec2]>> RayTable<C> {
+    /// A borrowed view of the table.
+    pub fn view(&self) -> RayTable<&[Vec2]> {
+        RayTable {
+            rays: self.rays.as_ref(),
+            key: self.key,
+        }
+    }
+
+    /// Whether the table belongs to this camera, map size and transform.
+    pub fn is_for(
+        &self,
+        model: &CameraModel,
+        width: u32,
+        height: u32,
+        transform: MapTransform,
+    ) -> bool {
+        self.key
+            == RayKey {
+                model: *model,
+                transform,
+                width,
+                height,
+            }
+    }
+
+    /// The ray of map pixel `(x, y)`, if it has one.
+    fn ray(&self, x: u32, y: u32) -> Option<Vec2> {
+        let index = y as usize * self.key.width as usize + x as usize;
+        self.rays
+            .as_ref()
+            .get(index)
+            .copied()
+            .filter(|ray| ray.is_finite())
+    }
+}
+
 impl<const NODES: usize> Default for ScaleGrid<NODES> {
     fn default() -> Self {
         Self::new()
@@ -686,9 +792,13 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         }
     }
 
-    /// A sample inside a cell, seeded with the interpolated rays of its corners.
-    fn sample_in(&self, cell: &Cell, x: u32, y: u32) -> Sample {
-        self.sample_near(x, y, Some(cell.predict(x, y).normalised))
+    /// A sample inside a cell: from the ray table when there is one, else
+    /// undistorted from the interpolated rays of the cell's corners.
+    fn sample_in(&self, cell: &Cell, x: u32, y: u32, rays: Option<&RayTable<&[Vec2]>>) -> Sample {
+        match rays {
+            Some(table) => self.sample_of_ray(table.ray(x, y)),
+            None => self.sample_near(x, y, Some(cell.predict(x, y).normalised)),
+        }
     }
 
     /// [`Self::sample`], seeded with the normalised ray of a nearby sample.
@@ -778,8 +888,35 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
         self.check_refined_for(true, false)?;
-        self.expand(&mut MapSink::<ScaleFormat, C>::new(out));
+        self.expand(&mut MapSink::<ScaleFormat, C>::new(out), None);
         Ok(())
+    }
+
+    /// [`ScaleGrid::fill_scale`] with the rays of refined cells' samples
+    /// taken from a [`RayTable`] of this camera and map instead of undistorted
+    /// (most of the cost of a cell on the horizon). The rays agree within the
+    /// undistortion tolerance, so S does too, to about 1e-6 of its value.
+    pub fn fill_scale_with_rays<C: AsRef<[u32]> + AsMut<[u32]>>(
+        &self,
+        out: &mut Image<C, u32>,
+        rays: &RayTable<&[Vec2]>,
+    ) -> Result<(), ScaleMapError> {
+        self.check_output(out)?;
+        self.check_refined_for(true, false)?;
+        self.check_rays(Some(rays))?;
+        self.expand(&mut MapSink::<ScaleFormat, C>::new(out), Some(rays));
+        Ok(())
+    }
+
+    fn check_rays(&self, rays: Option<&RayTable<&[Vec2]>>) -> Result<(), ScaleMapError> {
+        match (rays, &self.geometry) {
+            (Some(table), Some(geometry))
+                if !table.is_for(geometry.model(), self.width, self.height, self.transform) =>
+            {
+                Err(ScaleMapError::RaysForOtherMap)
+            }
+            _ => Ok(()),
+        }
     }
 
     /// Expands the L map (Q10.6 px) into `out`, which must be the grid's size.
@@ -789,7 +926,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
         self.check_refined_for(false, true)?;
-        self.expand(&mut MapSink::<LineWidthFormat, C>::new(out));
+        self.expand(&mut MapSink::<LineWidthFormat, C>::new(out), None);
         Ok(())
     }
 
@@ -805,13 +942,18 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     /// writes there; a `Linear` span holds stale values until `visit` writes
     /// it. The obstacle detector thresholds against L this way without
     /// filling the map.
+    ///
+    /// With `rays` (a [`RayTable`] of this camera and map), refined cells
+    /// take their samples' rays from the table instead of undistorting them.
     pub fn visit_line_width<C: AsRef<[u16]> + AsMut<[u16]>>(
         &self,
         out: &mut Image<C, u16>,
+        rays: Option<&RayTable<&[Vec2]>>,
         mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
         self.check_refined_for(false, true)?;
+        self.check_rays(rays)?;
         let cell_rows = self.rows.saturating_sub(1).max(1);
         let cell_columns = self.columns.saturating_sub(1).max(1);
         for row in 0..cell_rows {
@@ -833,7 +975,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 };
                 let kind = self.nodes[(row * self.columns + column) as usize].cell;
                 if kind == CellKind::Refined {
-                    self.expand_refined(&mut MapSink::<LineWidthFormat, C>::new(out), &cell);
+                    self.expand_refined(&mut MapSink::<LineWidthFormat, C>::new(out), &cell, rays);
                 }
                 let linear = LinearCell::<LineWidthFormat>::new(&cell);
                 for y in cell.y0..y_end {
@@ -864,10 +1006,13 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         self.check_output(scale)?;
         self.check_output(line_width)?;
         self.check_refined_for(true, true)?;
-        self.expand(&mut (
-            MapSink::<ScaleFormat, CS>::new(scale),
-            MapSink::<LineWidthFormat, CL>::new(line_width),
-        ));
+        self.expand(
+            &mut (
+                MapSink::<ScaleFormat, CS>::new(scale),
+                MapSink::<LineWidthFormat, CL>::new(line_width),
+            ),
+            None,
+        );
         Ok(())
     }
 
@@ -955,14 +1100,14 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         }
     }
 
-    fn expand(&self, sink: &mut impl Sink) {
+    fn expand(&self, sink: &mut impl Sink, rays: Option<&RayTable<&[Vec2]>>) {
         for row in 0..self.rows.saturating_sub(1).max(1) {
             for column in 0..self.columns.saturating_sub(1).max(1) {
                 let cell = self.cell(column, row);
                 match self.nodes[(row * self.columns + column) as usize].cell {
                     CellKind::Plain => sink.bilinear(&cell),
                     CellKind::Sky => sink.sky(&cell),
-                    CellKind::Refined => self.expand_refined(sink, &cell),
+                    CellKind::Refined => self.expand_refined(sink, &cell, rays),
                 }
             }
         }
@@ -975,7 +1120,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     /// horizon only. So the band under a level horizon becomes thin full-width
     /// rows rather than a quadtree of small squares. A span of two pixels is
     /// split into its two lines. Depth is bounded by 2·(log2(32) + 1).
-    fn expand_refined(&self, sink: &mut impl Sink, cell: &Cell) {
+    fn expand_refined(&self, sink: &mut impl Sink, cell: &Cell, rays: Option<&RayTable<&[Vec2]>>) {
         let (w, h) = (cell.x1 - cell.x0, cell.y1 - cell.y0);
         if !cell.any_ground() {
             sink.sky(cell);
@@ -996,7 +1141,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 (w == 1, h == 1)
             } else if self.predicts(
                 &cell.predict(xm, ym),
-                centre.insert(self.sample_in(cell, xm, ym)),
+                centre.insert(self.sample_in(cell, xm, ym, rays)),
             ) {
                 sink.bilinear(cell);
                 return;
@@ -1013,11 +1158,25 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 let tx = fraction(xm - x0, w);
                 let ty = fraction(ym - y0, h);
                 let x_bad = w >= 2
-                    && (!along(&tl, &tr, tx, top.insert(self.sample_in(cell, xm, y0)))
-                        || !along(&bl, &br, tx, bottom.insert(self.sample_in(cell, xm, y1))));
+                    && (!along(&tl, &tr, tx, top.insert(self.sample_in(cell, xm, y0, rays)))
+                        || !along(
+                            &bl,
+                            &br,
+                            tx,
+                            bottom.insert(self.sample_in(cell, xm, y1, rays)),
+                        ));
                 let y_bad = h >= 2
-                    && (!along(&tl, &bl, ty, left.insert(self.sample_in(cell, x0, ym)))
-                        || !along(&tr, &br, ty, right.insert(self.sample_in(cell, x1, ym))));
+                    && (!along(
+                        &tl,
+                        &bl,
+                        ty,
+                        left.insert(self.sample_in(cell, x0, ym, rays)),
+                    ) || !along(
+                        &tr,
+                        &br,
+                        ty,
+                        right.insert(self.sample_in(cell, x1, ym, rays)),
+                    ));
                 if x_bad || y_bad {
                     (x_bad || w == 1, y_bad || h == 1)
                 } else {
@@ -1034,10 +1193,10 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 (w >= 1, h >= 1)
             }
         };
-        let top = || top.unwrap_or_else(|| self.sample_in(cell, xm, y0));
-        let bottom = || bottom.unwrap_or_else(|| self.sample_in(cell, xm, y1));
-        let left = || left.unwrap_or_else(|| self.sample_in(cell, x0, ym));
-        let right = || right.unwrap_or_else(|| self.sample_in(cell, x1, ym));
+        let top = || top.unwrap_or_else(|| self.sample_in(cell, xm, y0, rays));
+        let bottom = || bottom.unwrap_or_else(|| self.sample_in(cell, xm, y1, rays));
+        let left = || left.unwrap_or_else(|| self.sample_in(cell, x0, ym, rays));
+        let right = || right.unwrap_or_else(|| self.sample_in(cell, x1, ym, rays));
         let part = |x0, y0, x1, y1, corners| Cell {
             x0,
             y0,
@@ -1047,28 +1206,36 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         };
         if split_x && split_y && w >= 2 && h >= 2 {
             let (top, left, right, bottom) = (top(), left(), right(), bottom());
-            let centre = centre.unwrap_or_else(|| self.sample_in(cell, xm, ym));
-            self.expand_refined(sink, &part(x0, y0, xm, ym, [tl, top, left, centre]));
-            self.expand_refined(sink, &part(xm, y0, x1, ym, [top, tr, centre, right]));
-            self.expand_refined(sink, &part(x0, ym, xm, y1, [left, centre, bl, bottom]));
-            self.expand_refined(sink, &part(xm, ym, x1, y1, [centre, right, bottom, br]));
+            let centre = centre.unwrap_or_else(|| self.sample_in(cell, xm, ym, rays));
+            self.expand_refined(sink, &part(x0, y0, xm, ym, [tl, top, left, centre]), rays);
+            self.expand_refined(sink, &part(xm, y0, x1, ym, [top, tr, centre, right]), rays);
+            self.expand_refined(
+                sink,
+                &part(x0, ym, xm, y1, [left, centre, bl, bottom]),
+                rays,
+            );
+            self.expand_refined(
+                sink,
+                &part(xm, ym, x1, y1, [centre, right, bottom, br]),
+                rays,
+            );
         } else if split_y && h >= 2 {
             let (left, right) = (left(), right());
-            self.expand_refined(sink, &part(x0, y0, x1, ym, [tl, tr, left, right]));
-            self.expand_refined(sink, &part(x0, ym, x1, y1, [left, right, bl, br]));
+            self.expand_refined(sink, &part(x0, y0, x1, ym, [tl, tr, left, right]), rays);
+            self.expand_refined(sink, &part(x0, ym, x1, y1, [left, right, bl, br]), rays);
         } else if split_y && h == 1 {
             // Two rows: each its own line.
-            self.expand_refined(sink, &part(x0, y0, x1, y0, [tl, tr, tl, tr]));
-            self.expand_refined(sink, &part(x0, y1, x1, y1, [bl, br, bl, br]));
+            self.expand_refined(sink, &part(x0, y0, x1, y0, [tl, tr, tl, tr]), rays);
+            self.expand_refined(sink, &part(x0, y1, x1, y1, [bl, br, bl, br]), rays);
         } else if split_x && w >= 2 {
             let top = top();
             let bottom = if h == 0 { top } else { bottom() };
-            self.expand_refined(sink, &part(x0, y0, xm, y1, [tl, top, bl, bottom]));
-            self.expand_refined(sink, &part(xm, y0, x1, y1, [top, tr, bottom, br]));
+            self.expand_refined(sink, &part(x0, y0, xm, y1, [tl, top, bl, bottom]), rays);
+            self.expand_refined(sink, &part(xm, y0, x1, y1, [top, tr, bottom, br]), rays);
         } else {
             // Two columns (w == 1), each its own line.
-            self.expand_refined(sink, &part(x0, y0, x0, y1, [tl, tl, bl, bl]));
-            self.expand_refined(sink, &part(x1, y0, x1, y1, [tr, tr, br, br]));
+            self.expand_refined(sink, &part(x0, y0, x0, y1, [tl, tl, bl, bl]), rays);
+            self.expand_refined(sink, &part(x1, y0, x1, y1, [tr, tr, br, br]), rays);
         }
     }
 }
@@ -1508,6 +1675,94 @@ mod tests {
     }
 
     #[test]
+    fn a_ray_table_gives_the_undistorted_maps() {
+        // Horizon in view (refined cells), a letterbox-like transform: S and L
+        // from the table agree with the undistorting fill within the
+        // undistortion tolerance; a table of another map is refused.
+        let geometry = CameraGeometry::new(small_wide_camera(), pose(0.5, 4.0, 3.0));
+        let (w, h) = (208, 160);
+        let transform = MapTransform::new(640.0 / 208.0, 1.0, 2.0).unwrap();
+        let model = *geometry.model();
+        let table =
+            RayTable::build(&model, w, h, transform, vec![Vec2::ZERO; (w * h) as usize]).unwrap();
+        for maps in [GridMaps::Scale, GridMaps::LineWidth] {
+            let config = ScaleGridConfig {
+                maps,
+                ..ScaleGridConfig::default()
+            };
+            let mut grid = Grid::new();
+            grid.compute(&geometry, w, h, transform, config).unwrap();
+            assert!(grid.cell_counts().refined > 0);
+            let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * b.abs() + 1.5 / 64.0;
+            if maps == GridMaps::Scale {
+                let (mut with, mut without) =
+                    (vec![0u32; (w * h) as usize], vec![0u32; (w * h) as usize]);
+                grid.fill_scale(&mut Image::new(&mut without[..], w, h).unwrap())
+                    .unwrap();
+                grid.fill_scale_with_rays(
+                    &mut Image::new(&mut with[..], w, h).unwrap(),
+                    &table.view(),
+                )
+                .unwrap();
+                for (a, b) in with.iter().zip(&without) {
+                    match (scale_px_per_m(*a), scale_px_per_m(*b)) {
+                        (Some(a), Some(b)) => assert!(close(a, b), "{a} {b}"),
+                        (a, b) => assert_eq!(a.is_some(), b.is_some()),
+                    }
+                }
+            } else {
+                let mut without = vec![0u16; (w * h) as usize];
+                grid.fill_line_width(&mut Image::new(&mut without[..], w, h).unwrap())
+                    .unwrap();
+                let mut with = vec![0u16; (w * h) as usize];
+                let view = table.view();
+                let mut image = Image::new(&mut with[..], w, h).unwrap();
+                grid.visit_line_width(&mut image, Some(&view), |span, _, _, line| {
+                    if let LineWidthRow::Linear(row) = line {
+                        for (j, value) in span.iter_mut().enumerate() {
+                            *value = row.value(j as u32);
+                        }
+                    } else if line == LineWidthRow::Sky {
+                        span.fill(NO_GROUND_LINE_WIDTH);
+                    }
+                })
+                .unwrap();
+                for (a, b) in with.iter().zip(&without) {
+                    match (line_width_px(*a), line_width_px(*b)) {
+                        (Some(a), Some(b)) => assert!(close(a, b), "{a} {b}"),
+                        (a, b) => assert_eq!(a.is_some(), b.is_some()),
+                    }
+                }
+            }
+        }
+        let other = RayTable::build(
+            &model,
+            w,
+            h,
+            MapTransform::IDENTITY,
+            vec![Vec2::ZERO; (w * h) as usize],
+        )
+        .unwrap();
+        let mut grid = Grid::new();
+        let config = ScaleGridConfig {
+            maps: GridMaps::Scale,
+            ..ScaleGridConfig::default()
+        };
+        grid.compute(&geometry, w, h, transform, config).unwrap();
+        let mut out = vec![0u32; (w * h) as usize];
+        assert_eq!(
+            grid.fill_scale_with_rays(&mut Image::new(&mut out[..], w, h).unwrap(), &other.view()),
+            Err(ScaleMapError::RaysForOtherMap)
+        );
+        assert_eq!(
+            RayTable::build(&model, w, h, transform, vec![Vec2::ZERO; 10]).err(),
+            Some(ScaleMapError::RayStorageTooSmall {
+                needed: (w * h) as usize
+            })
+        );
+    }
+
+    #[test]
     fn kept_rays_give_the_maps_of_a_fresh_grid() {
         // One grid through three poses and a camera change, against a new
         // grid for each: the maps must be the same bit for bit.
@@ -1554,7 +1809,7 @@ mod tests {
             let mut visited = vec![7u16; filled.len()];
             let mut seen = vec![0u8; filled.len()];
             let mut image = Image::new(&mut visited[..], width, height).unwrap();
-            grid.visit_line_width(&mut image, |span, y, x_start, line| {
+            grid.visit_line_width(&mut image, None, |span, y, x_start, line| {
                 for (j, value) in span.iter_mut().enumerate() {
                     *value = match line {
                         LineWidthRow::Sky => NO_GROUND_LINE_WIDTH,

@@ -8,9 +8,11 @@
 //! bilinear in integer arithmetic (Q8 weights from per-row and per-column
 //! tables), so no float is computed per pixel except the final `/ 255`.
 
+use glam::Vec2;
+
 use crate::image::Image;
 use crate::obstacle::hsv::ChannelOrder;
-use crate::scale_map::{s_channel_value, MapTransform, ScaleGrid, ScaleMapError};
+use crate::scale_map::{s_channel_value, MapTransform, RayTable, ScaleGrid, ScaleMapError};
 
 /// Value of padded pixels in every channel (114 / 255, the YOLO convention).
 pub const PAD_VALUE: f32 = 114.0 / 255.0;
@@ -257,10 +259,13 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
 
 /// Writes the S channel ([`s_channel_value`]) of a grid computed for this
 /// letterbox (`grid.compute(…, width, height, letterbox.map_transform()…)`)
-/// into `out` (`width · height` values); `scale_q16` is scratch of the same size.
+/// into `out` (`width · height` values); `scale_q16` is scratch of the same
+/// size. `rays`, the [`RayTable`] of the letterbox's map, spares the refined
+/// cells their undistortions ([`ScaleGrid::fill_scale_with_rays`]).
 pub fn s_channel<const NODES: usize>(
     grid: &ScaleGrid<NODES>,
     letterbox: &Letterbox,
+    rays: Option<&RayTable<&[Vec2]>>,
     scale_q16: &mut [u32],
     out: &mut [f32],
 ) -> Result<(), TensorError> {
@@ -270,7 +275,11 @@ pub fn s_channel<const NODES: usize>(
     }
     let mut image = Image::new(&mut scale_q16[..plane], letterbox.width, letterbox.height)
         .map_err(|_| TensorError::ZeroSize)?;
-    grid.fill_scale(&mut image).map_err(TensorError::ScaleMap)?;
+    match rays {
+        Some(rays) => grid.fill_scale_with_rays(&mut image, rays),
+        None => grid.fill_scale(&mut image),
+    }
+    .map_err(TensorError::ScaleMap)?;
     for (value, raw) in out[..plane].iter_mut().zip(scale_q16.iter()) {
         *value = s_channel_value(*raw);
     }

@@ -90,6 +90,7 @@ impl ObstacleRunner {
             parents: &mut self.parents,
             seen: &mut self.seen,
             green_lut: self.lut.as_ref().map(GreenLut::view),
+            rays: None,
         };
         detect_observed(
             frame,

@@ -33,11 +33,13 @@ pub mod distance;
 pub mod hsv;
 pub mod morphology;
 
+use glam::Vec2;
+
 use crate::frame::{Ground, Pixel, Point2};
 use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{
-    GridMaps, LineWidthRow, MapTransform, ScaleGrid, ScaleGridConfig, ScaleMapError,
+    GridMaps, LineWidthRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig, ScaleMapError,
     NO_GROUND_LINE_WIDTH,
 };
 use clusters::{label_clusters, ClusterError};
@@ -273,6 +275,10 @@ pub struct Buffers<'a> {
     /// A green lookup table for the configured thresholds: one bit lookup
     /// per pixel instead of the HSV conversion (same result).
     pub green_lut: Option<GreenLut<&'a [u32]>>,
+    /// The camera's [`RayTable`]: refined cells of the line-width map look
+    /// their rays up instead of undistorting them (the L map agrees within
+    /// the undistortion tolerance).
+    pub rays: Option<RayTable<&'a [Vec2]>>,
 }
 
 /// The pipeline's stages, in order, as reported to a stage observer.
@@ -367,6 +373,7 @@ where
         parents,
         seen,
         green_lut,
+        rays,
     } = buffers;
     let too_small = mask.len() < pixels
         || temp.len() < pixels
@@ -422,7 +429,7 @@ where
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     let test = SurvivorTest::new(config);
-    grid.visit_line_width(&mut labels, |span, y, x_start, line| {
+    grid.visit_line_width(&mut labels, rays.as_ref(), |span, y, x_start, line| {
         let x_start = x_start as usize;
         let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
             span.fill(0);
@@ -658,6 +665,7 @@ impl<const PIXELS: usize, const WIDTH: usize, const LABELS: usize>
             parents: &mut self.parents,
             seen: &mut self.seen,
             green_lut: None,
+            rays: None,
         };
         detect(frame, geometry, config, grid, buffers, out)
     }
@@ -742,7 +750,7 @@ mod tests {
             let mut buffer = vec![0u16; 640 * 480];
             let mut image = Image::new(&mut buffer[..], 640, 480).unwrap();
             let (mut spans, mut in_band) = (0, 0);
-            grid.visit_line_width(&mut image, |span, y, _, line| {
+            grid.visit_line_width(&mut image, None, |span, y, _, line| {
                 let LineWidthRow::Linear(row) = line else {
                     return;
                 };
@@ -834,6 +842,7 @@ mod tests {
                 parents: &mut [],
                 seen: &mut [],
                 green_lut: None,
+                rays: None,
             },
             &mut out,
         );

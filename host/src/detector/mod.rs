@@ -20,7 +20,7 @@ use std::time::Instant;
 use anyhow::Context;
 use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
-use pitchvision_core::{CameraGeometry, GridMaps, Image, Point2, ScaleGridConfig};
+use pitchvision_core::{CameraGeometry, GridMaps, Image, Point2, RayTable, ScaleGridConfig};
 use serde::Serialize;
 
 use crate::maps::HostScaleGrid;
@@ -37,10 +37,16 @@ pub const S_CHANNEL_TOLERANCE: f32 = 0.03;
 /// core's scale grid for the letterbox's transform, expanded by the core's
 /// [`s_channel`]. Training data takes its S from here too
 /// (`pitchvision synth --s-channel`), so both sides share one code path.
+///
+/// It keeps the map's [`RayTable`] (8 bytes a network pixel, built on the
+/// first frame of a camera and letterbox, about 133 000 undistortions at
+/// 416×320), so the grid's refined cells on the horizon cost no
+/// undistortion.
 #[derive(Default)]
 pub struct SChannelBuilder {
     grid: Box<HostScaleGrid>,
     scratch: Vec<u32>,
+    rays: Option<RayTable<Vec<glam::Vec2>>>,
 }
 
 impl SChannelBuilder {
@@ -53,11 +59,21 @@ impl SChannelBuilder {
         out: &mut [f32],
     ) -> anyhow::Result<()> {
         let (width, height) = (letterbox.width, letterbox.height);
+        let transform = letterbox.map_transform()?;
+        let model = geometry.model();
+        if !self
+            .rays
+            .as_ref()
+            .is_some_and(|rays| rays.is_for(model, width, height, transform))
+        {
+            let storage = vec![glam::Vec2::ZERO; (width * height) as usize];
+            self.rays = Some(RayTable::build(model, width, height, transform, storage)?);
+        }
         self.grid.compute(
             geometry,
             width,
             height,
-            letterbox.map_transform()?,
+            transform,
             ScaleGridConfig {
                 refine_tolerance: S_CHANNEL_TOLERANCE,
                 maps: GridMaps::Scale,
@@ -65,7 +81,8 @@ impl SChannelBuilder {
             },
         )?;
         self.scratch.resize((width * height) as usize, 0);
-        s_channel(&self.grid, letterbox, &mut self.scratch, out)?;
+        let rays = self.rays.as_ref().map(RayTable::view);
+        s_channel(&self.grid, letterbox, rays.as_ref(), &mut self.scratch, out)?;
         Ok(())
     }
 }
