@@ -3,6 +3,7 @@
 
 use glam::{Mat3, Vec3};
 use pitchvision_core::{CameraGeometry, Ground, Point3};
+use pitchvision_host::detector::{S_CHANNEL_FLOOR_PX_PER_M, S_CHANNEL_TOLERANCE};
 use pitchvision_host::synth::render::{render, RenderSetup};
 use pitchvision_host::synth::scene::{
     field_markings, Class, Look, Material, Object, Part, Scene, Semantic,
@@ -30,9 +31,10 @@ fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
 fn s_channel_files_hold_the_scale_map() {
     // The training S (written by the detector's own code path) against the
     // exact per-pixel S = sqrt|det J| of the core's projection, at the
-    // network size. With the S channel's 3 % refinement tolerance the
-    // measured relative error was p99 2.6 %, max 5.0 % (4 frames, every 5th
-    // pixel below the horizon).
+    // network size, in units of the grid's promise at a cell centre (3 % of
+    // S plus 0.25 px/m): measured p99 0.87, max 1.25 (4 frames, every 5th
+    // pixel below the horizon; before the 0.25 px/m floor the relative error
+    // was p99 2.6 %, max 5.0 %).
     let dir = tempfile::tempdir().unwrap();
     let mut opts = options(dir.path(), 5);
     opts.count = 4;
@@ -65,8 +67,11 @@ fn s_channel_files_hold_the_scale_map() {
                     Ok(exact)
                         if exact.scale_px_per_m.is_finite() && exact.scale_px_per_m < 20_000.0 =>
                     {
-                        let error = (value / exact.scale_px_per_m - 1.0).abs();
-                        errors.push(error);
+                        // In units of the grid's promise at a cell centre:
+                        // 3 % of S plus the 0.25 px/m floor.
+                        let bound =
+                            S_CHANNEL_TOLERANCE * exact.scale_px_per_m + S_CHANNEL_FLOOR_PX_PER_M;
+                        errors.push((value - exact.scale_px_per_m).abs() / bound);
                     }
                     _ => {}
                 }
@@ -77,7 +82,10 @@ fn s_channel_files_hold_the_scale_map() {
     errors.sort_by(f32::total_cmp);
     let p99 = errors[errors.len() * 99 / 100];
     let max = *errors.last().unwrap();
-    assert!(p99 < 0.03 && max < 0.06, "p99 {p99}, max {max}");
+    assert!(
+        p99 < 1.0 && max < 2.0,
+        "p99 {p99}, max {max} (of 3 % + 0.25 px/m)"
+    );
 }
 
 fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {

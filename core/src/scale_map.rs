@@ -106,7 +106,8 @@ pub enum ScaleMapError {
         /// Nodes needed ([`ScaleGrid::nodes_needed`]).
         needed: usize,
     },
-    /// The line width or refinement tolerance is not a positive finite number.
+    /// The line width or refinement tolerance is not a positive finite
+    /// number, or a floor is negative or not finite.
     InvalidConfig,
     /// The map transform's scale is not positive or a value is not finite.
     InvalidTransform,
@@ -253,6 +254,12 @@ pub struct ScaleGridConfig {
     pub refine_tolerance: f32,
     /// The maps whose accuracy the refinement keeps.
     pub maps: GridMaps,
+    /// Absolute error of S that is always accepted, px/m (added to the
+    /// relative tolerance; near the horizon S tends to 0, and a relative
+    /// bound alone splits cells down to single pixels there).
+    pub scale_floor_px_per_m: f32,
+    /// Absolute error of L that is always accepted, pixels.
+    pub line_width_floor_px: f32,
 }
 
 impl ScaleGridConfig {
@@ -262,6 +269,8 @@ impl ScaleGridConfig {
         line_width_m: 0.05,
         refine_tolerance: 1e-2,
         maps: GridMaps::Both,
+        scale_floor_px_per_m: 0.25 / 65536.0,
+        line_width_floor_px: 0.25 / 64.0,
     };
 }
 
@@ -628,7 +637,12 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             return Err(ScaleMapError::ZeroSize);
         }
         let valid = |v: f32| v.is_finite() && v > 0.0;
-        if !valid(config.line_width_m) || !valid(config.refine_tolerance) {
+        let floor = |v: f32| v.is_finite() && v >= 0.0;
+        if !valid(config.line_width_m)
+            || !valid(config.refine_tolerance)
+            || !floor(config.scale_floor_px_per_m)
+            || !floor(config.line_width_floor_px)
+        {
             return Err(ScaleMapError::InvalidConfig);
         }
         let needed = Self::nodes_needed(width, height);
@@ -842,21 +856,26 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     }
 
     /// Whether a prediction is within the refinement tolerance of the exact
-    /// sample, for the maps the grid serves. The floors are a quarter unit of
-    /// each format.
+    /// sample, for the maps the grid serves, with the configured absolute
+    /// floors (by default a quarter unit of each format).
     fn predicts(&self, predicted: &Sample, exact: &Sample) -> bool {
         let tolerance = self.config.refine_tolerance;
         let maps = self.config.maps;
         exact.sees_ground()
             && predicted.sees_ground()
             && (!maps.scale()
-                || within_tolerance(predicted.scale, exact.scale, tolerance, 0.25 / 65536.0))
+                || within_tolerance(
+                    predicted.scale,
+                    exact.scale,
+                    tolerance,
+                    self.config.scale_floor_px_per_m,
+                ))
             && (!maps.line_width()
                 || within_tolerance(
                     predicted.line_width,
                     exact.line_width,
                     tolerance,
-                    0.25 / 64.0,
+                    self.config.line_width_floor_px,
                 ))
     }
 

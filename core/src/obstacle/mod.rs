@@ -53,6 +53,11 @@ use morphology::{Element, MorphologyScratch};
 /// ([`GridMaps::LineWidth`]): S is not used here.
 pub const LINE_WIDTH_TOLERANCE: f32 = 0.03;
 
+/// Absolute error of L the detector's grid accepts: 1/16 px, next to the
+/// 1.5 px default margin (near the horizon, where L tends to 0, 3 % alone
+/// would split cells down to single pixels).
+pub const LINE_WIDTH_FLOOR_PX: f32 = 1.0 / 16.0;
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObstacleConfig {
@@ -426,6 +431,8 @@ where
         line_width_m: config.line_width_m,
         refine_tolerance: LINE_WIDTH_TOLERANCE,
         maps: GridMaps::LineWidth,
+        line_width_floor_px: LINE_WIDTH_FLOOR_PX,
+        ..ScaleGridConfig::DEFAULT
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     let test = SurvivorTest::new(config);
@@ -735,6 +742,7 @@ mod tests {
             line_width_m: 0.4,
             refine_tolerance: LINE_WIDTH_TOLERANCE,
             maps: GridMaps::LineWidth,
+            ..ScaleGridConfig::DEFAULT
         };
         grid.compute(&geometry, 640, 480, MapTransform::IDENTITY, grid_config)
             .unwrap();

@@ -33,6 +33,11 @@ use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 /// ([`GridMaps::Scale`]).
 pub const S_CHANNEL_TOLERANCE: f32 = 0.03;
 
+/// Absolute error of S the S channel's grid accepts: 0.25 px/m, 1/2048 of the
+/// channel's unit (near the horizon, where S tends to 0, 3 % alone would
+/// split cells down to single pixels).
+pub const S_CHANNEL_FLOOR_PX_PER_M: f32 = 0.25;
+
 /// The S channel at network resolution exactly as the detector feeds it: the
 /// core's scale grid for the letterbox's transform, expanded by the core's
 /// [`s_channel`]. Training data takes its S from here too
@@ -77,6 +82,7 @@ impl SChannelBuilder {
             ScaleGridConfig {
                 refine_tolerance: S_CHANNEL_TOLERANCE,
                 maps: GridMaps::Scale,
+                scale_floor_px_per_m: S_CHANNEL_FLOOR_PX_PER_M,
                 ..ScaleGridConfig::default()
             },
         )?;
