@@ -218,6 +218,14 @@ impl MapTransform {
     pub fn scale(&self) -> f32 {
         self.scale
     }
+
+    /// The camera pixel of map pixel `(x, y)`.
+    pub fn camera_pixel(&self, x: u32, y: u32) -> Point2<crate::frame::Pixel> {
+        Point2::new(
+            x as f32 * self.scale + self.offset_x,
+            y as f32 * self.scale + self.offset_y,
+        )
+    }
 }
 
 /// The maps a grid is refined for. Near the horizon S and L bend in
@@ -524,14 +532,10 @@ impl<C: AsRef<[Vec2]> + AsMut<[Vec2]>> RayTable<C> {
             .as_mut()
             .get_mut(..needed)
             .ok_or(ScaleMapError::RayStorageTooSmall { needed })?;
-        let t = transform;
         for (y, row) in rays.chunks_exact_mut(width.max(1) as usize).enumerate() {
             let mut previous: Option<Vec2> = None;
             for (x, ray) in row.iter_mut().enumerate() {
-                let pixel = Point2::new(
-                    x as f32 * t.scale + t.offset_x,
-                    y as f32 * t.scale + t.offset_y,
-                );
+                let pixel = transform.camera_pixel(x as u32, y as u32);
                 let found = if model.contains(pixel) {
                     model.undistort_near(pixel, previous).ok()
                 } else {
@@ -710,11 +714,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     /// The camera-pixel of map pixel `(x, y)`, if it lies in the image.
     fn camera_pixel(&self, x: u32, y: u32) -> Option<Point2<crate::frame::Pixel>> {
         let geometry = self.geometry.as_ref()?;
-        let t = &self.transform;
-        let pixel = Point2::new(
-            x as f32 * t.scale + t.offset_x,
-            y as f32 * t.scale + t.offset_y,
-        );
+        let pixel = self.transform.camera_pixel(x, y);
         geometry.model().contains(pixel).then_some(pixel)
     }
 

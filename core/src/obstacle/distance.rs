@@ -66,11 +66,6 @@ where
     {
         return Err(DistanceError::SizeMismatch);
     }
-    for y in 0..height {
-        for (d, m) in out.row_mut(y).iter_mut().zip(mask.row(y)) {
-            *d = if *m != 0 { 0 } else { u16::MAX };
-        }
-    }
     let (w, h) = (width as i32, height as i32);
     let stride = out.stride();
     let data = out_data(out);
@@ -89,6 +84,14 @@ where
         best
     };
     for y in 0..h {
+        // The row's start values (the forward mask reads only rows above and
+        // the pixels to the left, so each row is set just before its pass).
+        let start = y as usize * stride;
+        if let Some(row) = data.get_mut(start..start + w as usize) {
+            for (d, m) in row.iter_mut().zip(mask.row(y as u32)) {
+                *d = if *m != 0 { 0 } else { u16::MAX };
+            }
+        }
         if y >= 2 && y < h - 2 && w >= 5 {
             // Raster order within the row: the two left border pixels, the
             // interior, the two right border pixels.
@@ -150,7 +153,29 @@ fn from_done_rows(row: &mut [u16], near: &[u16], far: &[u16]) {
     if w < 5 {
         return;
     }
-    let n = w - 4;
+    // Chunks of the interior; an all-green chunk (all 0) stays as it is.
+    const CHUNK: usize = 64;
+    let mut start = 2;
+    while start < w - 2 {
+        let end = (start + CHUNK).min(w - 2);
+        if row[start..end].iter().fold(0, |any, &v| any | v) != 0 {
+            from_done_rows_window(
+                &mut row[start..end],
+                &near[start - 2..end + 2],
+                &far[start - 2..end + 2],
+            );
+        }
+        start = end;
+    }
+}
+
+/// [`from_done_rows`] on one stretch: `near` and `far` start two pixels
+/// left of `row` and end two pixels right of it.
+fn from_done_rows_window(row: &mut [u16], near: &[u16], far: &[u16]) {
+    let n = row
+        .len()
+        .min(near.len().saturating_sub(4))
+        .min(far.len().saturating_sub(4));
     let near_terms = near[..n]
         .iter()
         .zip(&near[1..n + 1])
@@ -159,7 +184,7 @@ fn from_done_rows(row: &mut [u16], near: &[u16], far: &[u16]) {
         .zip(&near[4..n + 4]);
     let far_terms = far[1..n + 1].iter().zip(&far[3..n + 3]);
     for ((value, ((((n_2, n_1), n0), n1), n2)), (f_1, f1)) in
-        row[2..n + 2].iter_mut().zip(near_terms).zip(far_terms)
+        row[..n].iter_mut().zip(near_terms).zip(far_terms)
     {
         *value = (*value)
             .min(n0.saturating_add(UNITS_PER_PX))

@@ -505,15 +505,18 @@ impl SurvivorTest {
                 // L is monotonic along the span: every distance above the
                 // bound of the widest L survives, none at or below the bound of
                 // the narrowest; only distances in between need L itself.
+                // Both thresholds are below 2¹⁴ (the bound is below 2²⁹), so
+                // the comparisons run on u16 lanes.
                 let (narrowest, widest) = row.bounds(span.len() as u32);
-                let dead_up_to = self.bound(narrowest) / (128 * 256);
-                let sure_from = self.bound(widest) / (128 * 256) + 1;
+                let dead_up_to = (self.bound(narrowest) / (128 * 256)) as u16;
+                let sure_from = (self.bound(widest) / (128 * 256) + 1) as u16;
                 for (value, &d) in span.iter_mut().zip(distances) {
-                    *value = (d as u32 >= sure_from) as u16;
+                    *value = (d >= sure_from) as u16;
                 }
-                if sure_from > dead_up_to + 1 {
+                let undecided = |d: u16| (d > dead_up_to) & (d < sure_from);
+                if distances.iter().fold(false, |any, &d| any | undecided(d)) {
                     for (j, (value, &d)) in span.iter_mut().zip(distances).enumerate() {
-                        if (d as u32) > dead_up_to && (d as u32) < sure_from {
+                        if undecided(d) {
                             *value = self.survives(d, row.value(j as u32)) as u16;
                         }
                     }
