@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Instructions per pixel of each obstacle stage, counted by callgrind.
+
+    python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut]
+
+Runs `pitchvision bench --iterations 1` (a warm-up frame and one timed frame)
+under `valgrind --tool=callgrind`, takes the inclusive count of each stage's
+function and divides it by the two frames and the frame's pixels. Unlike
+timings, the counts are the same on every run of the same binary, so they
+compare builds on a noisy machine. The total is the sum of the stages (the
+compiler inlines the pipeline into its caller, so no single function holds
+it; the start-up work, lookup and ray tables, is not part of it).
+"""
+import pathlib
+import re
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+args = [a for a in sys.argv[1:] if a != "--no-lut"]
+NO_LUT = "--no-lut" in sys.argv[1:]
+FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
+    "fixtures/frames/robots_near_1440x1088.png",
+    "fixtures/frames/robots_near_1440x1088.json",
+)
+STAGES = {
+    "green filter": ["obstacle::hsv::green_mask"],
+    "opening": ["obstacle::morphology::open"],
+    "distance transform": ["obstacle::distance::distance_transform"],
+    "scale grid": ["scale_map::ScaleGrid<_>::compute"],
+    "line removal spans": ["scale_map::ScaleGrid<_>::visit_line_width"],
+    "clusters": ["obstacle::clusters::label_clusters"],
+    "boundary scan": ["obstacle::scan_boundaries"],
+}
+
+subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
+binary = ROOT / "target/release/pitchvision"
+width, height = (int(v) for v in re.search(r"_(\d+)x(\d+)\.", FRAME).groups())
+with tempfile.TemporaryDirectory() as tmp:
+    out = f"{tmp}/callgrind.out"
+    command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(binary), "bench",
+               FRAME, "--camera", SIDECAR, "--pose", SIDECAR, "--iterations", "1"]
+    subprocess.run(command + (["--no-lut"] if NO_LUT else []), cwd=ROOT, check=True, capture_output=True)
+    report = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
+                            capture_output=True, text=True).stdout
+# Lines read "  12,345 (1.23%)  path/file.rs:crate::module::function [binary]".
+counts = {}
+for line in report.splitlines():
+    m = re.match(r"\s*([\d,]+) \(\s*[\d.]+%\)\s+\S+?:(\S+)(?: \[.*\])?$", line)
+    if not m:
+        continue
+    value, function = int(m.group(1).replace(",", "")), m.group(2)
+    for stage, names in STAGES.items():
+        if any(function.endswith(name) or function.endswith(name + "_lut") for name in names):
+            counts[stage] = max(counts.get(stage, 0), value)
+pixels = 2 * width * height
+print(f"{FRAME}: {width}x{height}, {'HSV direct' if NO_LUT else 'lookup table'}, instructions per pixel")
+total = 0.0
+for stage in STAGES:
+    per_pixel = counts.get(stage, 0) / pixels
+    total += per_pixel
+    print(f"  {stage:20} {per_pixel:6.1f}")
+print(f"  {'total (sum)':20} {total:6.1f}")
