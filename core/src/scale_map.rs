@@ -527,7 +527,9 @@ impl<C: AsRef<[Vec2]> + AsMut<[Vec2]>> RayTable<C> {
         transform: MapTransform,
         mut storage: C,
     ) -> Result<Self, ScaleMapError> {
-        let needed = width as usize * height as usize;
+        let needed = (width as usize)
+            .checked_mul(height as usize)
+            .ok_or(ScaleMapError::RayStorageTooSmall { needed: usize::MAX })?;
         let rays = storage
             .as_mut()
             .get_mut(..needed)
@@ -585,7 +587,9 @@ impl<C: AsRef<[Vec2]>> RayTable<C> {
 
     /// The ray of map pixel `(x, y)`, if it has one.
     fn ray(&self, x: u32, y: u32) -> Option<Vec2> {
-        let index = y as usize * self.key.width as usize + x as usize;
+        let index = (y as usize)
+            .checked_mul(self.key.width as usize)?
+            .checked_add(x as usize)?;
         self.rays
             .as_ref()
             .get(index)
