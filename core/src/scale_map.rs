@@ -760,16 +760,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         for row in 0..rows.saturating_sub(1).max(1) {
             for column in 0..columns.saturating_sub(1).max(1) {
                 let cell = self.cell(column, row);
-                let next_column = (column + 1).min(columns - 1);
-                let next_row = (row + 1).min(rows - 1);
-                let ray = |c: u32, r: u32| self.nodes[(r * columns + c) as usize].ray;
-                let corners = [
-                    ray(column, row),
-                    ray(next_column, row),
-                    ray(column, next_row),
-                    ray(next_column, next_row),
-                ];
-                let centre_ray = match corners {
+                let centre_ray = match self.corner_nodes(column, row).map(|node| node.ray) {
                     [Some(a), Some(b), Some(c), Some(d)] => {
                         let (x, y) = cell.middle();
                         let (tx, ty) = cell.fractions(x, y);
@@ -831,19 +822,27 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     fn cell(&self, column: u32, row: u32) -> Cell {
         let next_column = (column + 1).min(self.columns - 1);
         let next_row = (row + 1).min(self.rows - 1);
-        let node = |c: u32, r: u32| self.nodes[(r * self.columns + c) as usize].sample;
         Cell {
             x0: node_position(column, self.width),
             y0: node_position(row, self.height),
             x1: node_position(next_column, self.width),
             y1: node_position(next_row, self.height),
-            corners: [
-                node(column, row),
-                node(next_column, row),
-                node(column, next_row),
-                node(next_column, next_row),
-            ],
+            corners: self.corner_nodes(column, row).map(|node| node.sample),
         }
+    }
+
+    /// The nodes at the corners of the cell whose top-left node is
+    /// `(column, row)`: top-left, top-right, bottom-left, bottom-right.
+    fn corner_nodes(&self, column: u32, row: u32) -> [Node; 4] {
+        let next_column = (column + 1).min(self.columns - 1);
+        let next_row = (row + 1).min(self.rows - 1);
+        let node = |c: u32, r: u32| self.nodes[(r * self.columns + c) as usize];
+        [
+            node(column, row),
+            node(next_column, row),
+            node(column, next_row),
+            node(next_column, next_row),
+        ]
     }
 
     /// Whether bilinear interpolation of the cell is within tolerance at its
@@ -909,25 +908,31 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u32>,
     ) -> Result<(), ScaleMapError> {
-        self.check_output(out)?;
-        self.check_refined_for(true, false)?;
-        self.expand(&mut MapSink::<ScaleFormat, C>::new(out), None);
-        Ok(())
+        self.fill_scale_from(out, None)
     }
 
     /// [`ScaleGrid::fill_scale`] with the rays of refined cells' samples
     /// taken from a [`RayTable`] of this camera and map instead of undistorted
     /// (most of the cost of a cell on the horizon). The rays agree within the
-    /// undistortion tolerance, so S does too, to about 1e-6 of its value.
+    /// undistortion tolerance; S agrees with the undistorting fill within
+    /// 1e-4 of its value (tested).
     pub fn fill_scale_with_rays<C: AsRef<[u32]> + AsMut<[u32]>>(
         &self,
         out: &mut Image<C, u32>,
         rays: &RayTable<&[Vec2]>,
     ) -> Result<(), ScaleMapError> {
+        self.fill_scale_from(out, Some(rays))
+    }
+
+    fn fill_scale_from<C: AsRef<[u32]> + AsMut<[u32]>>(
+        &self,
+        out: &mut Image<C, u32>,
+        rays: Option<&RayTable<&[Vec2]>>,
+    ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
         self.check_refined_for(true, false)?;
-        self.check_rays(Some(rays))?;
-        self.expand(&mut MapSink::<ScaleFormat, C>::new(out), Some(rays));
+        self.check_rays(rays)?;
+        self.expand(&mut MapSink::<ScaleFormat, C>::new(out), rays);
         Ok(())
     }
 
