@@ -3,13 +3,42 @@
 
 use anyhow::Context;
 use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
-use pitchvision_core::{CameraGeometry, Image, MapTransform, ScaleGrid, ScaleGridConfig};
+use pitchvision_core::{
+    CameraGeometry, CameraModel, Image, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
+    ScaleMapError,
+};
 
 /// Grid capacity of the host: 16384 nodes cover 4096×4096 maps.
 pub const HOST_GRID_NODES: usize = 16384;
 
 /// The grid workspace on the heap (it is too large for small thread stacks).
 pub type HostScaleGrid = ScaleGrid<HOST_GRID_NODES>;
+
+/// A ray table kept on the heap from frame to frame.
+pub type HostRayTable = RayTable<Vec<glam::Vec2>>;
+
+/// Makes `table` the ray table of this camera and map, building it only when
+/// there is none yet or it belongs to another camera, size or transform (one
+/// undistortion a pixel: about 0.1 s at 1440×1088 in a release build).
+pub fn keep_ray_table(
+    table: &mut Option<HostRayTable>,
+    model: &CameraModel,
+    width: u32,
+    height: u32,
+    transform: MapTransform,
+) -> Result<(), ScaleMapError> {
+    if table
+        .as_ref()
+        .is_some_and(|rays| rays.is_for(model, width, height, transform))
+    {
+        return Ok(());
+    }
+    let start = std::time::Instant::now();
+    let storage = vec![glam::Vec2::ZERO; width as usize * height as usize];
+    *table = Some(RayTable::build(model, width, height, transform, storage)?);
+    log::debug!("ray table {width}x{height} in {:?}", start.elapsed());
+    Ok(())
+}
 
 /// The fixed-point maps of one camera image.
 pub struct ScaleMaps {

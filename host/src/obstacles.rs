@@ -8,7 +8,7 @@ use pitchvision_core::obstacle::{
 };
 use pitchvision_core::{CameraGeometry, Image, MapTransform, RayTable};
 
-use crate::maps::HostScaleGrid;
+use crate::maps::{keep_ray_table, HostRayTable, HostScaleGrid};
 
 /// Obstacle points kept per frame on the host.
 pub const HOST_MAX_POINTS: usize = 4096;
@@ -35,7 +35,7 @@ pub struct ObstacleRunner {
     grid: Box<HostScaleGrid>,
     lut: Option<GreenLut<Vec<u32>>>,
     /// Every pixel's ray, for the camera of the last frame.
-    rays: Option<RayTable<Vec<glam::Vec2>>>,
+    rays: Option<HostRayTable>,
 }
 
 impl ObstacleRunner {
@@ -84,7 +84,13 @@ impl ObstacleRunner {
         stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
-        self.keep_rays(geometry);
+        // The camera's ray table, built on its first frame (12.5 MiB at
+        // 1440×1088): the line-width map's refined cells on the horizon then
+        // undistort nothing (0.4 ms a frame less on the 1440×1088 fixture
+        // frame).
+        let model = geometry.model();
+        let (width, height) = (model.intrinsics().width, model.intrinsics().height);
+        keep_ray_table(&mut self.rays, model, width, height, MapTransform::IDENTITY)?;
         let buffers = Buffers {
             mask: &mut self.mask,
             temp: &mut self.temp,
@@ -107,27 +113,6 @@ impl ObstacleRunner {
             stage_done,
         )?;
         Ok(out)
-    }
-
-    /// Builds the camera's ray table when the camera changes (the first
-    /// frame): 8 bytes a pixel (12.5 MiB at 1440×1088) and one undistortion
-    /// a pixel (about 0.1 s at 1440×1088 in a release build), after which the
-    /// line-width map's refined cells on the horizon undistort nothing
-    /// (0.4 ms a frame less on the 1440×1088 fixture frame).
-    fn keep_rays(&mut self, geometry: &CameraGeometry) {
-        let (model, identity) = (geometry.model(), MapTransform::IDENTITY);
-        let (width, height) = (model.intrinsics().width, model.intrinsics().height);
-        if self
-            .rays
-            .as_ref()
-            .is_some_and(|rays| rays.is_for(model, width, height, identity))
-        {
-            return;
-        }
-        let start = std::time::Instant::now();
-        let storage = vec![glam::Vec2::ZERO; width as usize * height as usize];
-        self.rays = RayTable::build(model, width, height, identity, storage).ok();
-        log::debug!("ray table {width}x{height} in {:?}", start.elapsed());
     }
 
     /// Frame size the buffers were made for.

@@ -23,7 +23,7 @@ use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScr
 use pitchvision_core::{CameraGeometry, GridMaps, Image, Point2, RayTable, ScaleGridConfig};
 use serde::Serialize;
 
-use crate::maps::HostScaleGrid;
+use crate::maps::{keep_ray_table, HostRayTable, HostScaleGrid};
 use contract::{ModelContract, OutputLayout};
 use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 
@@ -51,7 +51,7 @@ pub const S_CHANNEL_FLOOR_PX_PER_M: f32 = 0.25;
 pub struct SChannelBuilder {
     grid: Box<HostScaleGrid>,
     scratch: Vec<u32>,
-    rays: Option<RayTable<Vec<glam::Vec2>>>,
+    rays: Option<HostRayTable>,
 }
 
 impl SChannelBuilder {
@@ -65,15 +65,7 @@ impl SChannelBuilder {
     ) -> anyhow::Result<()> {
         let (width, height) = (letterbox.width, letterbox.height);
         let transform = letterbox.map_transform()?;
-        let model = geometry.model();
-        if !self
-            .rays
-            .as_ref()
-            .is_some_and(|rays| rays.is_for(model, width, height, transform))
-        {
-            let storage = vec![glam::Vec2::ZERO; (width * height) as usize];
-            self.rays = Some(RayTable::build(model, width, height, transform, storage)?);
-        }
+        keep_ray_table(&mut self.rays, geometry.model(), width, height, transform)?;
         self.grid.compute(
             geometry,
             width,
