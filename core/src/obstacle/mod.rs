@@ -906,7 +906,36 @@ mod tests {
             if workspace.detect(&mut ScaleGrid::<16>::new(), &image, &geometry, &config, &mut out).is_ok() {
                 proptest::prop_assert!(out.points.iter().all(|p| p.distance_m <= range));
             }
+            // The same through caller buffers with the lookup table (for the
+            // default thresholds) and the camera's ray table.
+            let config = ObstacleConfig { thresholds: GreenThresholds::default(), ..config };
+            let rays = RayTable::build(
+                geometry.model(), 48, 36, MapTransform::IDENTITY, vec![Vec2::ZERO; 48 * 36],
+            ).unwrap();
+            let pixels = 48 * 36;
+            let (mut mask, mut temp) = (vec![0u8; pixels], vec![0u8; pixels]);
+            let (mut distance, mut labels) = (vec![0u16; pixels], vec![0u16; pixels]);
+            let (mut counts, mut row) = (vec![0u16; 48], vec![0u8; 48]);
+            let (mut parents, mut seen) = (vec![0u16; 256], vec![0u16; 256]);
+            let buffers = Buffers {
+                mask: &mut mask, temp: &mut temp, distance: &mut distance, labels: &mut labels,
+                counts: &mut counts, row: &mut row, parents: &mut parents, seen: &mut seen,
+                green_lut: Some(default_lut().view()),
+                rays: Some(rays.view()),
+            };
+            let mut out = Obstacles::<32, 8>::default();
+            if detect(&image, &geometry, &config, &mut ScaleGrid::<16>::new(), buffers, &mut out).is_ok() {
+                proptest::prop_assert!(out.points.iter().all(|p| p.distance_m <= range));
+            }
         }
+    }
+
+    /// The lookup table of the default thresholds, built once for all cases.
+    fn default_lut() -> &'static GreenLut<Vec<u32>> {
+        static LUT: std::sync::OnceLock<GreenLut<Vec<u32>>> = std::sync::OnceLock::new();
+        LUT.get_or_init(|| {
+            GreenLut::build(&GreenThresholds::default(), vec![0u32; hsv::LUT_WORDS]).unwrap()
+        })
     }
 }
 
