@@ -10,8 +10,8 @@
 use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::CameraGeometry;
 use pitchvision_host::camera_info::load_camera;
+use pitchvision_host::detector::decode::box_iou;
 use pitchvision_host::detector::{Detector, DetectorConfig};
-use pitchvision_host::eval::metrics::iou;
 use pitchvision_host::frame_file::RgbFrame;
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::fixture;
@@ -55,7 +55,7 @@ fn both_models_find_the_balls_and_robots_of_the_fixture_frames() {
                 let best = detections
                     .iter()
                     .filter(|d| d.class == class)
-                    .map(|d| iou(&truth, &d.bbox.map(f64::from)))
+                    .map(|d| box_iou(&truth, &d.bbox.map(f64::from)))
                     .fold(0.0, f64::max);
                 assert!(
                     best >= 0.5,

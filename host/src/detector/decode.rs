@@ -108,12 +108,20 @@ pub fn decode_rows(data: &[f32], classes: usize, threshold: f32, out: &mut Vec<C
     }
 }
 
-/// Intersection over union of two boxes.
+/// Intersection over union of two candidates.
 pub fn iou(a: &Candidate, b: &Candidate) -> f32 {
-    let w = (a.x1.min(b.x1) - a.x0.max(b.x0)).max(0.0);
-    let h = (a.y1.min(b.y1) - a.y0.max(b.y0)).max(0.0);
+    let corners = |c: &Candidate| [c.x0, c.y0, c.x1, c.y1].map(f64::from);
+    box_iou(&corners(a), &corners(b)) as f32
+}
+
+/// Intersection over union of two `[x0, y0, x1, y1]` boxes, in f64 (the
+/// evaluation matches pycocotools with it); an inverted box has no area, and
+/// two boxes without area have IoU 0.
+pub fn box_iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
     let intersection = w * h;
-    let area = |c: &Candidate| (c.x1 - c.x0).max(0.0) * (c.y1 - c.y0).max(0.0);
+    let area = |c: &[f64; 4]| (c[2] - c[0]).max(0.0) * (c[3] - c[1]).max(0.0);
     let union = area(a) + area(b) - intersection;
     if union <= 0.0 {
         0.0

@@ -16,7 +16,10 @@
 //! the ten thresholds 0.50, 0.55, …, 0.95.
 //!
 //! Boxes are `[x0, y0, x1, y1]` in pixels, IoU without the "+1" of old VOC
-//! code (as pycocotools computes it).
+//! code (as pycocotools computes it), by the detector's
+//! [`box_iou`](crate::detector::decode::box_iou).
+
+use crate::detector::decode::box_iou;
 
 /// A ground-truth box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,19 +43,6 @@ pub struct Prediction {
     pub score: f64,
     /// `[x0, y0, x1, y1]`, pixels.
     pub bbox: [f64; 4],
-}
-
-/// Intersection over union.
-pub fn iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
-    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
-    let inter = w * h;
-    let union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
-    if union > 0.0 {
-        inter / union
-    } else {
-        0.0
-    }
 }
 
 /// One class's precision–recall curve (in score order) and its number of
@@ -114,7 +104,7 @@ pub fn darknet_curve(
                 .iter()
                 .enumerate()
                 .filter(|(_, t)| t.image == p.image)
-                .map(|(k, t)| (k, iou(&p.bbox, &t.bbox)))
+                .map(|(k, t)| (k, box_iou(&p.bbox, &t.bbox)))
                 .max_by(|a, b| a.1.total_cmp(&b.1));
             match best {
                 Some((k, overlap)) if overlap >= threshold && !matched[k] => {
@@ -179,7 +169,7 @@ pub fn coco_curve(
                 if matched[k] {
                     continue;
                 }
-                let overlap = iou(&p.bbox, &t.bbox);
+                let overlap = box_iou(&p.bbox, &t.bbox);
                 if overlap < best_iou {
                     continue;
                 }
