@@ -84,7 +84,7 @@ impl ObstacleRunner {
         stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
-        // The camera's ray table, built on its first frame (12.5 MiB at
+        // The camera's ray table, built on its first frame (12.5 MB at
         // 1440×1088): the line-width map's refined cells on the horizon then
         // undistort nothing (0.4 ms a frame less on the 1440×1088 fixture
         // frame).
