@@ -279,18 +279,69 @@ pub fn green_mask_lut<CF, CM, CL>(
         }
         return;
     };
-    let (first, third) = match order {
-        ChannelOrder::Rgb => (0, 2),
-        ChannelOrder::Bgr => (2, 0),
+    match order {
+        ChannelOrder::Rgb => lut_rows::<false, _, _>(frame, table, mask),
+        ChannelOrder::Bgr => lut_rows::<true, _, _>(frame, table, mask),
+    }
+}
+
+/// The rows of [`green_mask_lut`] for one byte order (`BGR`: blue first).
+///
+/// Colour indices come from 4-byte loads: four pixels are twelve bytes, and
+/// each pixel's three bytes lie in a 4-byte window of them (the first three
+/// pixels at their window's start, the last at its end), read big- or
+/// little-endian so that red lands in bits 16..24.
+fn lut_rows<const BGR: bool, CF, CM>(
+    frame: &Image<CF, u8>,
+    table: &[u32; LUT_WORDS],
+    mask: &mut Image<CM, u8>,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+{
+    let looked_up = |colour: u32| -> u8 {
+        let bit = table[(colour >> 5) as usize].wrapping_shr(colour) & 1;
+        // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
+        0u8.wrapping_sub(bit as u8)
+    };
+    let at_start = |bytes: [u8; 4]| {
+        if BGR {
+            u32::from_le_bytes(bytes) & 0x00ff_ffff
+        } else {
+            u32::from_be_bytes(bytes) >> 8
+        }
+    };
+    let at_end = |bytes: [u8; 4]| {
+        if BGR {
+            u32::from_le_bytes(bytes) >> 8
+        } else {
+            u32::from_be_bytes(bytes) & 0x00ff_ffff
+        }
     };
     for y in 0..frame.height().min(mask.height()) {
-        for (pixel, out) in frame.row(y).chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
-            let colour = ((pixel[first] as usize) << 16)
-                | ((pixel[1] as usize) << 8)
-                | pixel[third] as usize;
-            let bit = (table[colour >> 5] >> (colour & 31)) & 1;
-            // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
-            *out = 0u8.wrapping_sub(bit as u8);
+        let (pixels, out) = (frame.row(y), mask.row_mut(y));
+        for (chunk, out) in pixels.chunks_exact(12).zip(out.chunks_exact_mut(4)) {
+            let chunk: &[u8; 12] = chunk.try_into().unwrap_or(&[0; 12]);
+            let out: &mut [u8; 4] = match out.try_into() {
+                Ok(out) => out,
+                Err(_) => continue,
+            };
+            let window = |at: usize| -> [u8; 4] {
+                let mut bytes = [0; 4];
+                bytes.copy_from_slice(&chunk[at..at + 4]);
+                bytes
+            };
+            *out = [
+                looked_up(at_start(window(0))),
+                looked_up(at_start(window(3))),
+                looked_up(at_start(window(6))),
+                looked_up(at_end(window(8))),
+            ];
+        }
+        let done = pixels.len() / 12 * 4;
+        let rest = pixels.get(done * 3..).unwrap_or_default();
+        for (pixel, out) in rest.chunks_exact(3).zip(out.iter_mut().skip(done)) {
+            *out = looked_up(at_end([0, pixel[0], pixel[1], pixel[2]]));
         }
     }
 }
@@ -364,7 +415,8 @@ mod tests {
     #[test]
     fn mask_through_the_table_equals_the_direct_mask() {
         // Every colour of the cube, one red value per 256×256 frame (x = blue,
-        // y = green), in both byte orders, with a row stride wider than the row.
+        // y = green), in both byte orders, with a row stride wider than the
+        // row.
         let thresholds = GreenThresholds::default();
         let lut = GreenLut::build(&thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
         let stride = 256 * 3 + 5;
@@ -376,21 +428,26 @@ mod tests {
                     frame[g * stride + b * 3..][..3].copy_from_slice(&[r, g as u8, b as u8]);
                 }
             }
-            let image = Image::with_layout(&frame[..], 256, 256, 3, stride).unwrap();
-            for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
-                green_mask(
-                    &image,
-                    &thresholds,
-                    order,
-                    &mut Image::new(&mut direct[..], 256, 256).unwrap(),
-                );
-                green_mask_lut(
-                    &image,
-                    &lut,
-                    order,
-                    &mut Image::new(&mut looked_up[..], 256, 256).unwrap(),
-                );
-                assert!(direct == looked_up, "red {r}, {order:?}");
+            // The full width (whole groups of four pixels) and one pixel
+            // less (a group's tail of three).
+            for width in [256, 255] {
+                let image = Image::with_layout(&frame[..], width, 256, 3, stride).unwrap();
+                let pixels = width as usize * 256;
+                for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+                    green_mask(
+                        &image,
+                        &thresholds,
+                        order,
+                        &mut Image::new(&mut direct[..pixels], width, 256).unwrap(),
+                    );
+                    green_mask_lut(
+                        &image,
+                        &lut,
+                        order,
+                        &mut Image::new(&mut looked_up[..pixels], width, 256).unwrap(),
+                    );
+                    assert!(direct == looked_up, "red {r}, width {width}, {order:?}");
+                }
             }
         }
     }
