@@ -162,6 +162,31 @@ impl<C: AsRef<[T]>, T> Image<C, T> {
     pub fn as_slice(&self) -> &[T] {
         self.data.as_ref()
     }
+
+    /// The rows from `y` down, as a view of the same layout; `None` when `y`
+    /// is past the last row.
+    ///
+    /// ```
+    /// use pitchvision_core::Image;
+    /// let pixels = [0, 1, 2, 3, 4, 5u8];
+    /// let image = Image::new(&pixels[..], 2, 3).unwrap();
+    /// assert_eq!(image.rows_from(1).unwrap().row(0), &[2, 3]);
+    /// assert!(image.rows_from(3).is_none());
+    /// ```
+    pub fn rows_from(&self, y: u32) -> Option<Image<&[T], T>> {
+        if y >= self.height {
+            return None;
+        }
+        let data = self.data.as_ref().get(y as usize * self.stride..)?;
+        Image::with_layout(
+            data,
+            self.width,
+            self.height - y,
+            self.channels,
+            self.stride,
+        )
+        .ok()
+    }
 }
 
 impl<C: AsRef<[T]> + AsMut<[T]>, T> Image<C, T> {

@@ -1093,6 +1093,24 @@ impl<const NODES: usize> ScaleGrid<NODES> {
             .then_some((sample.scale, sample.line_width))
     }
 
+    /// The first map row that may see the ground: the top row of the first
+    /// row of cells with a cell that is not all sky. Every row above it is
+    /// sky in the maps (and [`LineWidthRow::Sky`] to
+    /// [`ScaleGrid::visit_line_width`]); `None` before the first
+    /// [`ScaleGrid::compute`] or when no cell sees the ground.
+    pub fn first_ground_row(&self) -> Option<u32> {
+        self.geometry?;
+        (0..self.rows.saturating_sub(1).max(1))
+            .find(|&row| {
+                (0..self.columns.saturating_sub(1).max(1)).any(|column| {
+                    self.nodes
+                        .get((row * self.columns + column) as usize)
+                        .is_some_and(|node| node.cell != CellKind::Sky)
+                })
+            })
+            .map(|row| node_position(row, self.height))
+    }
+
     /// How many grid cells are plain, refined and sky.
     pub fn cell_counts(&self) -> CellCounts {
         let mut counts = CellCounts::default();

@@ -229,8 +229,9 @@ struct ObstaclesArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
-    /// Write every stage into DIR: green.png, opened.png, distance.npy,
-    /// survivors.png, overlay.png.
+    /// Write every stage into DIR: green.png (whole frame), opened.png,
+    /// distance.npy, survivors.png, overlay.png. Above the processed band
+    /// (a few rows over the horizon) opened.png is black and distance.npy NaN.
     #[arg(long, value_name = "DIR")]
     dump_stages: Option<PathBuf>,
 }
@@ -483,11 +484,16 @@ fn dump_stages(
         height,
         runner.mask().to_vec(),
     )?;
+    // Rows above the band the detector processed hold no distance: NaN.
+    let band_start = found.band_start_row as usize * width as usize;
     let distance: Vec<f32> = runner
         .distance()
         .iter()
-        .map(|d| {
-            if *d == u16::MAX {
+        .enumerate()
+        .map(|(i, d)| {
+            if i < band_start {
+                f32::NAN
+            } else if *d == u16::MAX {
                 f32::INFINITY
             } else {
                 *d as f32 / UNITS_PER_PX as f32
@@ -657,21 +663,23 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if !args.no_lut {
         runner.use_lookup_table(&config.thresholds);
     }
-    let mut samples: Vec<[f64; 7]> = Vec::with_capacity(args.iterations as usize);
+    const STAGES: usize = Stage::ALL.len();
+    let mut samples: Vec<[f64; STAGES + 1]> = Vec::with_capacity(args.iterations as usize);
     // One untimed frame warms the caches and the buffers.
     runner.detect(&view, &geometry, &config)?;
     for _ in 0..args.iterations {
         let start = Instant::now();
         let mut last = start;
-        let mut times = [0.0f64; 7];
-        let mut stage_index = 0;
-        runner.detect_observed(&view, &geometry, &config, |_| {
+        let mut times = [0.0f64; STAGES + 1];
+        runner.detect_observed(&view, &geometry, &config, |stage| {
             let now = Instant::now();
-            times[stage_index] = (now - last).as_secs_f64() * 1e3;
-            stage_index += 1;
+            // A stage reported twice (a frame run again whole) adds up.
+            if let Some(k) = Stage::ALL.iter().position(|s| *s == stage) {
+                times[k] += (now - last).as_secs_f64() * 1e3;
+            }
             last = now;
         })?;
-        times[6] = start.elapsed().as_secs_f64() * 1e3;
+        times[STAGES] = start.elapsed().as_secs_f64() * 1e3;
         samples.push(times);
     }
     let median = |k: usize| {
@@ -684,7 +692,7 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .enumerate()
         .map(|(k, s)| (s.name(), median(k)))
         .collect();
-    rows.push(("total", median(6)));
+    rows.push(("total", median(STAGES)));
     write_bench_rows(
         args,
         &frame,

@@ -175,6 +175,12 @@ pub struct Obstacles<const N: usize, const K: usize> {
     pub free_space: FreeSpace<K>,
     /// Clusters found (within range or not).
     pub clusters: u16,
+    /// The first row the distance transform covered: the scale grid's first
+    /// ground row less [`BAND_GUARD_ROWS`], or 0 where the frame ran whole.
+    /// Above it the stage buffers hold no result (mask not green, distance
+    /// `u16::MAX`, no survivors); the height of the frame when no pixel sees
+    /// the ground.
+    pub band_start_row: u32,
 }
 
 impl<const N: usize, const K: usize> Obstacles<N, K> {
@@ -185,6 +191,7 @@ impl<const N: usize, const K: usize> Obstacles<N, K> {
             dropped_points: 0,
             free_space: FreeSpace::clear(),
             clusters: 0,
+            band_start_row: 0,
         }
     }
 }
@@ -289,13 +296,16 @@ pub struct Buffers<'a> {
 /// The pipeline's stages, in order, as reported to a stage observer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
+    /// The scale grid: the first ground row (so the band of rows the pixel
+    /// stages process) and the line-width map.
+    ScaleGrid,
     /// RGB → HSV → thresholds.
     GreenFilter,
     /// Erode, then dilate.
     Opening,
     /// Two-pass chamfer distance.
     DistanceTransform,
-    /// Scale grid, line-width map and the survivor test against it.
+    /// The survivor test against the line-width map.
     LineRemoval,
     /// 8-connected labelling of the survivors.
     Clusters,
@@ -305,7 +315,8 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in pipeline order.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
+        Self::ScaleGrid,
         Self::GreenFilter,
         Self::Opening,
         Self::DistanceTransform,
@@ -317,6 +328,7 @@ impl Stage {
     /// A short snake_case name.
     pub fn name(self) -> &'static str {
         match self {
+            Self::ScaleGrid => "scale_grid",
             Self::GreenFilter => "green_filter",
             Self::Opening => "opening",
             Self::DistanceTransform => "distance_transform",
@@ -391,42 +403,9 @@ where
         return Err(ObstacleError::BuffersTooSmall { pixels });
     }
     let image = |e: ImageError| ObstacleError::Image(e);
-    let mut mask = Image::new(&mut mask[..pixels], width, height).map_err(image)?;
-    let mut temp = Image::new(&mut temp[..pixels], width, height).map_err(image)?;
-    let mut distance = Image::new(&mut distance[..pixels], width, height).map_err(image)?;
     let mut labels = Image::new(&mut labels[..pixels], width, height).map_err(image)?;
 
-    // 1. Green filter.
-    let thresholds = config.thresholds;
-    match green_lut {
-        Some(lut) if *lut.thresholds() == thresholds => {
-            hsv::green_mask_lut(frame, &lut, config.channel_order, &mut mask)
-        }
-        Some(_) => return Err(ObstacleError::LutMismatch),
-        None => hsv::green_mask(frame, &thresholds, config.channel_order, &mut mask),
-    }
-    stage_done(Stage::GreenFilter);
-    // 2. Opening.
-    if config.opening_radius > 0 {
-        let scratch = MorphologyScratch { counts, row };
-        // Sizes were checked above, so this cannot fail.
-        let _ = morphology::open(
-            &mut mask,
-            &mut temp,
-            config.opening_element,
-            config.opening_radius,
-            GREEN,
-            scratch,
-        );
-    }
-    stage_done(Stage::Opening);
-    // 3. Distance transform.
-    let _ = distance_transform(&mask, &mut distance);
-    stage_done(Stage::DistanceTransform);
-    // 4. Line removal: the scale grid, and the survivor test against the
-    // line-width map span by span, into the label buffer (survivors 1, the
-    // rest 0). Plain spans are never stored: the test needs only two
-    // distance thresholds per span.
+    // 0. The scale grid: where the ground starts, and the line-width map.
     let grid_config = ScaleGridConfig {
         line_width_m: config.line_width_m,
         refine_tolerance: LINE_WIDTH_TOLERANCE,
@@ -435,16 +414,48 @@ where
         ..ScaleGridConfig::DEFAULT
     };
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
+    stage_done(Stage::ScaleGrid);
+    // The band of rows the pixel stages process (see `Band`): a guess from
+    // the first ground row, proved by the line removal, else the whole frame.
+    let mut band = Band::below(grid.first_ground_row(), height, config);
     let test = SurvivorTest::new(config);
-    grid.visit_line_width(&mut labels, rays.as_ref(), |span, y, x_start, line| {
-        let x_start = x_start as usize;
-        let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
-            span.fill(0);
-            return;
+    loop {
+        let buffers = PixelBuffers {
+            mask: &mut mask[..pixels],
+            temp: &mut temp[..pixels],
+            distance: &mut distance[..pixels],
+            counts: &mut *counts,
+            row: &mut *row,
+            green_lut: green_lut.as_ref(),
         };
-        test.apply(span, distances, line);
-    })?;
-    stage_done(Stage::LineRemoval);
+        pixel_stages(frame, config, band, buffers, &mut stage_done)?;
+        // 4. Line removal: the survivor test against the line-width map span
+        // by span, into the label buffer (survivors 1, the rest 0). Plain
+        // spans are never stored: the test needs only two distance
+        // thresholds per span.
+        let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
+        let mut proved = true;
+        grid.visit_line_width(&mut labels, rays.as_ref(), |span, y, x_start, line| {
+            let x_start = x_start as usize;
+            let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
+                span.fill(0);
+                return;
+            };
+            proved &= band.decides(y, test.largest_dead_distance(span, line));
+            test.apply(span, distances, line);
+        })?;
+        stage_done(Stage::LineRemoval);
+        if proved || band == Band::WHOLE_FRAME {
+            break;
+        }
+        log::debug!(
+            "obstacles: a line too wide for the band from row {}; again on the whole frame",
+            band.distance_start
+        );
+        band = Band::WHOLE_FRAME;
+    }
+    out.band_start_row = band.distance_start;
+    let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
     let labelling = label_clusters(&mut labels, parents).map_err(
         |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
     )?;
@@ -461,6 +472,155 @@ where
         out,
     );
     stage_done(Stage::BoundaryScan);
+    Ok(())
+}
+
+/// Rows of the guard band above the first ground row that the distance
+/// transform covers: a source of green up to this far above the ground still
+/// counts. Any number gives exact survivors (the line removal proves the band
+/// or the frame is run whole); 16 rows hold on every fixture and pose.
+pub const BAND_GUARD_ROWS: u32 = 16;
+
+/// The rows the pixel stages process. Pixels above the horizon never
+/// survive, so the green filter, the opening and the distance transform run
+/// from a little above the scale grid's first ground row down:
+/// `distance_start` is that row less [`BAND_GUARD_ROWS`], `mask_start` lies
+/// another opening reach (2 × radius) above it, so the opened mask is the
+/// whole frame's from `distance_start` on.
+///
+/// Within the band a distance is the one to the nearest green pixel in the
+/// band. It equals the whole frame's wherever the nearest green lies in the
+/// band, and is larger otherwise; then the whole frame's distance is at least
+/// 5 units per row between the pixel and the band's first row (every chamfer
+/// step costs at least 5 a row). So a pixel's survival is the whole frame's
+/// when its dead threshold (the largest distance that does not survive) is
+/// below that: [`Band::decides`]. The line removal checks it span by span;
+/// where it fails, the frame runs again whole. Survivors, clusters and
+/// obstacles are therefore exactly those of the whole frame (the boundary
+/// scan's foot walk is bounded by the band's distance, which can only be
+/// longer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Band {
+    mask_start: u32,
+    distance_start: u32,
+}
+
+impl Band {
+    const WHOLE_FRAME: Band = Band {
+        mask_start: 0,
+        distance_start: 0,
+    };
+
+    /// The band for a first ground row (`None`: no ground, no rows).
+    fn below(first_ground_row: Option<u32>, height: u32, config: &ObstacleConfig) -> Self {
+        let distance_start = first_ground_row.map_or(height, |row| {
+            row.min(height).saturating_sub(BAND_GUARD_ROWS)
+        });
+        Band {
+            mask_start: distance_start.saturating_sub(2 * config.opening_radius),
+            distance_start,
+        }
+    }
+
+    /// Whether a span of row `y` whose largest dead distance is
+    /// `largest_dead` (`None`: no ground) is decided as on the whole frame.
+    fn decides(&self, y: u32, largest_dead: Option<u32>) -> bool {
+        let Some(largest_dead) = largest_dead else {
+            return true;
+        };
+        self.distance_start == 0
+            || (y >= self.distance_start
+                && largest_dead < UNITS_PER_PX as u32 * (y + 1 - self.distance_start))
+    }
+}
+
+/// The buffers of the pixel stages, each `width · height` (the morphology
+/// lines `width`).
+struct PixelBuffers<'a, 'l> {
+    mask: &'a mut [u8],
+    temp: &'a mut [u8],
+    distance: &'a mut [u16],
+    counts: &'a mut [u16],
+    row: &'a mut [u8],
+    green_lut: Option<&'a GreenLut<&'l [u32]>>,
+}
+
+/// Stages 1 to 3 over the band: green filter, opening, distance transform.
+/// Above the band the mask is [`hsv::NOT_GREEN`] and the distance
+/// `u16::MAX` (not computed).
+fn pixel_stages<CF: AsRef<[u8]>>(
+    frame: &Image<CF, u8>,
+    config: &ObstacleConfig,
+    band: Band,
+    buffers: PixelBuffers<'_, '_>,
+    stage_done: &mut impl FnMut(Stage),
+) -> Result<(), ObstacleError> {
+    let PixelBuffers {
+        mask,
+        temp,
+        distance,
+        counts,
+        row,
+        green_lut,
+    } = buffers;
+    let (width, height) = (frame.width(), frame.height());
+    let image = |e: ImageError| ObstacleError::Image(e);
+    let pixels = mask.len().min(distance.len());
+    let row_start = |y: u32| (y as usize * width as usize).min(pixels);
+    let (mask_above, mask) = mask.split_at_mut(row_start(band.mask_start));
+    mask_above.fill(hsv::NOT_GREEN);
+    let (distance_above, distance) = distance.split_at_mut(row_start(band.distance_start));
+    distance_above.fill(u16::MAX);
+    let Some(frame) = frame.rows_from(band.mask_start) else {
+        // No ground in the frame: nothing to process.
+        stage_done(Stage::GreenFilter);
+        stage_done(Stage::Opening);
+        stage_done(Stage::DistanceTransform);
+        return Ok(());
+    };
+    let rows = frame.height();
+    let mut mask = Image::new(mask, width, rows).map_err(image)?;
+    // 1. Green filter.
+    let thresholds = config.thresholds;
+    match green_lut {
+        Some(lut) if *lut.thresholds() == thresholds => {
+            hsv::green_mask_lut(&frame, lut, config.channel_order, &mut mask)
+        }
+        Some(_) => return Err(ObstacleError::LutMismatch),
+        None => hsv::green_mask(&frame, &thresholds, config.channel_order, &mut mask),
+    }
+    stage_done(Stage::GreenFilter);
+    // 2. Opening.
+    if config.opening_radius > 0 {
+        let band_pixels = mask.as_slice().len();
+        let temp = temp
+            .get_mut(..band_pixels)
+            .ok_or(ObstacleError::BuffersTooSmall {
+                pixels: band_pixels,
+            })?;
+        let mut temp = Image::new(temp, width, rows).map_err(image)?;
+        let scratch = MorphologyScratch { counts, row };
+        // Sizes were checked by the caller, so this cannot fail.
+        let _ = morphology::open(
+            &mut mask,
+            &mut temp,
+            config.opening_element,
+            config.opening_radius,
+            GREEN,
+            scratch,
+        );
+    }
+    stage_done(Stage::Opening);
+    // 3. Distance transform, from the band's distance start.
+    let opened = mask.as_slice();
+    let offset = (band.distance_start - band.mask_start) as usize * width as usize;
+    if let Some(opened) = opened.get(offset..).filter(|rest| !rest.is_empty()) {
+        let rows = height - band.distance_start;
+        let opened = Image::new(opened, width, rows).map_err(image)?;
+        let mut distance = Image::new(distance, width, rows).map_err(image)?;
+        let _ = distance_transform(&opened, &mut distance);
+    }
+    stage_done(Stage::DistanceTransform);
     Ok(())
 }
 
@@ -489,6 +649,21 @@ impl SurvivorTest {
     fn survives(&self, distance: u16, line_width_q6: u16) -> bool {
         (line_width_q6 != NO_GROUND_LINE_WIDTH)
             & (128 * 256 * distance as u32 > self.bound(line_width_q6))
+    }
+
+    /// The largest distance in a span that does not survive (`None`: the
+    /// span sees no ground).
+    fn largest_dead_distance(&self, span: &[u16], line: LineWidthRow) -> Option<u32> {
+        let widest = match line {
+            LineWidthRow::Sky => return None,
+            LineWidthRow::Stored => span
+                .iter()
+                .copied()
+                .filter(|&value| value != NO_GROUND_LINE_WIDTH)
+                .max()?,
+            LineWidthRow::Linear(row) => row.bounds(span.len() as u32).1,
+        };
+        Some(self.bound(widest) / (128 * 256))
     }
 
     /// Writes 1 for the survivors of one span, 0 for the rest.
@@ -926,6 +1101,150 @@ mod tests {
             let mut out = Obstacles::<32, 8>::default();
             if detect(&image, &geometry, &config, &mut ScaleGrid::<16>::new(), buffers, &mut out).is_ok() {
                 proptest::prop_assert!(out.points.iter().all(|p| p.distance_m <= range));
+            }
+        }
+    }
+
+    /// The survivors of the whole frame, pixel by pixel: green filter,
+    /// opening and distance transform on every row, the filled line-width
+    /// map and the per-pixel test. The reference of the band.
+    fn whole_frame_survivors(
+        frame: &Image<&[u8], u8>,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+    ) -> Vec<bool> {
+        let (width, height) = (frame.width(), frame.height());
+        let pixels = (width * height) as usize;
+        let (mut mask, mut temp) = (vec![0u8; pixels], vec![0u8; pixels]);
+        let mut mask = Image::new(&mut mask[..], width, height).unwrap();
+        hsv::green_mask(frame, &config.thresholds, config.channel_order, &mut mask);
+        let (mut counts, mut row) = (vec![0u16; width as usize], vec![0u8; width as usize]);
+        morphology::open(
+            &mut mask,
+            &mut Image::new(&mut temp[..], width, height).unwrap(),
+            config.opening_element,
+            config.opening_radius,
+            GREEN,
+            MorphologyScratch {
+                counts: &mut counts,
+                row: &mut row,
+            },
+        )
+        .unwrap();
+        let mut distance = vec![0u16; pixels];
+        distance_transform(
+            &mask,
+            &mut Image::new(&mut distance[..], width, height).unwrap(),
+        )
+        .unwrap();
+        let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+        let grid_config = ScaleGridConfig {
+            line_width_m: config.line_width_m,
+            refine_tolerance: LINE_WIDTH_TOLERANCE,
+            maps: GridMaps::LineWidth,
+            line_width_floor_px: LINE_WIDTH_FLOOR_PX,
+            ..ScaleGridConfig::DEFAULT
+        };
+        grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)
+            .unwrap();
+        let mut line_width = vec![0u16; pixels];
+        grid.fill_line_width(&mut Image::new(&mut line_width[..], width, height).unwrap())
+            .unwrap();
+        let test = SurvivorTest::new(config);
+        distance
+            .iter()
+            .zip(&line_width)
+            .map(|(&d, &l)| test.survives(d, l))
+            .collect()
+    }
+
+    /// A 64×96 frame of 8×8 blocks (8 a row): field green, line white or
+    /// robot black.
+    fn block_frame(blocks: &[u8]) -> Vec<u8> {
+        let mut frame = vec![0u8; 64 * 96 * 3];
+        for (i, pixel) in frame.chunks_exact_mut(3).enumerate() {
+            let (x, y) = (i % 64, i / 64);
+            let colour = match blocks[(y / 8) * 8 + x / 8] % 3 {
+                0 => [40, 160, 50],
+                1 => [240, 240, 240],
+                _ => [20, 20, 20],
+            };
+            pixel.copy_from_slice(&colour);
+        }
+        frame
+    }
+
+    /// Runs the detector on the test workspace; the survivors and the band.
+    fn band_survivors(
+        frame: &Image<&[u8], u8>,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+    ) -> Result<(Vec<bool>, u32), ObstacleError> {
+        let mut workspace = ObstacleWorkspace::<{ 64 * 96 }, 64, 1024>::new();
+        let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+        let mut out = Obstacles::<64, 8>::default();
+        workspace.detect(&mut grid, frame, geometry, config, &mut out)?;
+        let survivors = workspace.labels().iter().map(|&l| l != 0).collect();
+        Ok((survivors, out.band_start_row))
+    }
+
+    #[test]
+    fn a_line_too_wide_for_the_band_runs_the_frame_whole() {
+        // Horizon at row 65 (looking up), so the grid's first ground row is
+        // 64 and the band starts at 48; a 1.5 m "line" is wider near the
+        // horizon than the guard band can hold, so the band fails its proof.
+        let geometry = CameraGeometry::new(
+            camera(64, 96, false),
+            CameraPose::from_height_and_angles(0.5, 0.0, -0.5, 0.0).unwrap(),
+        );
+        let blocks: Vec<u8> = (0..96)
+            .map(|i| if i < 64 { 2 } else { (i % 5 == 0) as u8 * 2 })
+            .collect();
+        let frame = block_frame(&blocks);
+        let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
+        for (line_width_m, whole) in [(0.05, false), (1.5, true)] {
+            let config = ObstacleConfig {
+                line_width_m,
+                ..ObstacleConfig::default()
+            };
+            let (survivors, band_start) = band_survivors(&frame, &geometry, &config).unwrap();
+            assert_eq!(survivors, whole_frame_survivors(&frame, &geometry, &config));
+            let expected = if whole { 0 } else { 64 - BAND_GUARD_ROWS };
+            assert_eq!(band_start, expected, "{line_width_m} m");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+        /// The band's survivors are the whole frame's, for horizons anywhere
+        /// in the frame (or outside it), lines thin or far too wide.
+        #[test]
+        fn the_band_gives_the_survivors_of_the_whole_frame(
+            blocks in proptest::collection::vec(proptest::num::u8::ANY, 96),
+            height in 0.05f32..1.5,
+            pitch in -0.9f32..0.9,
+            roll in -0.3f32..0.3,
+            wide in proptest::bool::ANY,
+            line_width_m in 0.01f32..1.0,
+            opening_radius in 0u32..3,
+        ) {
+            let geometry = CameraGeometry::new(
+                camera(64, 96, wide),
+                CameraPose::from_height_and_angles(height, 0.0, pitch, roll).unwrap(),
+            );
+            let frame = block_frame(&blocks);
+            let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
+            let config = ObstacleConfig {
+                line_width_m,
+                opening_radius,
+                ..ObstacleConfig::default()
+            };
+            // A line wider than the map's range is an error of the grid, the
+            // same for both.
+            if let Ok((survivors, _)) = band_survivors(&frame, &geometry, &config) {
+                proptest::prop_assert!(
+                    survivors == whole_frame_survivors(&frame, &geometry, &config)
+                );
             }
         }
     }

@@ -289,7 +289,9 @@ pub fn run(
         let mut stage_start = obstacles_start;
         let observe = |stage: pitchvision_core::obstacle::Stage| {
             let now = Instant::now();
-            obstacle_stages.insert(stage.name(), (now - stage_start).as_secs_f64() * 1e3);
+            // A stage reported twice (a frame run again whole) adds up.
+            *obstacle_stages.entry(stage.name()).or_insert(0.0) +=
+                (now - stage_start).as_secs_f64() * 1e3;
             stage_start = now;
         };
         let found = match runner.detect_observed(&view, &geometry, &options.obstacles, observe) {
