@@ -973,6 +973,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     ///
     /// With `rays` (a [`RayTable`] of this camera and map), refined cells
     /// take their samples' rays from the table instead of undistorting them.
+    #[inline(never)] // its own frame in profiles (benches/callgrind_obstacles.py)
     pub fn visit_line_width<C: AsRef<[u16]> + AsMut<[u16]>>(
         &self,
         out: &mut Image<C, u16>,

@@ -441,8 +441,7 @@ where
                 span.fill(0);
                 return;
             };
-            proved &= band.decides(y, test.largest_dead_distance(span, line));
-            test.apply(span, distances, line);
+            proved &= band.decides(y, test.apply(span, distances, line));
         })?;
         stage_done(Stage::LineRemoval);
         if proved || band == Band::WHOLE_FRAME {
@@ -651,30 +650,26 @@ impl SurvivorTest {
             & (128 * 256 * distance as u32 > self.bound(line_width_q6))
     }
 
-    /// The largest distance in a span that does not survive (`None`: the
-    /// span sees no ground).
-    fn largest_dead_distance(&self, span: &[u16], line: LineWidthRow) -> Option<u32> {
-        let widest = match line {
-            LineWidthRow::Sky => return None,
-            LineWidthRow::Stored => span
-                .iter()
-                .copied()
-                .filter(|&value| value != NO_GROUND_LINE_WIDTH)
-                .max()?,
-            LineWidthRow::Linear(row) => row.bounds(span.len() as u32).1,
-        };
-        Some(self.bound(widest) / (128 * 256))
-    }
-
-    /// Writes 1 for the survivors of one span, 0 for the rest.
-    fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) {
+    /// Writes 1 for the survivors of one span, 0 for the rest; returns the
+    /// largest distance in the span that does not survive (`None`: the span
+    /// sees no ground), which [`Band::decides`] needs.
+    fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) -> Option<u32> {
         match line {
-            LineWidthRow::Sky => span.fill(0),
+            LineWidthRow::Sky => {
+                span.fill(0);
+                None
+            }
             LineWidthRow::Stored => {
+                let widest = span
+                    .iter()
+                    .copied()
+                    .filter(|&value| value != NO_GROUND_LINE_WIDTH)
+                    .max();
                 // Branch-free, so it vectorises.
                 for (value, &d) in span.iter_mut().zip(distances) {
                     *value = self.survives(d, *value) as u16;
                 }
+                widest.map(|widest| self.bound(widest) / (128 * 256))
             }
             LineWidthRow::Linear(row) => {
                 // L is monotonic along the span: every distance above the
@@ -684,7 +679,8 @@ impl SurvivorTest {
                 // the comparisons run on u16 lanes.
                 let (narrowest, widest) = row.bounds(span.len() as u32);
                 let dead_up_to = (self.bound(narrowest) / (128 * 256)) as u16;
-                let sure_from = (self.bound(widest) / (128 * 256) + 1) as u16;
+                let largest_dead = self.bound(widest) / (128 * 256);
+                let sure_from = (largest_dead + 1) as u16;
                 for (value, &d) in span.iter_mut().zip(distances) {
                     *value = (d >= sure_from) as u16;
                 }
@@ -696,6 +692,7 @@ impl SurvivorTest {
                         }
                     }
                 }
+                Some(largest_dead)
             }
         }
     }

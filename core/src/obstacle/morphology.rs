@@ -271,6 +271,7 @@ where
 }
 
 /// Opening (erode, then dilate) of `mask` in place, through `temp` (same size).
+#[inline(never)] // its own frame in profiles (benches/callgrind_obstacles.py)
 pub fn open<CM, CT>(
     mask: &mut Image<CM, u8>,
     temp: &mut Image<CT, u8>,
