@@ -40,7 +40,7 @@ use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{
     GridMaps, LineWidthRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig, ScaleMapError,
-    NO_GROUND_LINE_WIDTH,
+    GRID_STRIDE_PX, NO_GROUND_LINE_WIDTH,
 };
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, UNITS_PER_PX};
@@ -652,8 +652,22 @@ impl SurvivorTest {
 
     /// Writes 1 for the survivors of one span, 0 for the rest; returns the
     /// largest distance in the span that does not survive (`None`: the span
-    /// sees no ground), which [`Band::decides`] needs.
+    /// sees no ground or is all green), which [`Band::decides`] needs.
     fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) -> Option<u32> {
+        // An all-green span (the common case) has no survivors, whatever L,
+        // and its distances are exact in any band: nothing to prove. Most
+        // spans are one grid cell wide, where the compiler knows the length.
+        let all_green = match <&[u16; GRID_STRIDE_PX as usize]>::try_from(distances) {
+            Ok(cell_wide) => cell_wide.iter().fold(0, |any, &d| any | d) == 0,
+            Err(_) => distances.iter().fold(0, |any, &d| any | d) == 0,
+        };
+        if all_green {
+            match <&mut [u16; GRID_STRIDE_PX as usize]>::try_from(&mut *span) {
+                Ok(cell_wide) => *cell_wide = [0; GRID_STRIDE_PX as usize],
+                Err(_) => span.fill(0),
+            }
+            return None;
+        }
         match line {
             LineWidthRow::Sky => {
                 span.fill(0);
