@@ -40,6 +40,8 @@
 //! A map can be produced at another resolution than the camera's (a network
 //! input, say) through a [`MapTransform`]; its values are then in map pixels.
 
+use core::ops::Range;
+
 use glam::Vec2;
 
 use crate::camera::CameraModel;
@@ -971,6 +973,12 @@ impl<const NODES: usize> ScaleGrid<NODES> {
     /// it. The obstacle detector thresholds against L this way without
     /// filling the map.
     ///
+    /// Cell by cell (in raster order of the grid's cells), `take_cell(out,
+    /// columns, rows)` is asked first whether it takes the pixels the cell
+    /// owns itself: when it returns `true` it has written them (the caller
+    /// needs no L there: the obstacle detector's all-green cells), and the
+    /// cell is neither expanded nor visited.
+    ///
     /// With `rays` (a [`RayTable`] of this camera and map), refined cells
     /// take their samples' rays from the table instead of undistorting them.
     #[inline(never)] // its own frame in profiles (benches/callgrind_obstacles.py)
@@ -978,6 +986,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u16>,
         rays: Option<&RayTable<&[Vec2]>>,
+        mut take_cell: impl FnMut(&mut Image<C, u16>, Range<u32>, Range<u32>) -> bool,
         mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
     ) -> Result<(), ScaleMapError> {
         self.check_output(out)?;
@@ -1002,6 +1011,9 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 } else {
                     cell.y1
                 };
+                if take_cell(out, cell.x0..x_end, cell.y0..y_end) {
+                    continue;
+                }
                 let kind = self.nodes[(row * self.columns + column) as usize].cell;
                 if kind == CellKind::Refined {
                     self.expand_refined(&mut MapSink::<LineWidthFormat, C>::new(out), &cell, rays);
@@ -1764,15 +1776,20 @@ mod tests {
                 let mut with = vec![0u16; (w * h) as usize];
                 let view = table.view();
                 let mut image = Image::new(&mut with[..], w, h).unwrap();
-                grid.visit_line_width(&mut image, Some(&view), |span, _, _, line| {
-                    if let LineWidthRow::Linear(row) = line {
-                        for (j, value) in span.iter_mut().enumerate() {
-                            *value = row.value(j as u32);
+                grid.visit_line_width(
+                    &mut image,
+                    Some(&view),
+                    |_, _, _| false,
+                    |span, _, _, line| {
+                        if let LineWidthRow::Linear(row) = line {
+                            for (j, value) in span.iter_mut().enumerate() {
+                                *value = row.value(j as u32);
+                            }
+                        } else if line == LineWidthRow::Sky {
+                            span.fill(NO_GROUND_LINE_WIDTH);
                         }
-                    } else if line == LineWidthRow::Sky {
-                        span.fill(NO_GROUND_LINE_WIDTH);
-                    }
-                })
+                    },
+                )
                 .unwrap();
                 for (a, b) in with.iter().zip(&without) {
                     match (line_width_px(*a), line_width_px(*b)) {
@@ -1856,7 +1873,23 @@ mod tests {
             let mut visited = vec![7u16; filled.len()];
             let mut seen = vec![0u8; filled.len()];
             let mut image = Image::new(&mut visited[..], width, height).unwrap();
-            grid.visit_line_width(&mut image, None, |span, y, x_start, line| {
+            // Every third cell is taken whole (its pixels marked); the rest
+            // are visited span by span.
+            const TAKEN: u16 = 9999;
+            let mut taken = vec![false; filled.len()];
+            let take = |image: &mut Image<&mut [u16], u16>, xs: Range<u32>, ys: Range<u32>| {
+                if (xs.start / GRID_STRIDE_PX + ys.start / GRID_STRIDE_PX) % 3 != 0 {
+                    return false;
+                }
+                for y in ys {
+                    for x in xs.clone() {
+                        image.row_mut(y)[x as usize] = TAKEN;
+                        taken[(y * width + x) as usize] = true;
+                    }
+                }
+                true
+            };
+            grid.visit_line_width(&mut image, None, take, |span, y, x_start, line| {
                 for (j, value) in span.iter_mut().enumerate() {
                     *value = match line {
                         LineWidthRow::Sky => NO_GROUND_LINE_WIDTH,
@@ -1871,8 +1904,14 @@ mod tests {
                 }
             })
             .unwrap();
-            assert!(seen.iter().all(|&n| n == 1));
-            assert_eq!(visited, filled, "{width}x{height} {counts:?}");
+            // Every pixel is either taken or visited once.
+            assert!(seen.iter().zip(&taken).all(|(&n, &t)| n == u8::from(!t)));
+            let expected: Vec<u16> = filled
+                .iter()
+                .zip(&taken)
+                .map(|(&value, &t)| if t { TAKEN } else { value })
+                .collect();
+            assert_eq!(visited, expected, "{width}x{height} {counts:?}");
         }
     }
 

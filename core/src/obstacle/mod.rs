@@ -435,14 +435,41 @@ where
         // thresholds per span.
         let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
         let mut proved = true;
-        grid.visit_line_width(&mut labels, rays.as_ref(), |span, y, x_start, line| {
-            let x_start = x_start as usize;
-            let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
-                span.fill(0);
-                return;
+        // A cell with no distance above 0 (all green, most of the field)
+        // has no survivors whatever L: it is written without its L.
+        let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
+                               columns: core::ops::Range<u32>,
+                               rows: core::ops::Range<u32>| {
+            let columns = columns.start as usize..columns.end as usize;
+            let green = |y: u32| {
+                distance
+                    .row(y)
+                    .get(columns.clone())
+                    .is_some_and(|row| fold_or(row) == 0)
             };
-            proved &= band.decides(y, test.apply(span, distances, line));
-        })?;
+            if !rows.clone().all(green) {
+                return false;
+            }
+            for y in rows {
+                if let Some(row) = labels.row_mut(y).get_mut(columns.clone()) {
+                    fill_zero(row);
+                }
+            }
+            true
+        };
+        grid.visit_line_width(
+            &mut labels,
+            rays.as_ref(),
+            take_green_cell,
+            |span, y, x_start, line| {
+                let x_start = x_start as usize;
+                let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
+                    span.fill(0);
+                    return;
+                };
+                proved &= band.decides(y, test.apply(span, distances, line));
+            },
+        )?;
         stage_done(Stage::LineRemoval);
         if proved || band == Band::WHOLE_FRAME {
             break;
@@ -623,6 +650,23 @@ fn pixel_stages<CF: AsRef<[u8]>>(
     Ok(())
 }
 
+/// The bitwise or of a row piece: 0 when all of it is 0. Most pieces are one
+/// grid cell wide, where the compiler knows the length.
+fn fold_or(values: &[u16]) -> u16 {
+    match <&[u16; GRID_STRIDE_PX as usize]>::try_from(values) {
+        Ok(cell_wide) => cell_wide.iter().fold(0, |any, &v| any | v),
+        Err(_) => values.iter().fold(0, |any, &v| any | v),
+    }
+}
+
+/// Zeroes a row piece ([`fold_or`]'s fast length too).
+fn fill_zero(values: &mut [u16]) {
+    match <&mut [u16; GRID_STRIDE_PX as usize]>::try_from(&mut *values) {
+        Ok(cell_wide) => *cell_wide = [0; GRID_STRIDE_PX as usize],
+        Err(_) => values.fill(0),
+    }
+}
+
 /// The line-removal test: a pixel survives when `d / 5 px > factor · L / 2 +
 /// margin`, with `d` in 1/5 px and `L` in Q10.6 px. In integers (factor in
 /// Q8, margin in Q6): `128 · 256 · d > 5 · (factor · L + 512 · margin)`, all
@@ -654,18 +698,10 @@ impl SurvivorTest {
     /// largest distance in the span that does not survive (`None`: the span
     /// sees no ground or is all green), which [`Band::decides`] needs.
     fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) -> Option<u32> {
-        // An all-green span (the common case) has no survivors, whatever L,
-        // and its distances are exact in any band: nothing to prove. Most
-        // spans are one grid cell wide, where the compiler knows the length.
-        let all_green = match <&[u16; GRID_STRIDE_PX as usize]>::try_from(distances) {
-            Ok(cell_wide) => cell_wide.iter().fold(0, |any, &d| any | d) == 0,
-            Err(_) => distances.iter().fold(0, |any, &d| any | d) == 0,
-        };
-        if all_green {
-            match <&mut [u16; GRID_STRIDE_PX as usize]>::try_from(&mut *span) {
-                Ok(cell_wide) => *cell_wide = [0; GRID_STRIDE_PX as usize],
-                Err(_) => span.fill(0),
-            }
+        // An all-green span has no survivors, whatever L, and its distances
+        // are exact in any band: nothing to prove.
+        if fold_or(distances) == 0 {
+            fill_zero(span);
             return None;
         }
         match line {
@@ -1060,23 +1096,28 @@ mod tests {
             let mut buffer = vec![0u16; 640 * 480];
             let mut image = Image::new(&mut buffer[..], 640, 480).unwrap();
             let (mut spans, mut in_band) = (0, 0);
-            grid.visit_line_width(&mut image, None, |span, y, _, line| {
-                let LineWidthRow::Linear(row) = line else {
-                    return;
-                };
-                spans += 1;
-                let centre = test.bound(row.value(0)) / (128 * 256);
-                let distances: Vec<u16> = (0..span.len() as u32)
-                    .map(|j| (centre + (j * 7 + y) % 9).saturating_sub(4) as u16)
-                    .collect();
-                test.apply(span, &distances, line);
-                for (j, (&result, &d)) in span.iter().zip(&distances).enumerate() {
-                    let expected = test.survives(d, row.value(j as u32));
-                    assert_eq!(result != 0, expected, "y {y} j {j} d {d}");
-                }
-                let (low, high) = row.bounds(span.len() as u32);
-                in_band += (test.bound(high) / 32768 > test.bound(low) / 32768) as u32;
-            })
+            grid.visit_line_width(
+                &mut image,
+                None,
+                |_, _, _| false,
+                |span, y, _, line| {
+                    let LineWidthRow::Linear(row) = line else {
+                        return;
+                    };
+                    spans += 1;
+                    let centre = test.bound(row.value(0)) / (128 * 256);
+                    let distances: Vec<u16> = (0..span.len() as u32)
+                        .map(|j| (centre + (j * 7 + y) % 9).saturating_sub(4) as u16)
+                        .collect();
+                    test.apply(span, &distances, line);
+                    for (j, (&result, &d)) in span.iter().zip(&distances).enumerate() {
+                        let expected = test.survives(d, row.value(j as u32));
+                        assert_eq!(result != 0, expected, "y {y} j {j} d {d}");
+                    }
+                    let (low, high) = row.bounds(span.len() as u32);
+                    in_band += (test.bound(high) / 32768 > test.bound(low) / 32768) as u32;
+                },
+            )
             .unwrap();
             assert!(
                 spans > 100 && in_band > 0,
