@@ -125,19 +125,29 @@ where
     CS: AsRef<[u8]>,
     CD: AsRef<[u8]> + AsMut<[u8]>,
 {
-    let height = source.height();
-    for y in 0..height {
-        let here = source.row(y);
-        let above = if y > 0 { source.row(y - 1) } else { here };
-        let below = if y + 1 < height {
-            source.row(y + 1)
-        } else {
-            here
-        };
-        let rows = above.iter().zip(here).zip(below);
-        for (pixel, ((a, b), c)) in out.row_mut(y).iter_mut().zip(rows) {
-            *pixel = three(*a, *b, *c, operation, set);
-        }
+    for y in 0..source.height() {
+        vertical3_row(source, y, out.row_mut(y), operation, set);
+    }
+}
+
+/// Row `y` of [`vertical3`] into `out`.
+fn vertical3_row<CS: AsRef<[u8]>>(
+    source: &Image<CS, u8>,
+    y: u32,
+    out: &mut [u8],
+    operation: Operation,
+    set: u8,
+) {
+    let here = source.row(y);
+    let above = if y > 0 { source.row(y - 1) } else { here };
+    let below = if y + 1 < source.height() {
+        source.row(y + 1)
+    } else {
+        here
+    };
+    let rows = above.iter().zip(here).zip(below);
+    for (pixel, ((a, b), c)) in out.iter_mut().zip(rows) {
+        *pixel = three(*a, *b, *c, operation, set);
     }
 }
 
@@ -244,6 +254,15 @@ where
             horizontal(source, out, radius, operation, set);
         }
     };
+    if radius == 1 && element == Element::Square {
+        // Row by row: the three rows' operation into the scratch row, then
+        // along it into the output, so each output row is written once.
+        for y in 0..height {
+            vertical3_row(source, y, row, operation, set);
+            horizontal3(row, out.row_mut(y), operation, set);
+        }
+        return Ok(());
+    }
     if radius == 1 {
         vertical3(source, out, operation, set);
     } else {
