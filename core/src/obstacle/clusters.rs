@@ -51,10 +51,13 @@ pub struct Labelling {
 /// background, clusters are numbered 1, 2, … in raster order of their first
 /// pixel. `parents` is the equivalence table.
 ///
-/// One raster pass with the decision tree of Wu, Otoo and Suzuki (2009):
-/// the north neighbour, when set, is already joined to every other causal
-/// neighbour, so most pixels copy one label and at most one union is needed;
-/// runs of background are skipped eight pixels at a time.
+/// One raster pass over runs: each run of set pixels in a row takes the
+/// label of the provisional labels it touches in the row above (its own
+/// columns and one more on each side, so diagonals join), joining them when
+/// they differ, or a new label; the run is filled with it. Runs of
+/// background and of set pixels are found eight pixels at a time. The
+/// cluster numbers do not depend on the pass: a cluster's root is its
+/// smallest provisional label, which its first pixel in raster order got.
 ///
 /// ```
 /// use pitchvision_core::Image;
@@ -94,45 +97,43 @@ where
             Some(previous) => done.get(previous * stride..previous * stride + w),
             None => None,
         };
-        let at = |row: Option<&[u16]>, x: usize| row.and_then(|r| r.get(x)).copied().unwrap_or(0);
         let mut x = next_set(row, 0);
         if x < w {
             first_row = first_row.min(y);
             end_row = y + 1;
         }
         while x < w {
-            let north = at(above, x);
-            let label = if north != 0 {
-                north
-            } else {
-                let west = if x > 0 { row[x - 1] } else { 0 };
-                let north_west = if x > 0 { at(above, x - 1) } else { 0 };
-                let north_east = at(above, x + 1);
-                if north_east != 0 {
-                    // North-east is joined to neither west nor north-west yet.
-                    match (west, north_west) {
-                        (0, 0) => north_east,
-                        (0, other) | (other, _) => union(parents, north_east, other),
+            // One run of set pixels, x..end; it touches the above row's
+            // labels from x - 1 to end (diagonals included).
+            let end = next_clear(row, x);
+            let mut label = 0;
+            if let Some(touching) =
+                above.and_then(|above| above.get(x.saturating_sub(1)..(end + 1).min(w)))
+            {
+                let mut previous = 0;
+                for &neighbour in touching {
+                    if neighbour != 0 && neighbour != previous {
+                        label = if label == 0 {
+                            neighbour
+                        } else {
+                            union(parents, label, neighbour)
+                        };
                     }
-                } else if west != 0 {
-                    west
-                } else if north_west != 0 {
-                    north_west
-                } else {
-                    if next as usize >= capacity {
-                        return Err(ClusterError::TooManyLabels { capacity });
-                    }
-                    parents[next as usize] = next;
-                    next += 1;
-                    next - 1
+                    previous = neighbour;
                 }
-            };
-            row[x] = label;
-            x = if row.get(x + 1).is_some_and(|&v| v != 0) {
-                x + 1
-            } else {
-                next_set(row, x + 1)
-            };
+            }
+            if label == 0 {
+                if next as usize >= capacity {
+                    return Err(ClusterError::TooManyLabels { capacity });
+                }
+                parents[next as usize] = next;
+                label = next;
+                next += 1;
+            }
+            if let Some(run) = row.get_mut(x..end) {
+                run.fill(label);
+            }
+            x = next_set(row, end);
         }
     }
     // Roots to consecutive cluster numbers, reusing the table: a root's
@@ -150,21 +151,20 @@ where
         let Some(row) = data.get_mut(y * stride..y * stride + w) else {
             break;
         };
-        // Neighbouring pixels mostly share a provisional label.
+        // The first pass gave every run one provisional label.
         let (mut last, mut number) = (0u16, 0u16);
         let mut x = next_set(row, 0);
         while x < w {
+            let end = next_clear(row, x);
             if row[x] != last {
                 last = row[x];
                 let root = find_numbered(parents, last);
                 number = parents.get(root as usize).map_or(0, |n| n & !NUMBERED);
             }
-            row[x] = number;
-            x = if row.get(x + 1).is_some_and(|&v| v != 0) {
-                x + 1
-            } else {
-                next_set(row, x + 1)
-            };
+            if let Some(run) = row.get_mut(x..end) {
+                run.fill(number);
+            }
+            x = next_set(row, end);
         }
     }
     let rows = if first_row < end_row {
@@ -176,9 +176,15 @@ where
 }
 
 /// The first non-zero entry of `row` at or after `from`, or `row.len()`:
-/// eight entries at a time while they are all zero.
+/// 32, then eight entries at a time while they are all zero.
 fn next_set(row: &[u16], from: usize) -> usize {
     let mut x = from;
+    while let Some(chunk) = row.get(x..x + 32) {
+        if chunk.iter().fold(0, |any, &v| any | v) != 0 {
+            break;
+        }
+        x += 32;
+    }
     while let Some(chunk) = row.get(x..x + 8) {
         if chunk.iter().fold(0, |any, &v| any | v) != 0 {
             break;
@@ -186,6 +192,22 @@ fn next_set(row: &[u16], from: usize) -> usize {
         x += 8;
     }
     while x < row.len() && row[x] == 0 {
+        x += 1;
+    }
+    x.min(row.len())
+}
+
+/// The first zero entry of `row` at or after `from`, or `row.len()`: eight
+/// entries at a time while none is zero.
+fn next_clear(row: &[u16], from: usize) -> usize {
+    let mut x = from;
+    while let Some(chunk) = row.get(x..x + 8) {
+        if chunk.iter().fold(u16::MAX, |low, &v| low.min(v)) == 0 {
+            break;
+        }
+        x += 8;
+    }
+    while x < row.len() && row[x] != 0 {
         x += 1;
     }
     x.min(row.len())
