@@ -159,8 +159,9 @@ impl ChannelOrder {
 /// Words of a [`GreenLut`]: one bit per 24-bit colour, 2 MiB.
 pub const LUT_WORDS: usize = (1 << 24) / 32;
 
-/// A bit-packed lookup table over the whole RGB cube: bit `(r << 16) | (g << 8) | b`
-/// is set when the colour is green. 2 MiB ([`LUT_WORDS`] `u32`s) in a
+/// A bit-packed lookup table over the whole RGB cube: bit `(b << 16) | (g << 8) | r`
+/// is set when the colour is green (red in the low byte: the bytes of an RGB
+/// pixel read little-endian, so the usual byte order needs no swap). 2 MiB ([`LUT_WORDS`] `u32`s) in a
 /// container of the caller's (a `Vec` on the host, a `static` buffer on a
 /// board), built once per threshold change; it equals the direct filter by
 /// construction and remembers the thresholds it was built for.
@@ -177,7 +178,7 @@ impl<C: AsRef<[u32]> + AsMut<[u32]>> GreenLut<C> {
             let mut bits = 0u32;
             for bit in 0..32 {
                 let colour = (word_index * 32 + bit) as u32;
-                let (r, g, b) = ((colour >> 16) as u8, (colour >> 8) as u8, colour as u8);
+                let (r, g, b) = (colour as u8, (colour >> 8) as u8, (colour >> 16) as u8);
                 bits |= (thresholds.is_green(r, g, b) as u32) << bit;
             }
             *word = bits;
@@ -206,7 +207,7 @@ impl<C: AsRef<[u32]>> GreenLut<C> {
     /// Whether an RGB colour is green.
     #[inline(always)]
     pub fn is_green(&self, r: u8, g: u8, b: u8) -> bool {
-        let colour = ((r as usize) << 16) | ((g as usize) << 8) | b as usize;
+        let colour = ((b as usize) << 16) | ((g as usize) << 8) | r as usize;
         self.bits
             .as_ref()
             .get(colour >> 5)
@@ -289,8 +290,8 @@ pub fn green_mask_lut<CF, CM, CL>(
 ///
 /// Colour indices come from 4-byte loads: four pixels are twelve bytes, and
 /// each pixel's three bytes lie in a 4-byte window of them (the first three
-/// pixels at their window's start, the last at its end), read big- or
-/// little-endian so that red lands in bits 16..24.
+/// pixels at their window's start, the last at its end), read little-endian
+/// (RGB) or big-endian (BGR) so that red lands in bits 0..8.
 fn lut_rows<const BGR: bool, CF, CM>(
     frame: &Image<CF, u8>,
     table: &[u32; LUT_WORDS],
@@ -306,16 +307,16 @@ fn lut_rows<const BGR: bool, CF, CM>(
     };
     let at_start = |bytes: [u8; 4]| {
         if BGR {
-            u32::from_le_bytes(bytes) & 0x00ff_ffff
-        } else {
             u32::from_be_bytes(bytes) >> 8
+        } else {
+            u32::from_le_bytes(bytes) & 0x00ff_ffff
         }
     };
     let at_end = |bytes: [u8; 4]| {
         if BGR {
-            u32::from_le_bytes(bytes) >> 8
-        } else {
             u32::from_be_bytes(bytes) & 0x00ff_ffff
+        } else {
+            u32::from_le_bytes(bytes) >> 8
         }
     };
     for y in 0..frame.height().min(mask.height()) {
