@@ -652,6 +652,7 @@ fn pixel_stages<CF: AsRef<[u8]>>(
 
 /// The bitwise or of a row piece: 0 when all of it is 0. Most pieces are one
 /// grid cell wide, where the compiler knows the length.
+#[inline(always)]
 fn fold_or(values: &[u16]) -> u16 {
     match <&[u16; GRID_STRIDE_PX as usize]>::try_from(values) {
         Ok(cell_wide) => cell_wide.iter().fold(0, |any, &v| any | v),
@@ -660,6 +661,7 @@ fn fold_or(values: &[u16]) -> u16 {
 }
 
 /// Zeroes a row piece ([`fold_or`]'s fast length too).
+#[inline(always)]
 fn fill_zero(values: &mut [u16]) {
     match <&mut [u16; GRID_STRIDE_PX as usize]>::try_from(&mut *values) {
         Ok(cell_wide) => *cell_wide = [0; GRID_STRIDE_PX as usize],
@@ -697,6 +699,7 @@ impl SurvivorTest {
     /// Writes 1 for the survivors of one span, 0 for the rest; returns the
     /// largest distance in the span that does not survive (`None`: the span
     /// sees no ground or is all green), which [`Band::decides`] needs.
+    #[inline(always)]
     fn apply(&self, span: &mut [u16], distances: &[u16], line: LineWidthRow) -> Option<u32> {
         // An all-green span has no survivors, whatever L, and its distances
         // are exact in any band: nothing to prove.
