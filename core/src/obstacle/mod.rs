@@ -1,7 +1,10 @@
 //! The classical obstacle detector (the paper's distance-transform method):
 //! an obstacle is any part of the field that is neither green nor a field line.
 //!
-//! Stages, each its own module and usable alone:
+//! Stages, each its own module and usable alone, after the scale grid has
+//! been computed for the pose (it gives L and the first row that can see the
+//! ground: stages 1 to 3 run on the band of rows from a little above it, see
+//! [`BAND_GUARD_ROWS`]; rows above are sky and never survive):
 //! 1. [`hsv`]: RGB → HSV (OpenCV's 8-bit convention) → inclusive thresholds →
 //!    green mask;
 //! 2. [`morphology`]: opening (erode, then dilate) of the green mask, which
@@ -14,8 +17,9 @@
 //!    field lines of any orientation and distance vanish while thicker things
 //!    stay; pixels above the horizon never survive. L is not stored: the
 //!    test runs span by span on the grid's expansion
-//!    ([`ScaleGrid::visit_line_width`]), and where L is linear along a span
-//!    two distance thresholds decide every pixel;
+//!    ([`ScaleGrid::visit_line_width`]), where L is linear along a span
+//!    two distance thresholds decide every pixel, and grid cells with no
+//!    distance above 0 are written without their L;
 //! 5. [`clusters`]: 8-connected clusters of the survivors, and for each
 //!    cluster its lowest pixel in each scanned column, moved down through
 //!    non-green pixels to the object's real boundary (the survivors lie
@@ -101,6 +105,18 @@ impl Default for ObstacleConfig {
 }
 
 impl ObstacleConfig {
+    /// The scale grid the detector computes: refined for L alone, to
+    /// [`LINE_WIDTH_TOLERANCE`] and [`LINE_WIDTH_FLOOR_PX`].
+    pub fn grid_config(&self) -> ScaleGridConfig {
+        ScaleGridConfig {
+            line_width_m: self.line_width_m,
+            refine_tolerance: LINE_WIDTH_TOLERANCE,
+            maps: GridMaps::LineWidth,
+            line_width_floor_px: LINE_WIDTH_FLOOR_PX,
+            ..ScaleGridConfig::DEFAULT
+        }
+    }
+
     fn is_valid(&self) -> bool {
         self.thresholds.is_valid()
             && self.line_width_m.is_finite()
@@ -406,13 +422,7 @@ where
     let mut labels = Image::new(&mut labels[..pixels], width, height).map_err(image)?;
 
     // 0. The scale grid: where the ground starts, and the line-width map.
-    let grid_config = ScaleGridConfig {
-        line_width_m: config.line_width_m,
-        refine_tolerance: LINE_WIDTH_TOLERANCE,
-        maps: GridMaps::LineWidth,
-        line_width_floor_px: LINE_WIDTH_FLOOR_PX,
-        ..ScaleGridConfig::DEFAULT
-    };
+    let grid_config = config.grid_config();
     grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)?;
     stage_done(Stage::ScaleGrid);
     // The band of rows the pixel stages process (see `Band`): a guess from
@@ -1306,15 +1316,14 @@ mod tests {
         )
         .unwrap();
         let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
-        let grid_config = ScaleGridConfig {
-            line_width_m: config.line_width_m,
-            refine_tolerance: LINE_WIDTH_TOLERANCE,
-            maps: GridMaps::LineWidth,
-            line_width_floor_px: LINE_WIDTH_FLOOR_PX,
-            ..ScaleGridConfig::DEFAULT
-        };
-        grid.compute(geometry, width, height, MapTransform::IDENTITY, grid_config)
-            .unwrap();
+        grid.compute(
+            geometry,
+            width,
+            height,
+            MapTransform::IDENTITY,
+            config.grid_config(),
+        )
+        .unwrap();
         let mut line_width = vec![0u16; pixels];
         grid.fill_line_width(&mut Image::new(&mut line_width[..], width, height).unwrap())
             .unwrap();
