@@ -332,12 +332,10 @@ fn lut_rows<const BGR: bool, CF, CM>(
                 bytes.copy_from_slice(&chunk[at..at + 4]);
                 bytes
             };
-            *out = [
-                looked_up(at_start(window(0))),
-                looked_up(at_start(window(3))),
-                looked_up(at_start(window(6))),
-                looked_up(at_end(window(8))),
-            ];
+            out[0] = looked_up(at_start(window(0)));
+            out[1] = looked_up(at_start(window(3)));
+            out[2] = looked_up(at_start(window(6)));
+            out[3] = looked_up(at_end(window(8)));
         }
         let done = pixels.len() / 12 * 4;
         let rest = pixels.get(done * 3..).unwrap_or_default();
