@@ -186,14 +186,14 @@ fn from_done_rows_window(row: &mut [u16], near: &[u16], far: &[u16]) {
     for ((value, ((((n_2, n_1), n0), n1), n2)), (f_1, f1)) in
         row[..n].iter_mut().zip(near_terms).zip(far_terms)
     {
+        // Terms of one weight share their add: min(a + w, b + w) = min(a, b) + w,
+        // saturating too.
+        let diagonal = (*n_1).min(*n1).saturating_add(DIAGONAL);
+        let knight = (*n_2).min(*n2).min(*f_1).min(*f1).saturating_add(KNIGHT);
         *value = (*value)
             .min(n0.saturating_add(UNITS_PER_PX))
-            .min(n_1.saturating_add(DIAGONAL))
-            .min(n1.saturating_add(DIAGONAL))
-            .min(n_2.saturating_add(KNIGHT))
-            .min(n2.saturating_add(KNIGHT))
-            .min(f_1.saturating_add(KNIGHT))
-            .min(f1.saturating_add(KNIGHT));
+            .min(diagonal)
+            .min(knight);
     }
 }
 
