@@ -83,9 +83,11 @@ fn horizontal(source: &[u8], out: &mut [u8], radius: usize, operation: Operation
 /// The three-tap operation (radius 1) on whether `a`, `b`, `c` are set.
 #[inline(always)]
 fn three(a: u8, b: u8, c: u8, operation: Operation, set: u8) -> u8 {
+    // All set: the minimum is set; any set: the maximum is (one byte
+    // instruction each on SSE2).
     let on = match operation {
-        Operation::Erode => (a != 0) & (b != 0) & (c != 0),
-        Operation::Dilate => (a != 0) | (b != 0) | (c != 0),
+        Operation::Erode => a.min(b).min(c) != 0,
+        Operation::Dilate => a.max(b).max(c) != 0,
     };
     on as u8 * set
 }
