@@ -202,7 +202,7 @@ fn next_set(row: &[u16], from: usize) -> usize {
 fn next_clear(row: &[u16], from: usize) -> usize {
     let mut x = from;
     while let Some(chunk) = row.get(x..x + 8) {
-        if chunk.iter().fold(u16::MAX, |low, &v| low.min(v)) == 0 {
+        if chunk.iter().fold(false, |any_zero, &v| any_zero | (v == 0)) {
             break;
         }
         x += 8;
