@@ -29,6 +29,9 @@ pub enum TensorError {
     NotRgb,
     /// A size is zero.
     ZeroSize,
+    /// A letterbox whose inner image does not fit its network input (one
+    /// built by hand rather than by [`Letterbox::new`]).
+    InvalidLetterbox,
     /// The S grid failed.
     ScaleMap(ScaleMapError),
 }
@@ -39,6 +42,9 @@ impl core::fmt::Display for TensorError {
             Self::OutputTooSmall { needed } => write!(f, "tensor buffer needs {needed} elements"),
             Self::NotRgb => write!(f, "the frame must have 3 channels"),
             Self::ZeroSize => write!(f, "sizes must be non-zero"),
+            Self::InvalidLetterbox => {
+                write!(f, "the letterbox's inner image does not fit its input")
+            }
             Self::ScaleMap(e) => write!(f, "S channel: {e}"),
         }
     }
@@ -96,6 +102,25 @@ impl Letterbox {
             (x - self.pad_x as f32 + 0.5) / self.scale - 0.5,
             (y - self.pad_y as f32 + 0.5) / self.scale - 0.5,
         )
+    }
+
+    /// Values in one plane of the network input, `width · height`, once the
+    /// layout is checked: non-zero sizes, and the inner image with its
+    /// padding inside the input.
+    pub fn plane(&self) -> Result<usize, TensorError> {
+        if self.width == 0 || self.height == 0 {
+            return Err(TensorError::ZeroSize);
+        }
+        let fits =
+            |pad: u32, inner: u32, size: u32| pad.checked_add(inner).is_some_and(|end| end <= size);
+        if !fits(self.pad_x, self.inner_width, self.width)
+            || !fits(self.pad_y, self.inner_height, self.height)
+        {
+            return Err(TensorError::InvalidLetterbox);
+        }
+        (self.width as usize)
+            .checked_mul(self.height as usize)
+            .ok_or(TensorError::InvalidLetterbox)
     }
 
     /// The same mapping for the scale grid (`camera = net · s + offset`).
@@ -156,7 +181,7 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
     if frame.channels() != 3 {
         return Err(TensorError::NotRgb);
     }
-    let plane = (letterbox.width * letterbox.height) as usize;
+    let plane = letterbox.plane()?;
     if out.len() < 3 * plane {
         return Err(TensorError::OutputTooSmall { needed: 3 * plane });
     }
@@ -269,7 +294,7 @@ pub fn s_channel<const NODES: usize>(
     scale_q16: &mut [u32],
     out: &mut [f32],
 ) -> Result<(), TensorError> {
-    let plane = (letterbox.width * letterbox.height) as usize;
+    let plane = letterbox.plane()?;
     if out.len() < plane || scale_q16.len() < plane {
         return Err(TensorError::OutputTooSmall { needed: plane });
     }
@@ -335,6 +360,51 @@ mod tests {
             (u - 719.5).abs() < 1e-3 && (v - 543.5).abs() < 0.6,
             "{u} {v}"
         );
+    }
+
+    #[test]
+    fn hand_built_letterboxes_that_do_not_fit_are_errors() {
+        let frame = vec![200u8; 40 * 30 * 3];
+        let image = Image::with_layout(&frame[..], 40, 30, 3, 120).unwrap();
+        let good = Letterbox::new(40, 30, 16, 16).unwrap();
+        let cases = [
+            (
+                Letterbox { pad_x: 1, ..good },
+                TensorError::InvalidLetterbox,
+            ),
+            (
+                Letterbox {
+                    inner_height: 17,
+                    ..good
+                },
+                TensorError::InvalidLetterbox,
+            ),
+            (
+                Letterbox {
+                    pad_y: u32::MAX,
+                    ..good
+                },
+                TensorError::InvalidLetterbox,
+            ),
+            (Letterbox { width: 0, ..good }, TensorError::ZeroSize),
+        ];
+        for (letterbox, error) in cases {
+            let (mut columns, mut column_weights) = (vec![0; 16], vec![0; 16]);
+            let (mut rows, mut row_weights) = (vec![0; 16], vec![0; 16]);
+            let mut blended = vec![0u16; 3 * 40];
+            let scratch = LetterboxScratch {
+                columns: &mut columns,
+                column_weights: &mut column_weights,
+                rows: &mut rows,
+                row_weights: &mut row_weights,
+                blended: &mut blended,
+            };
+            let mut out = vec![0f32; 3 * 16 * 16];
+            let result = letterbox_rgb(&image, ChannelOrder::Rgb, &letterbox, scratch, &mut out);
+            assert_eq!(result, Err(error), "{letterbox:?}");
+            assert_eq!(letterbox.plane(), Err(error));
+        }
+        assert_eq!(good.plane(), Ok(256));
     }
 
     #[test]

@@ -566,7 +566,7 @@ impl Band {
         };
         self.distance_start == 0
             || (y >= self.distance_start
-                && largest_dead < UNITS_PER_PX as u32 * (y + 1 - self.distance_start))
+                && largest_dead < (UNITS_PER_PX as u32).saturating_mul(y + 1 - self.distance_start))
     }
 }
 
