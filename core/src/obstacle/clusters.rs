@@ -175,39 +175,32 @@ where
     Ok(Labelling { clusters, rows })
 }
 
-/// The first non-zero entry of `row` at or after `from`, or `row.len()`:
-/// 32, then eight entries at a time while they are all zero.
+/// The first non-zero entry of `row` at or after `from`, or `row.len()`.
 fn next_set(row: &[u16], from: usize) -> usize {
-    let mut x = from;
-    while let Some(chunk) = row.get(x..x + 32) {
-        if chunk.iter().fold(0, |any, &v| any | v) != 0 {
-            break;
-        }
-        x += 32;
-    }
-    while let Some(chunk) = row.get(x..x + 8) {
-        if chunk.iter().fold(0, |any, &v| any | v) != 0 {
-            break;
-        }
-        x += 8;
-    }
-    while x < row.len() && row[x] == 0 {
-        x += 1;
-    }
-    x.min(row.len())
+    next_where::<true>(row, from)
 }
 
-/// The first zero entry of `row` at or after `from`, or `row.len()`: eight
-/// entries at a time while none is zero.
+/// The first zero entry of `row` at or after `from`, or `row.len()`.
 fn next_clear(row: &[u16], from: usize) -> usize {
+    next_where::<false>(row, from)
+}
+
+/// The first entry at or after `from` that is non-zero (`SET`) or zero, or
+/// `row.len()`: 32, then eight entries at a time while none is.
+#[inline(always)]
+fn next_where<const SET: bool>(row: &[u16], from: usize) -> usize {
+    let hit = |v: u16| (v != 0) == SET;
+    let any_hit = |chunk: &[u16]| chunk.iter().fold(false, |any, &v| any | hit(v));
     let mut x = from;
-    while let Some(chunk) = row.get(x..x + 8) {
-        if chunk.iter().fold(false, |any_zero, &v| any_zero | (v == 0)) {
-            break;
+    for step in [32, 8] {
+        while let Some(chunk) = row.get(x..x + step) {
+            if any_hit(chunk) {
+                break;
+            }
+            x += step;
         }
-        x += 8;
     }
-    while x < row.len() && row[x] != 0 {
+    while x < row.len() && !hit(row[x]) {
         x += 1;
     }
     x.min(row.len())
