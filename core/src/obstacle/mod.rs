@@ -373,7 +373,9 @@ where
 }
 
 /// [`detect`], calling `stage_done` as each stage finishes (the host times
-/// stages with it; the core has no clock).
+/// stages with it; the core has no clock). A frame the band cannot decide
+/// runs again whole, so the green filter to the line removal are then
+/// reported twice.
 pub fn detect_observed<CF, const NODES: usize, const N: usize, const K: usize>(
     frame: &Image<CF, u8>,
     geometry: &CameraGeometry,
