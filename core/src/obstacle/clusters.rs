@@ -55,8 +55,8 @@ pub struct Labelling {
 /// label of the provisional labels it touches in the row above (its own
 /// columns and one more on each side, so diagonals join), joining them when
 /// they differ, or a new label; the run is filled with it. Runs of
-/// background and of set pixels are found eight pixels at a time. The
-/// cluster numbers do not depend on the pass: a cluster's root is its
+/// background and of set pixels are found 32, then eight, pixels at a time.
+/// The cluster numbers do not depend on the pass: a cluster's root is its
 /// smallest provisional label, which its first pixel in raster order got.
 ///
 /// ```

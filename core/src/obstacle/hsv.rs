@@ -322,10 +322,12 @@ fn lut_rows<const BGR: bool, CF, CM>(
     for y in 0..frame.height().min(mask.height()) {
         let (pixels, out) = (frame.row(y), mask.row_mut(y));
         for (chunk, out) in pixels.chunks_exact(12).zip(out.chunks_exact_mut(4)) {
-            let chunk: &[u8; 12] = chunk.try_into().unwrap_or(&[0; 12]);
-            let out: &mut [u8; 4] = match out.try_into() {
-                Ok(out) => out,
-                Err(_) => continue,
+            // `chunks_exact` gives these lengths; the arrays let the
+            // windows below go unchecked.
+            let (Ok(chunk), Ok(out)) =
+                (<&[u8; 12]>::try_from(chunk), <&mut [u8; 4]>::try_from(out))
+            else {
+                continue;
             };
             let window = |at: usize| -> [u8; 4] {
                 let mut bytes = [0; 4];

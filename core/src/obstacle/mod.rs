@@ -781,9 +781,9 @@ type LaneEvents = heapless::Vec<(u32, u16), SCAN_LANE_EVENTS>;
 ///
 /// Adjacent columns go in groups of [`SCAN_LANES`], read a row of the group
 /// at a time: a row whose labels all equal the row below's, the common case
-/// inside clusters and on the field, costs one comparison. Each lane notes the clusters it meets, bottom to top; the
-/// points are then made lane by lane, so the order is the column-by-column
-/// order. A group with a column that meets more than [`SCAN_LANE_EVENTS`]
+/// inside clusters and on the field, costs one comparison. Each lane notes
+/// the clusters it meets, bottom to top; the points are then made lane by
+/// lane, so the order is the column-by-column order. A group with a column that meets more than [`SCAN_LANE_EVENTS`]
 /// clusters, the last columns that make no whole group, and every column
 /// when `column_step` > 1 are scanned a column at a time (`seen` marks the
 /// clusters a column has met).
