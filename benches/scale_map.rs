@@ -6,7 +6,9 @@
 //! evaluating the grid (`ScaleGrid::compute`) and filling both maps.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use pitchvision_core::{CameraGeometry, Image, MapTransform, ScaleGrid, ScaleGridConfig};
+use pitchvision_core::{
+    CameraGeometry, Evaluation, Image, MapTransform, ScaleGrid, ScaleGridConfig,
+};
 use pitchvision_testkit::geometry;
 
 fn run_interpolated(
@@ -24,9 +26,12 @@ fn run_interpolated(
         ScaleGridConfig::default(),
     )
     .unwrap();
-    grid.fill_maps(
-        &mut Image::new(scale, i.width, i.height).unwrap(),
-        &mut Image::new(line, i.width, i.height).unwrap(),
+    grid.fill(
+        &mut (
+            Image::new(scale, i.width, i.height).unwrap(),
+            Image::new(line, i.width, i.height).unwrap(),
+        ),
+        Evaluation::Interpolated,
     )
     .unwrap();
 }
@@ -38,9 +43,12 @@ fn run_exact(
     line: &mut [u16],
 ) {
     let i = geometry.model().intrinsics();
-    grid.fill_maps_exact(
-        &mut Image::new(scale, i.width, i.height).unwrap(),
-        &mut Image::new(line, i.width, i.height).unwrap(),
+    grid.fill(
+        &mut (
+            Image::new(scale, i.width, i.height).unwrap(),
+            Image::new(line, i.width, i.height).unwrap(),
+        ),
+        Evaluation::Exact,
     )
     .unwrap();
 }

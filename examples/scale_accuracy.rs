@@ -16,7 +16,7 @@
 
 use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
 use pitchvision_core::{
-    CameraGeometry, CameraModel, Distortion, Image, MapTransform, Point2, ScaleGrid,
+    CameraGeometry, CameraModel, Distortion, Evaluation, Image, MapTransform, Point2, ScaleGrid,
     ScaleGridConfig,
 };
 use pitchvision_testkit::{camera, pose_deg};
@@ -71,9 +71,12 @@ fn measure(model: CameraModel) -> Summary {
                 let counts = grid.cell_counts();
                 summary.refined_cells += counts.refined;
                 summary.cells += counts.plain + counts.refined + counts.sky;
-                grid.fill_maps(
-                    &mut Image::new(&mut scale[..], i.width, i.height).unwrap(),
-                    &mut Image::new(&mut line[..], i.width, i.height).unwrap(),
+                grid.fill(
+                    &mut (
+                        Image::new(&mut scale[..], i.width, i.height).unwrap(),
+                        Image::new(&mut line[..], i.width, i.height).unwrap(),
+                    ),
+                    Evaluation::Interpolated,
                 )
                 .expect("fill");
                 for y in 0..i.height {

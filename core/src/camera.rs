@@ -21,7 +21,7 @@
 
 use glam::{Mat2, Vec2, Vec3};
 
-use crate::frame::{Camera, Pixel, Point2, Point3};
+use crate::coords::{Camera, Pixel, Point2, Point3};
 use crate::projection::ProjectionError;
 
 /// Pinhole intrinsics in pixels, and the image size they belong to.

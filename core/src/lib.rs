@@ -8,7 +8,7 @@
 //! kinematics, so every pixel below the horizon has a known ground point and a
 //! known scale. The modules build on that fact:
 //!
-//! - [`frame`]: coordinate frames as types (`Point2<Pixel>`, `Point3<Ground>`, …);
+//! - [`coords`]: coordinate frames as types (`Point2<Pixel>`, `Point3<Ground>`, …);
 //! - [`camera`]: intrinsics, lens distortion (`plumb_bob`, `equidistant`),
 //!   projection and iterative undistortion;
 //! - [`pose`]: the camera's rigid transform into the robot's ground frame;
@@ -33,7 +33,7 @@
 extern crate std;
 
 pub mod camera;
-pub mod frame;
+pub mod coords;
 pub mod image;
 pub mod obstacle;
 pub mod pose;
@@ -43,11 +43,11 @@ pub mod scale_map;
 pub mod tensor;
 
 pub use camera::{CameraError, CameraModel, Distortion, Intrinsics};
-pub use frame::{Camera, Ground, Isometry, Pixel, Point2, Point3};
+pub use coords::{Camera, Ground, Isometry, Pixel, Point2, Point3};
 pub use image::{Image, ImageError};
 pub use pose::{CameraPose, PoseError};
 pub use projection::{CameraGeometry, HorizonCrossing, LocalScale, ProjectionError};
 pub use scale_map::{
-    GridMaps, LineWidthRow, LinearRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
-    ScaleMapError,
+    Evaluation, GridMaps, LineWidthRow, LinearRow, MapOutput, MapTransform, RayTable, ScaleGrid,
+    ScaleGridConfig, ScaleMapError,
 };

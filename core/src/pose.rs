@@ -17,7 +17,7 @@
 
 use glam::{Mat3, Vec3};
 
-use crate::frame::{Camera, Ground, Isometry};
+use crate::coords::{Camera, Ground, Isometry};
 
 /// Largest element of `RᵀR - I` accepted for a rigid rotation.
 pub const RIGIDITY_TOLERANCE: f32 = 1e-3;

@@ -15,7 +15,7 @@
 use glam::{Mat2, Vec2, Vec3};
 
 use crate::camera::CameraModel;
-use crate::frame::{Camera, Ground, Isometry, Pixel, Point2, Point3};
+use crate::coords::{Camera, Ground, Isometry, Pixel, Point2, Point3};
 use crate::pose::CameraPose;
 
 /// A ray whose downward component is below this fraction of its length is

@@ -12,7 +12,32 @@ use glam::Vec2;
 
 use crate::image::Image;
 use crate::obstacle::hsv::ChannelOrder;
-use crate::scale_map::{s_channel_value, MapTransform, RayTable, ScaleGrid, ScaleMapError};
+use crate::scale_map::{
+    Evaluation, MapTransform, RayTable, ScaleGrid, ScaleMapError, NO_GROUND_SCALE, SCALE_FRAC_BITS,
+};
+
+/// Version tag of [`s_channel_value`], written into network metadata.
+pub const S_CHANNEL_VERSION: &str = "s-linear-512-v1";
+/// S value (px/m, in network-input pixels) that maps to 1.0 in the S channel.
+pub const S_CHANNEL_PX_PER_M: f32 = 512.0;
+
+/// The one normalisation of S into a network input channel, used by training
+/// and inference alike: `S / 512 px/m`, and `0.0` where the pixel sees no
+/// ground. Version [`S_CHANNEL_VERSION`].
+///
+/// ```
+/// use pitchvision_core::scale_map::NO_GROUND_SCALE;
+/// use pitchvision_core::tensor::s_channel_value;
+/// assert_eq!(s_channel_value(256 << 16), 0.5);
+/// assert_eq!(s_channel_value(NO_GROUND_SCALE), 0.0);
+/// ```
+pub fn s_channel_value(scale_q16: u32) -> f32 {
+    if scale_q16 == NO_GROUND_SCALE {
+        0.0
+    } else {
+        scale_q16 as f32 * (1.0 / ((1u32 << SCALE_FRAC_BITS) as f32 * S_CHANNEL_PX_PER_M))
+    }
+}
 
 /// Value of padded pixels in every channel (114 / 255, the YOLO convention).
 pub const PAD_VALUE: f32 = 114.0 / 255.0;
@@ -286,7 +311,7 @@ pub fn letterbox_rgb<C: AsRef<[u8]>>(
 /// letterbox (`grid.compute(…, width, height, letterbox.map_transform()…)`)
 /// into `out` (`width · height` values); `scale_q16` is scratch of the same
 /// size. `rays`, the [`RayTable`] of the letterbox's map, spares the refined
-/// cells their undistortions ([`ScaleGrid::fill_scale_with_rays`]).
+/// cells their undistortions ([`Evaluation::InterpolatedWithRays`]).
 pub fn s_channel<const NODES: usize>(
     grid: &ScaleGrid<NODES>,
     letterbox: &Letterbox,
@@ -300,11 +325,12 @@ pub fn s_channel<const NODES: usize>(
     }
     let mut image = Image::new(&mut scale_q16[..plane], letterbox.width, letterbox.height)
         .map_err(|_| TensorError::ZeroSize)?;
-    match rays {
-        Some(rays) => grid.fill_scale_with_rays(&mut image, rays),
-        None => grid.fill_scale(&mut image),
-    }
-    .map_err(TensorError::ScaleMap)?;
+    let evaluation = match rays {
+        Some(rays) => Evaluation::InterpolatedWithRays(rays),
+        None => Evaluation::Interpolated,
+    };
+    grid.fill(&mut image, evaluation)
+        .map_err(TensorError::ScaleMap)?;
     for (value, raw) in out[..plane].iter_mut().zip(scale_q16.iter()) {
         *value = s_channel_value(*raw);
     }

@@ -4,7 +4,7 @@
 use anyhow::Context;
 use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
 use pitchvision_core::{
-    CameraGeometry, CameraModel, Image, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
+    CameraGeometry, CameraModel, Evaluation, Image, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
     ScaleMapError,
 };
 
@@ -67,9 +67,12 @@ impl ScaleMaps {
         let pixels = width as usize * height as usize;
         let mut scale_q16 = vec![0u32; pixels];
         let mut line_width_q6 = vec![0u16; pixels];
-        grid.fill_maps(
-            &mut Image::new(&mut scale_q16[..], width, height)?,
-            &mut Image::new(&mut line_width_q6[..], width, height)?,
+        grid.fill(
+            &mut (
+                Image::new(&mut scale_q16[..], width, height)?,
+                Image::new(&mut line_width_q6[..], width, height)?,
+            ),
+            Evaluation::Interpolated,
         )?;
         Ok(Self {
             width,

@@ -39,12 +39,12 @@ pub mod morphology;
 
 use glam::Vec2;
 
-use crate::frame::{Ground, Pixel, Point2};
+use crate::coords::{Ground, Pixel, Point2};
 use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{
-    GridMaps, LineWidthRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig, ScaleMapError,
-    GRID_STRIDE_PX, NO_GROUND_LINE_WIDTH,
+    Evaluation, GridMaps, LineWidthRow, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
+    ScaleMapError, GRID_STRIDE_PX, NO_GROUND_LINE_WIDTH,
 };
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, UNITS_PER_PX};
@@ -1327,8 +1327,11 @@ mod tests {
         )
         .unwrap();
         let mut line_width = vec![0u16; pixels];
-        grid.fill_line_width(&mut Image::new(&mut line_width[..], width, height).unwrap())
-            .unwrap();
+        grid.fill(
+            &mut Image::new(&mut line_width[..], width, height).unwrap(),
+            Evaluation::Interpolated,
+        )
+        .unwrap();
         let test = SurvivorTest::new(config);
         distance
             .iter()

@@ -16,7 +16,7 @@
 
 use std::collections::HashMap;
 
-use pitchvision_core::scale_map::S_CHANNEL_VERSION;
+use pitchvision_core::tensor::S_CHANNEL_VERSION;
 
 /// Why a model was refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
