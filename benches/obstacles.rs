@@ -47,7 +47,8 @@ fn obstacles(c: &mut Criterion) {
                     &GreenThresholds::default(),
                     config.channel_order,
                     &mut out,
-                );
+                )
+                .unwrap();
             })
         });
         group.bench_function("opening", |b| {

@@ -2,11 +2,11 @@
 //! input; reference outputs written by `fixtures/models/make_test_models.py`),
 //! the model contract on bad models, and a whole frame end to end.
 
-use pitchvision_core::obstacle::hsv::ChannelOrder;
+use pitchvision_core::ChannelOrder;
 use pitchvision_core::{CameraGeometry, Ground, Point3};
 use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::detector::{Detector, DetectorConfig};
-use pitchvision_host::frame_file::RgbFrame;
+use pitchvision_host::image_file::RgbFrame;
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::{fixture, read_npy_f32};
 

@@ -3,7 +3,7 @@
 //! four GenICam patterns on an odd-sized random mosaic, borders included, and
 //! YUYV over every (U, V) pair. Both must be bit-identical.
 
-use pitchvision_core::raw::{to_rgb, BayerPattern, RawFormat};
+use pitchvision_core::pixel_format::{to_rgb, BayerPattern, RawFormat};
 use pitchvision_core::Image;
 use pitchvision_testkit::{fixture, read_npy_u8};
 

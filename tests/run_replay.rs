@@ -179,9 +179,9 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
     use std::sync::atomic::AtomicBool;
 
     use pitchvision_core::obstacle::ObstacleConfig;
-    use pitchvision_host::runtime::source::ReplaySource;
-    use pitchvision_host::runtime::udp_pose::PoseStream;
-    use pitchvision_host::runtime::{run as run_frames, Emit, PoseSource, RunOptions};
+    use pitchvision_host::run::source::ReplaySource;
+    use pitchvision_host::run::udp_pose::PoseStream;
+    use pitchvision_host::run::{run as run_frames, Emit, PoseSource, RunOptions};
 
     // Three frames without sidecars: replay times 0, 1/30 and 2/30 s.
     let frames = tempfile::tempdir().unwrap();

@@ -9,9 +9,9 @@
 use std::sync::atomic::AtomicBool;
 
 use pitchvision_core::obstacle::ObstacleConfig;
-use pitchvision_host::frame_file::RgbFrame;
-use pitchvision_host::runtime::source::{Frame, FrameSource, ReplaySource, SourceError};
-use pitchvision_host::runtime::{run, Emit, PoseSource, RunOptions};
+use pitchvision_host::image_file::RgbFrame;
+use pitchvision_host::run::source::{Frame, FrameSource, ReplaySource, SourceError};
+use pitchvision_host::run::{run, Emit, PoseSource, RunOptions};
 use pitchvision_testkit::{camera, fixture};
 
 const FRAMES: u64 = 10_000;

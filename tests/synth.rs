@@ -9,7 +9,7 @@ use pitchvision_host::synth::scene::{
     field_markings, Class, Look, Material, Object, Part, Scene, Semantic,
 };
 use pitchvision_host::synth::shapes::Shape;
-use pitchvision_host::synth::{default_camera, resize_camera, run_synth, SynthOptions};
+use pitchvision_host::synth::{default_camera, run_synth, SynthOptions};
 use pitchvision_testkit::pose_deg;
 
 fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
@@ -189,7 +189,7 @@ fn projected_box(geometry: &CameraGeometry, centre: Vec3, radius: f32) -> [f32; 
 
 #[test]
 fn boxes_agree_with_the_core_projection() {
-    let camera = resize_camera(&default_camera().unwrap(), 480, 360).unwrap();
+    let camera = default_camera().unwrap().resized(480, 360).unwrap();
     let geometry = CameraGeometry::new(camera, pose_deg(0.6, 10.0, 30.0, 4.0));
     let setup = RenderSetup::new(&geometry, 4, &field_markings());
     for (x, y, radius) in [(1.2, 0.3, 0.11), (2.5, -0.4, 0.2), (0.8, 0.6, 0.07)] {
@@ -214,7 +214,7 @@ fn boxes_agree_with_the_core_projection() {
 
 #[test]
 fn a_fully_occluded_ball_gets_no_box() {
-    let camera = resize_camera(&default_camera().unwrap(), 320, 240).unwrap();
+    let camera = default_camera().unwrap().resized(320, 240).unwrap();
     let geometry = CameraGeometry::new(camera, pose_deg(0.6, 0.0, 25.0, 0.0));
     let setup = RenderSetup::new(&geometry, 2, &field_markings());
     let wall = Part {

@@ -1,4 +1,4 @@
-//! The trained detectors in `fixtures/models/` (issue 7) on fixture frames
+//! The trained detectors in `fixtures/models/` on fixture frames
 //! they never saw, at camera sizes other than the training size (640×480 and
 //! 1440×1088, letterboxed to 416×320 by the core): every labelled ball and
 //! robot of at least 20×20 visible pixels is found by both the RGB and the
@@ -7,12 +7,12 @@
 //! the contract and still work; the frames' boxes come from the renderer's
 //! exact projection, not from the models.
 
-use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::CameraGeometry;
+use pitchvision_core::ChannelOrder;
 use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::detector::decode::box_iou;
 use pitchvision_host::detector::{Detector, DetectorConfig};
-use pitchvision_host::frame_file::RgbFrame;
+use pitchvision_host::image_file::RgbFrame;
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::fixture;
 

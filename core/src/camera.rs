@@ -22,7 +22,6 @@
 use glam::{Mat2, Vec2, Vec3};
 
 use crate::coords::{Camera, Pixel, Point2, Point3};
-use crate::projection::ProjectionError;
 
 /// Pinhole intrinsics in pixels, and the image size they belong to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,8 +71,45 @@ pub enum Distortion {
     },
 }
 
+/// Why a projection (camera point → pixel, pixel → ray, pixel → ground)
+/// has no answer. Defined with the lens model, whose projection and
+/// undistortion are the first to refuse a point; [`crate::projection`]
+/// adds the horizon and the plane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ProjectionError {
+    /// An input coordinate is NaN or infinite.
+    NonFinite,
+    /// The point is at or behind the camera plane (`z ≤ 0` in the camera frame).
+    BehindCamera,
+    /// The pixel's ray is at or above the horizon: it never meets the plane.
+    AboveHorizon,
+    /// The requested plane is not below the camera.
+    PlaneNotBelowCamera,
+    /// The point lies outside the region where the lens model is one-to-one.
+    OutsideLensDomain,
+    /// Iterative undistortion did not converge.
+    NoConvergence,
+}
+
+impl core::fmt::Display for ProjectionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::NonFinite => "coordinates are not finite",
+            Self::BehindCamera => "the point is behind the camera",
+            Self::AboveHorizon => "the pixel is at or above the horizon",
+            Self::PlaneNotBelowCamera => "the plane is not below the camera",
+            Self::OutsideLensDomain => "the point is outside the lens model's valid domain",
+            Self::NoConvergence => "undistortion did not converge",
+        })
+    }
+}
+
+impl core::error::Error for ProjectionError {}
+
 /// Why camera parameters were refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum CameraError {
     /// An intrinsic or distortion parameter is NaN or infinite.
     NonFiniteParameter,
@@ -149,6 +185,34 @@ impl CameraModel {
             intrinsics,
             distortion,
         })
+    }
+
+    /// The same lens at another resolution (`width × height`, the whole
+    /// sensor resampled): focal lengths scaled per axis, the principal point
+    /// moved with pixel centres (`c' = (c + 0.5) · s − 0.5`), distortion
+    /// unchanged (it acts on normalised coordinates).
+    ///
+    /// ```
+    /// use pitchvision_core::{CameraModel, Distortion, Intrinsics};
+    /// let intrinsics = Intrinsics { fx: 600.0, fy: 600.0, cx: 319.5, cy: 239.5, width: 640, height: 480 };
+    /// let half = CameraModel::new(intrinsics, Distortion::None).unwrap().resized(320, 240).unwrap();
+    /// assert_eq!((half.intrinsics().fx, half.intrinsics().cx), (300.0, 159.5));
+    /// ```
+    pub fn resized(&self, width: u32, height: u32) -> Result<Self, CameraError> {
+        let i = self.intrinsics;
+        let (sx, sy) = (
+            width as f32 / i.width as f32,
+            height as f32 / i.height as f32,
+        );
+        let intrinsics = Intrinsics {
+            fx: i.fx * sx,
+            fy: i.fy * sy,
+            cx: (i.cx + 0.5) * sx - 0.5,
+            cy: (i.cy + 0.5) * sy - 0.5,
+            width,
+            height,
+        };
+        Self::new(intrinsics, self.distortion)
     }
 
     /// The intrinsics.

@@ -63,6 +63,32 @@ impl<F> Point2<F> {
     }
 }
 
+/// A ground point seen from the robot: distance and bearing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Polar {
+    /// Distance from the origin (the point on the field under the camera), metres.
+    pub distance_m: f32,
+    /// Bearing, radians: 0 straight ahead (`x`), positive to the left (`y`).
+    pub bearing_rad: f32,
+}
+
+impl Point2<Ground> {
+    /// The point's distance and bearing from the ground frame's origin.
+    ///
+    /// ```
+    /// use pitchvision_core::{Ground, Point2};
+    /// let polar = Point2::<Ground>::new(1.0, 1.0).polar();
+    /// assert!((polar.distance_m - 2f32.sqrt()).abs() < 1e-6);
+    /// assert!((polar.bearing_rad - core::f32::consts::FRAC_PI_4).abs() < 1e-6);
+    /// ```
+    pub fn polar(&self) -> Polar {
+        Polar {
+            distance_m: libm::hypotf(self.x(), self.y()),
+            bearing_rad: libm::atan2f(self.y(), self.x()),
+        }
+    }
+}
+
 /// A 3D point in frame `F`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Point3<F> {

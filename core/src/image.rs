@@ -7,8 +7,31 @@
 
 use core::marker::PhantomData;
 
+/// Byte order of the frame's pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ChannelOrder {
+    /// Red, green, blue.
+    #[default]
+    Rgb,
+    /// Blue, green, red (OpenCV's default).
+    Bgr,
+}
+
+impl ChannelOrder {
+    /// `(r, g, b)` of a 3-byte pixel.
+    #[inline(always)]
+    pub(crate) fn split(self, pixel: &[u8]) -> (u8, u8, u8) {
+        match (self, pixel) {
+            (Self::Rgb, [r, g, b, ..]) => (*r, *g, *b),
+            (Self::Bgr, [b, g, r, ..]) => (*r, *g, *b),
+            _ => (0, 0, 0),
+        }
+    }
+}
+
 /// Why an image buffer was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum ImageError {
     /// Width, height or channel count is zero.
     ZeroSize,

@@ -17,7 +17,7 @@
 //! - [`scale_map`]: the scale map S and line-width map L, computed exactly on a
 //!   stride-32 grid and expanded in fixed point into caller buffers;
 //! - [`image`]: the one image view type, generic over its container;
-//! - [`raw`]: camera pixel formats (Bayer, YUYV, mono) to RGB8;
+//! - [`pixel_format`]: camera pixel formats (Bayer, YUYV, mono) to RGB8;
 //! - [`tensor`]: network input tensors (letterboxed RGB and the S channel);
 //! - [`obstacle`]: the classical obstacle detector (green filter, opening,
 //!   distance transform, line removal, boundary scan).
@@ -36,15 +36,17 @@ pub mod camera;
 pub mod coords;
 pub mod image;
 pub mod obstacle;
+pub mod pixel_format;
 pub mod pose;
 pub mod projection;
-pub mod raw;
 pub mod scale_map;
 pub mod tensor;
+#[cfg(test)]
+mod testing;
 
 pub use camera::{CameraError, CameraModel, Distortion, Intrinsics};
-pub use coords::{Camera, Ground, Isometry, Pixel, Point2, Point3};
-pub use image::{Image, ImageError};
+pub use coords::{Camera, Ground, Isometry, Pixel, Point2, Point3, Polar};
+pub use image::{ChannelOrder, Image, ImageError};
 pub use pose::{CameraPose, PoseError};
 pub use projection::{CameraGeometry, HorizonCrossing, LocalScale, ProjectionError};
 pub use scale_map::{

@@ -24,6 +24,7 @@ pub const RIGIDITY_TOLERANCE: f32 = 1e-3;
 
 /// Why a pose was refused.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum PoseError {
     /// A number in the pose is NaN or infinite.
     NonFinite,
@@ -152,6 +153,22 @@ impl CameraPose {
         self.camera_to_ground.translation().z
     }
 
+    /// `(yaw, pitch, roll)`, radians: the inverse of
+    /// [`CameraPose::from_height_and_angles`] for pitch within ±90° (the
+    /// optical axis gives yaw and pitch, the image's down axis roll). For a
+    /// pose from a kinematic chain, the angles of its rotation.
+    pub fn angles(&self) -> (f32, f32, f32) {
+        let r = self.camera_to_ground.rotation();
+        let forward = r * Vec3::Z;
+        let down = r * Vec3::Y;
+        let pitch = libm::asinf((-forward.z).clamp(-1.0, 1.0));
+        let yaw = libm::atan2f(forward.y, forward.x);
+        // Undo yaw and pitch: down = Rz Ry Rx (0, 0, -1) → Rx's (0, sin r, -cos r).
+        let undone = Mat3::from_rotation_y(-pitch) * Mat3::from_rotation_z(-yaw) * down;
+        let roll = libm::atan2f(undone.y, -undone.z);
+        (yaw, pitch, roll)
+    }
+
     /// The homogeneous `camera_to_ground` matrix, row-major (the `POSE.json` form).
     pub fn to_row_major(&self) -> [[f32; 4]; 4] {
         let r = self.camera_to_ground.rotation();
@@ -171,6 +188,29 @@ mod tests {
 
     fn deg(d: f32) -> f32 {
         d.to_radians()
+    }
+
+    #[test]
+    fn angles_invert_the_pose_formula() {
+        for yaw_step in -8..=8 {
+            for pitch_step in -6..=6 {
+                for roll_step in -2..=2 {
+                    let (yaw, pitch, roll) = (
+                        yaw_step as f32 * 0.2,
+                        pitch_step as f32 * 0.215,
+                        roll_step as f32 * 0.25,
+                    );
+                    let pose = CameraPose::from_height_and_angles(0.5, yaw, pitch, roll).unwrap();
+                    let (y, p, r) = pose.angles();
+                    assert!(
+                        (y - yaw).abs() < 1e-4
+                            && (p - pitch).abs() < 1e-4
+                            && (r - roll).abs() < 1e-4,
+                        "{yaw} {pitch} {roll} -> {y} {p} {r}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -15,6 +15,7 @@
 use glam::{Mat2, Vec2, Vec3};
 
 use crate::camera::CameraModel;
+pub use crate::camera::ProjectionError;
 use crate::coords::{Camera, Ground, Isometry, Pixel, Point2, Point3};
 use crate::pose::CameraPose;
 
@@ -22,38 +23,6 @@ use crate::pose::CameraPose;
 /// treated as at the horizon (it would meet the field more than about 10⁶
 /// camera heights away).
 const HORIZON_EPSILON: f32 = 1e-6;
-
-/// Why a projection has no answer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ProjectionError {
-    /// An input coordinate is NaN or infinite.
-    NonFinite,
-    /// The point is at or behind the camera plane (`z ≤ 0` in the camera frame).
-    BehindCamera,
-    /// The pixel's ray is at or above the horizon: it never meets the plane.
-    AboveHorizon,
-    /// The requested plane is not below the camera.
-    PlaneNotBelowCamera,
-    /// The point lies outside the region where the lens model is one-to-one.
-    OutsideLensDomain,
-    /// Iterative undistortion did not converge.
-    NoConvergence,
-}
-
-impl core::fmt::Display for ProjectionError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(match self {
-            Self::NonFinite => "coordinates are not finite",
-            Self::BehindCamera => "the point is behind the camera",
-            Self::AboveHorizon => "the pixel is at or above the horizon",
-            Self::PlaneNotBelowCamera => "the plane is not below the camera",
-            Self::OutsideLensDomain => "the point is outside the lens model's valid domain",
-            Self::NoConvergence => "undistortion did not converge",
-        })
-    }
-}
-
-impl core::error::Error for ProjectionError {}
 
 /// The local ground-to-image scale at one pixel.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -10,8 +10,7 @@
 
 use glam::Vec2;
 
-use crate::image::Image;
-use crate::obstacle::hsv::ChannelOrder;
+use crate::image::{ChannelOrder, Image};
 use crate::scale_map::{
     Evaluation, MapTransform, RayTable, ScaleGrid, ScaleMapError, NO_GROUND_SCALE, SCALE_FRAC_BITS,
 };
@@ -44,6 +43,7 @@ pub const PAD_VALUE: f32 = 114.0 / 255.0;
 
 /// Why a tensor could not be filled.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum TensorError {
     /// The output slice is shorter than `channels · width · height`.
     OutputTooSmall {
@@ -127,6 +127,24 @@ impl Letterbox {
             (x - self.pad_x as f32 + 0.5) / self.scale - 0.5,
             (y - self.pad_y as f32 + 0.5) / self.scale - 0.5,
         )
+    }
+
+    /// A box `[x0, y0, x1, y1]` in network edge coordinates (pixel edges, as
+    /// a detector predicts boxes) in camera edge coordinates.
+    ///
+    /// ```
+    /// use pitchvision_core::tensor::Letterbox;
+    /// // 1440×1088 into 416×320: scale 416/1440, 314 rows inside 3 of
+    /// // padding at the top.
+    /// let letterbox = Letterbox::new(1440, 1088, 416, 320).unwrap();
+    /// let [x0, y0, x1, y1] = letterbox.box_to_camera([0.0, 3.0, 416.0, 317.0]);
+    /// assert!(x0.abs() < 1e-3 && y0.abs() < 1e-3);
+    /// assert!((x1 - 1440.0).abs() < 0.01 && (y1 - 314.0 * 1440.0 / 416.0).abs() < 0.01);
+    /// ```
+    pub fn box_to_camera(&self, [x0, y0, x1, y1]: [f32; 4]) -> [f32; 4] {
+        let x = |x: f32| (x - self.pad_x as f32) / self.scale;
+        let y = |y: f32| (y - self.pad_y as f32) / self.scale;
+        [x(x0), y(y0), x(x1), y(y1)]
     }
 
     /// Values in one plane of the network input, `width · height`, once the

@@ -9,8 +9,9 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use pitchvision_core::obstacle::distance::UNITS_PER_PX;
-use pitchvision_core::obstacle::hsv::{green_mask, ChannelOrder};
+use pitchvision_core::obstacle::hsv::green_mask;
 use pitchvision_core::obstacle::{ObstacleConfig, Stage};
+use pitchvision_core::ChannelOrder;
 use pitchvision_core::{
     CameraGeometry, CameraModel, CameraPose, HorizonCrossing, Image, ScaleGridConfig,
 };
@@ -18,14 +19,14 @@ use pitchvision_core::{
 use crate::camera_info::load_camera;
 use crate::capture::{open_source, CaptureSettings};
 use crate::detector::{Detector, DetectorConfig};
-use crate::detector_config::load_detector_config;
-use crate::frame_file::{save_grey, save_rgb, RgbFrame};
+use crate::image_file::{save_grey, save_rgb, RgbFrame};
 use crate::maps::ScaleMaps;
+use crate::obstacle_config::load_detector_config;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
 use crate::report::ObstaclesJson;
-use crate::runtime::udp_pose::PoseStream;
-use crate::runtime::{self, Emit, PoseSource, RunOptions};
+use crate::run::udp_pose::PoseStream;
+use crate::run::{self, Emit, PoseSource, RunOptions};
 use crate::synth::{self, run_synth, SynthOptions};
 use crate::{npy, overlay};
 
@@ -476,17 +477,18 @@ fn dump_stages(
         &config.thresholds,
         config.channel_order,
         &mut Image::new(&mut green[..], width, height)?,
-    );
+    )?;
     save_grey(&dir.join("green.png"), width, height, green)?;
     save_grey(
         &dir.join("opened.png"),
         width,
         height,
-        runner.mask().to_vec(),
+        runner.workspace().mask().to_vec(),
     )?;
     // Rows above the band the detector processed hold no distance: NaN.
     let band_start = found.band_start_row as usize * width as usize;
     let distance: Vec<f32> = runner
+        .workspace()
         .distance()
         .iter()
         .enumerate()
@@ -507,12 +509,13 @@ fn dump_stages(
         &distance,
     )?;
     let survivors = runner
+        .workspace()
         .labels()
         .iter()
         .map(|l| if *l != 0 { 255 } else { 0 })
         .collect();
     save_grey(&dir.join("survivors.png"), width, height, survivors)?;
-    let overlay = overlay::draw(frame, geometry, runner.labels(), found);
+    let overlay = overlay::draw(frame, geometry, runner.workspace().labels(), found);
     save_rgb(&dir.join("overlay.png"), width, height, overlay.data)?;
     log::info!("stages written to {}", dir.display());
     Ok(())
@@ -761,7 +764,7 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .with_context(|| format!("config {}", path.display()))?,
         None => CaptureSettings::default(),
     };
-    let stop = runtime::stop_on_signals();
+    let stop = run::stop_on_signals();
     let mut source = open_source(&args.source, &capture, stop.clone())?;
     let mut detector = match &args.model {
         Some(model) => Some(Detector::load(model, DetectorConfig::default())?),
@@ -776,7 +779,7 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         overlay_every: args.overlay_every,
         max_frames: args.max_frames,
     };
-    let summary = runtime::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
+    let summary = run::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
     let text = serde_json::to_string_pretty(&summary)?;
     if let Some(dir) = &args.out {
         std::fs::write(dir.join("summary.json"), format!("{text}\n"))?;

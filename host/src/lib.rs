@@ -2,7 +2,8 @@
 //!
 //! The thin host shell around [`pitchvision_core`]: it parses files, talks to
 //! cameras and the robot, calls the core and serialises the results. Nothing
-//! here computes anything about pixels or geometry.
+//! here computes anything about pixels or geometry, except the renderer
+//! ([`synth`]), a tool of its own.
 //!
 //! - [`camera_info`]: ROS `camera_info` YAML → [`pitchvision_core::CameraModel`];
 //! - [`pose_file`]: `POSE.json` → [`pitchvision_core::CameraPose`];
@@ -10,13 +11,13 @@
 //! - [`obstacles`]: the obstacle detector with host-sized buffers;
 //! - [`maps`]: full-resolution S and L maps through the core scale grid;
 //! - [`detector`]: the ONNX (RGB and RGB-S) detector through ONNX Runtime;
-//! - [`frame_file`]: PNG / JPEG frames in, debug PNGs out;
-//! - [`detector_config`]: the `DETECTOR.toml` settings file;
+//! - [`image_file`]: PNG / JPEG images in, debug PNGs out;
+//! - [`obstacle_config`]: the `DETECTOR.toml` settings file (obstacle detector and `[capture]`);
 //! - [`eval`]: `pitchvision eval`, darknet and COCO mAP of a detector;
 //! - [`report`]: JSON of the results;
 //! - [`overlay`]: the debug overlay;
 //! - [`capture`]: live cameras (V4L2, Aravis) and the `--source` string;
-//! - [`runtime`]: `pitchvision run`, frames in and JSON lines out;
+//! - [`run`]: `pitchvision run`, frames in and JSON lines out;
 //! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
@@ -24,14 +25,14 @@ pub mod camera_info;
 pub mod capture;
 pub mod cli;
 pub mod detector;
-pub mod detector_config;
 pub mod eval;
-pub mod frame_file;
+pub mod image_file;
 pub mod maps;
 pub mod npy;
+pub mod obstacle_config;
 pub mod obstacles;
 pub mod overlay;
 pub mod pose_file;
 pub mod report;
-pub mod runtime;
+pub mod run;
 pub mod synth;

@@ -4,8 +4,8 @@
 use anyhow::Context;
 use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
 use pitchvision_core::{
-    CameraGeometry, CameraModel, Evaluation, Image, MapTransform, RayTable, ScaleGrid, ScaleGridConfig,
-    ScaleMapError,
+    CameraGeometry, CameraModel, Evaluation, Image, MapTransform, RayTable, ScaleGrid,
+    ScaleGridConfig, ScaleMapError,
 };
 
 /// Grid capacity of the host: 16384 nodes cover 4096×4096 maps.
@@ -19,7 +19,7 @@ pub type HostRayTable = RayTable<Vec<glam::Vec2>>;
 
 /// Makes `table` the ray table of this camera and map, building it only when
 /// there is none yet or it belongs to another camera, size or transform (one
-/// undistortion a pixel: about 0.1 s at 1440×1088 in a release build).
+/// undistortion a pixel, once per camera).
 pub fn keep_ray_table(
     table: &mut Option<HostRayTable>,
     model: &CameraModel,

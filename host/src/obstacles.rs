@@ -4,7 +4,8 @@
 
 use pitchvision_core::obstacle::hsv::{GreenLut, GreenThresholds, LUT_WORDS};
 use pitchvision_core::obstacle::{
-    detect_observed, Buffers, ObstacleConfig, ObstacleError, Obstacles, Stage,
+    detect_observed, workspace_bytes, workspace_words, ObstacleConfig, ObstacleError,
+    ObstacleWorkspace, Obstacles, Stage,
 };
 use pitchvision_core::{CameraGeometry, Image, MapTransform, RayTable};
 
@@ -20,18 +21,16 @@ pub const HOST_MAX_LABELS: usize = 16384;
 /// What one frame yields on the host.
 pub type HostObstacles = Obstacles<HOST_MAX_POINTS, HOST_BEARING_BINS>;
 
-/// Detector buffers sized for one camera, allocated once.
+/// The core's workspace on `Vec`s.
+pub type HostWorkspace = ObstacleWorkspace<Vec<u8>, Vec<u16>>;
+
+/// Detector buffers sized for one camera, allocated once: the core's
+/// workspace on `Vec`s, the scale grid, the green lookup table and the
+/// camera's ray table.
 pub struct ObstacleRunner {
     width: u32,
     height: u32,
-    mask: Vec<u8>,
-    temp: Vec<u8>,
-    distance: Vec<u16>,
-    labels: Vec<u16>,
-    counts: Vec<u16>,
-    row: Vec<u8>,
-    parents: Vec<u16>,
-    seen: Vec<u16>,
+    workspace: HostWorkspace,
     grid: Box<HostScaleGrid>,
     lut: Option<GreenLut<Vec<u32>>>,
     /// Every pixel's ray, for the camera of the last frame.
@@ -41,25 +40,20 @@ pub struct ObstacleRunner {
 impl ObstacleRunner {
     /// Buffers for `width × height` frames.
     pub fn new(width: u32, height: u32) -> Self {
-        let pixels = width as usize * height as usize;
         Self {
             width,
             height,
-            mask: vec![0; pixels],
-            temp: vec![0; pixels],
-            distance: vec![0; pixels],
-            labels: vec![0; pixels],
-            counts: vec![0; width as usize],
-            row: vec![0; width as usize],
-            parents: vec![0; HOST_MAX_LABELS],
-            seen: vec![0; HOST_MAX_LABELS],
+            workspace: ObstacleWorkspace::with_storage(
+                vec![0; workspace_bytes(width, height)],
+                vec![0; workspace_words(width, height, HOST_MAX_LABELS)],
+            ),
             grid: Box::default(),
             lut: None,
             rays: None,
         }
     }
 
-    /// Builds the 2 MiB green lookup table for `thresholds` (about 0.2 s), so
+    /// Builds the 2 MiB green lookup table for `thresholds`, so
     /// that frames with these thresholds skip the HSV conversion.
     pub fn use_lookup_table(&mut self, thresholds: &GreenThresholds) {
         self.lut = GreenLut::build(thresholds, vec![0u32; LUT_WORDS]);
@@ -84,25 +78,14 @@ impl ObstacleRunner {
         stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
-        // The camera's ray table, built on its first frame (12.5 MB at
-        // 1440×1088): the line-width map's refined cells on the horizon then
-        // undistort nothing (0.4 ms a frame less on the 1440×1088 fixture
-        // frame).
+        // The camera's ray table, built on its first frame: the line-width
+        // map's refined cells on the horizon then undistort nothing.
         let model = geometry.model();
         let (width, height) = (model.intrinsics().width, model.intrinsics().height);
         keep_ray_table(&mut self.rays, model, width, height, MapTransform::IDENTITY)?;
-        let buffers = Buffers {
-            mask: &mut self.mask,
-            temp: &mut self.temp,
-            distance: &mut self.distance,
-            labels: &mut self.labels,
-            counts: &mut self.counts,
-            row: &mut self.row,
-            parents: &mut self.parents,
-            seen: &mut self.seen,
-            green_lut: self.lut.as_ref().map(GreenLut::view),
-            rays: self.rays.as_ref().map(RayTable::view),
-        };
+        let mut buffers = self.workspace.buffers(width, height)?;
+        buffers.green_lut = self.lut.as_ref().map(GreenLut::view);
+        buffers.rays = self.rays.as_ref().map(RayTable::view);
         detect_observed(
             frame,
             geometry,
@@ -120,18 +103,9 @@ impl ObstacleRunner {
         (self.width, self.height)
     }
 
-    /// The opened green mask of the last frame.
-    pub fn mask(&self) -> &[u8] {
-        &self.mask
-    }
-
-    /// The distance transform of the last frame, 1/5 px.
-    pub fn distance(&self) -> &[u16] {
-        &self.distance
-    }
-
-    /// The cluster labels of the last frame.
-    pub fn labels(&self) -> &[u16] {
-        &self.labels
+    /// The workspace: the stage images of the last frame (opened mask,
+    /// distance, labels).
+    pub fn workspace(&self) -> &HostWorkspace {
+        &self.workspace
     }
 }

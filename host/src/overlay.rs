@@ -5,7 +5,7 @@
 
 use pitchvision_core::{CameraGeometry, Pixel, Point2};
 
-use crate::frame_file::RgbFrame;
+use crate::image_file::RgbFrame;
 use crate::obstacles::HostObstacles;
 
 fn blend(pixel: &mut [u8], colour: [u8; 3], alpha: f32) {

@@ -1,4 +1,4 @@
-"""S stays consistent with the image under the augmentations (issue 7):
+"""S stays consistent with the image under the augmentations:
 geometric transforms move S with the image, a zoom by k multiplies S by k, a
 flip flips S, and HSV changes never touch S. Checked on analytic fields."""
 import math

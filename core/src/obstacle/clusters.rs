@@ -10,6 +10,7 @@ use crate::image::Image;
 
 /// Why labelling failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum ClusterError {
     /// More provisional labels than the equivalence table holds.
     TooManyLabels {
@@ -17,6 +18,18 @@ pub enum ClusterError {
         capacity: usize,
     },
 }
+
+impl core::fmt::Display for ClusterError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::TooManyLabels { capacity } => {
+                write!(f, "more than {capacity} provisional labels")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ClusterError {}
 
 fn find(parents: &[u16], mut label: u16) -> u16 {
     while let Some(&parent) = parents.get(label as usize) {

@@ -36,10 +36,24 @@ const FORWARD: [(i32, i32, u16); 8] = [
 
 /// Why the distance transform was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum DistanceError {
     /// Mask and output differ in size, or are not single-channel.
     SizeMismatch,
 }
+
+impl core::fmt::Display for DistanceError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::SizeMismatch => write!(
+                f,
+                "mask and output must be single-channel images of one size"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for DistanceError {}
 
 /// Distance from every pixel to the nearest pixel where `mask` is non-zero
 /// (green), in units of 1/5 px.

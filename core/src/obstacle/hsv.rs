@@ -7,7 +7,7 @@
 //! (tested against values OpenCV wrote, `fixtures/reference/`). A
 //! [`GreenLut`] answers the same question with one bit lookup per pixel.
 
-use crate::image::Image;
+use crate::image::{ChannelOrder, Image};
 
 /// Fractional bits of OpenCV's HSV reciprocal tables.
 const HSV_SHIFT: u32 = 12;
@@ -134,28 +134,6 @@ impl GreenThresholds {
     }
 }
 
-/// Byte order of the frame's pixels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum ChannelOrder {
-    /// Red, green, blue.
-    #[default]
-    Rgb,
-    /// Blue, green, red (OpenCV's default).
-    Bgr,
-}
-
-impl ChannelOrder {
-    /// `(r, g, b)` of a 3-byte pixel.
-    #[inline(always)]
-    fn split(self, pixel: &[u8]) -> (u8, u8, u8) {
-        match (self, pixel) {
-            (Self::Rgb, [r, g, b, ..]) => (*r, *g, *b),
-            (Self::Bgr, [b, g, r, ..]) => (*r, *g, *b),
-            _ => (0, 0, 0),
-        }
-    }
-}
-
 /// Words of a [`GreenLut`]: one bit per 24-bit colour, 2 MiB.
 pub const LUT_WORDS: usize = (1 << 24) / 32;
 
@@ -225,11 +203,12 @@ pub const NOT_GREEN: u8 = 0;
 ///
 /// ```
 /// use pitchvision_core::Image;
-/// use pitchvision_core::obstacle::hsv::{green_mask, ChannelOrder, GreenThresholds, GREEN, NOT_GREEN};
+/// use pitchvision_core::obstacle::hsv::{green_mask, GreenThresholds, GREEN, NOT_GREEN};
+/// use pitchvision_core::ChannelOrder;
 /// let frame = [40, 140, 50, 250, 250, 250u8]; // field green, line white
 /// let mut mask = [0u8; 2];
 /// green_mask(&Image::with_layout(&frame[..], 2, 1, 3, 6).unwrap(), &GreenThresholds::default(),
-///            ChannelOrder::Rgb, &mut Image::new(&mut mask[..], 2, 1).unwrap());
+///            ChannelOrder::Rgb, &mut Image::new(&mut mask[..], 2, 1).unwrap()).unwrap();
 /// assert_eq!(mask, [GREEN, NOT_GREEN]);
 /// ```
 pub fn green_mask<CF, CM>(
@@ -237,11 +216,13 @@ pub fn green_mask<CF, CM>(
     thresholds: &GreenThresholds,
     order: ChannelOrder,
     mask: &mut Image<CM, u8>,
-) where
+) -> Result<(), GreenMaskError>
+where
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]> + AsMut<[u8]>,
 {
-    for y in 0..frame.height().min(mask.height()) {
+    check_sizes(frame, mask)?;
+    for y in 0..frame.height() {
         let source = frame.row(y);
         for (pixel, out) in source.chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
             let (r, g, b) = order.split(pixel);
@@ -252,6 +233,7 @@ pub fn green_mask<CF, CM>(
             };
         }
     }
+    Ok(())
 }
 
 /// [`green_mask`] through a lookup table: one bit per pixel, looked up in a
@@ -263,27 +245,77 @@ pub fn green_mask_lut<CF, CM, CL>(
     lut: &GreenLut<CL>,
     order: ChannelOrder,
     mask: &mut Image<CM, u8>,
-) where
+) -> Result<(), GreenMaskError>
+where
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]> + AsMut<[u8]>,
     CL: AsRef<[u32]>,
 {
+    check_sizes(frame, mask)?;
     let Some(table) = lut
         .bits
         .as_ref()
         .get(..LUT_WORDS)
         .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
     else {
-        // A table shorter than the cube cannot have been built; say nothing is green.
-        for y in 0..mask.height() {
-            mask.row_mut(y).fill(NOT_GREEN);
-        }
-        return;
+        // [`GreenLut::build`] refuses short storage, so this is a table
+        // built some other way.
+        return Err(GreenMaskError::TableTooShort);
     };
     match order {
         ChannelOrder::Rgb => lut_rows::<false, _, _>(frame, table, mask),
         ChannelOrder::Bgr => lut_rows::<true, _, _>(frame, table, mask),
     }
+    Ok(())
+}
+
+/// Why a green mask was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum GreenMaskError {
+    /// The frame is not a 3-channel image, or the mask not a single-channel
+    /// image of the frame's size.
+    SizeMismatch {
+        /// The frame's width.
+        width: u32,
+        /// The frame's height.
+        height: u32,
+    },
+    /// The lookup table holds fewer than [`LUT_WORDS`] words.
+    TableTooShort,
+}
+
+impl core::fmt::Display for GreenMaskError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::SizeMismatch { width, height } => write!(
+                f,
+                "the frame must be RGB and the mask a single-channel {width}×{height} image"
+            ),
+            Self::TableTooShort => write!(
+                f,
+                "the green lookup table holds fewer than {LUT_WORDS} words"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for GreenMaskError {}
+
+fn check_sizes<CF, CM>(frame: &Image<CF, u8>, mask: &Image<CM, u8>) -> Result<(), GreenMaskError>
+where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]>,
+{
+    let (width, height) = (frame.width(), frame.height());
+    if frame.channels() != 3
+        || mask.channels() != 1
+        || mask.width() != width
+        || mask.height() != height
+    {
+        return Err(GreenMaskError::SizeMismatch { width, height });
+    }
+    Ok(())
 }
 
 /// The rows of [`green_mask_lut`] for one byte order (`BGR`: blue first).
@@ -440,13 +472,15 @@ mod tests {
                         &thresholds,
                         order,
                         &mut Image::new(&mut direct[..pixels], width, 256).unwrap(),
-                    );
+                    )
+                    .unwrap();
                     green_mask_lut(
                         &image,
                         &lut,
                         order,
                         &mut Image::new(&mut looked_up[..pixels], width, 256).unwrap(),
-                    );
+                    )
+                    .unwrap();
                     assert!(direct == looked_up, "red {r}, width {width}, {order:?}");
                 }
             }

@@ -197,6 +197,7 @@ fn vertical<CS, CD>(
 
 /// Why a morphology call was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum MorphologyError {
     /// Source and destination differ in size, or are not single-channel.
     SizeMismatch,
@@ -206,6 +207,22 @@ pub enum MorphologyError {
         needed: usize,
     },
 }
+
+impl core::fmt::Display for MorphologyError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::SizeMismatch => write!(
+                f,
+                "source and output must be single-channel images of one size"
+            ),
+            Self::ScratchTooSmall { needed } => {
+                write!(f, "the morphology scratch needs {needed} entries")
+            }
+        }
+    }
+}
+
+impl core::error::Error for MorphologyError {}
 
 /// One erosion or dilation from `source` into `out`. Set pixels are written
 /// as `set`, others as 0.

@@ -83,6 +83,7 @@ pub fn line_width_px(line_width_q6: u16) -> Option<f32> {
 
 /// Why a scale map could not be produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum ScaleMapError {
     /// The map's width or height is zero.
     ZeroSize,

@@ -566,30 +566,50 @@ fn sky_only_camera_fills_the_sentinel() {
     assert!(out.iter().all(|v| *v == NO_GROUND_LINE_WIDTH));
 }
 
-proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
-    /// Any pose and map size: compute either succeeds or returns an error,
-    /// and fill never panics or leaves a pixel unwritten.
-    #[test]
-    fn any_pose_fills_without_panicking(
-        height in 0.01f32..5.0,
-        yaw in -4.0f32..4.0,
-        pitch in -4.0f32..4.0,
-        roll in -4.0f32..4.0,
-        width in 1u32..200,
-        map_height in 1u32..150,
-        fisheye_lens in proptest::bool::ANY,
-    ) {
-        let camera = if fisheye_lens { fisheye() } else { wide_plumb_bob() };
+/// Any pose and map size: compute either succeeds or returns an error, and
+/// fill never panics or leaves a pixel unwritten; most cases must compute.
+#[test]
+fn any_pose_fills_without_panicking() {
+    let strategy = (
+        0.01f32..5.0,
+        -4.0f32..4.0,
+        -4.0f32..4.0,
+        -4.0f32..4.0,
+        1u32..200,
+        1u32..150,
+        proptest::bool::ANY,
+    );
+    crate::testing::run_counting(48, 30, strategy, |case| {
+        let (height, yaw, pitch, roll, width, map_height, fisheye_lens) = case;
+        let camera = if fisheye_lens {
+            fisheye()
+        } else {
+            wide_plumb_bob()
+        };
         let pose = CameraPose::from_height_and_angles(height, yaw, pitch, roll).unwrap();
         let geometry = CameraGeometry::new(camera, pose);
         let mut grid = ScaleGrid::<64>::new();
         let transform = MapTransform::new(1440.0 / width as f32, 0.0, 0.0).unwrap();
-        if grid.compute(&geometry, width, map_height, transform, ScaleGridConfig::default()).is_ok() {
-            const UNWRITTEN: u16 = 0xABCD;
-            let mut out = vec![UNWRITTEN; (width * map_height) as usize];
-            grid.fill(&mut Image::new(&mut out[..], width, map_height).unwrap(), Evaluation::Interpolated).unwrap();
-            proptest::prop_assert!(out.iter().all(|v| *v != UNWRITTEN));
+        if grid
+            .compute(
+                &geometry,
+                width,
+                map_height,
+                transform,
+                ScaleGridConfig::default(),
+            )
+            .is_err()
+        {
+            return Ok(false);
         }
-    }
+        const UNWRITTEN: u16 = 0xABCD;
+        let mut out = vec![UNWRITTEN; (width * map_height) as usize];
+        grid.fill(
+            &mut Image::new(&mut out[..], width, map_height).unwrap(),
+            Evaluation::Interpolated,
+        )
+        .unwrap();
+        proptest::prop_assert!(out.iter().all(|v| *v != UNWRITTEN));
+        Ok(true)
+    });
 }

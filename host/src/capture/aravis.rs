@@ -11,7 +11,7 @@
 //! A buffer that arrives incomplete (missing packets, timeout) is a bad frame
 //! and goes straight back to the stream. The camera is lost when the control
 //! channel reports it (Aravis's heartbeat) or when no frame has arrived for
-//! `lost_after_s`; [`crate::runtime::live::LiveSource`] then reopens it.
+//! `lost_after_s`; [`crate::run::live::LiveSource`] then reopens it.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -20,10 +20,10 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use aravis::prelude::*;
 use aravis::{AcquisitionMode, Buffer, BufferStatus, Camera, PixelFormat, Stream};
-use pitchvision_core::raw::{BayerPattern, RawFormat};
+use pitchvision_core::pixel_format::{BayerPattern, RawFormat};
 
 use super::{raw_to_rgb, CaptureSettings};
-use crate::runtime::source::{Frame, FrameSource, SourceError};
+use crate::run::source::{Frame, FrameSource, SourceError};
 
 /// The pixel formats this backend converts, in order of preference.
 const FORMATS: [(&str, PixelFormat, RawFormat); 6] = [

@@ -8,7 +8,7 @@
 
 use anyhow::Context;
 
-use crate::frame_file::RgbFrame;
+use crate::image_file::RgbFrame;
 
 /// Decodes one MJPEG frame.
 pub fn decode(frame: &[u8]) -> anyhow::Result<RgbFrame> {

@@ -28,13 +28,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use pitchvision_core::raw::{to_rgb, RawFormat};
+use pitchvision_core::pixel_format::{to_rgb, RawFormat};
 use pitchvision_core::Image;
 pub use settings::CaptureSettings;
 
-use crate::frame_file::RgbFrame;
-use crate::runtime::live::{LiveSource, Opener};
-use crate::runtime::source::{FrameSource, ReplaySource, SourceError};
+use crate::image_file::RgbFrame;
+use crate::run::live::{LiveSource, Opener};
+use crate::run::source::{FrameSource, ReplaySource, SourceError};
 
 /// Opens the frame source a `--source` string names.
 pub fn open_source(
@@ -138,7 +138,7 @@ mod tests {
         for (format, width) in [
             (RawFormat::Yuyv, 10),
             (
-                RawFormat::Bayer(pitchvision_core::raw::BayerPattern::Rggb),
+                RawFormat::Bayer(pitchvision_core::pixel_format::BayerPattern::Rggb),
                 10,
             ),
             (RawFormat::Rgb8, 10),

@@ -18,7 +18,7 @@ use std::io::ErrorKind;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use pitchvision_core::raw::RawFormat;
+use pitchvision_core::pixel_format::RawFormat;
 use v4l::buffer::{Flags, Type};
 use v4l::io::mmap::Stream;
 use v4l::io::traits::CaptureStream;
@@ -26,7 +26,7 @@ use v4l::video::Capture;
 use v4l::{Device, FourCC};
 
 use super::{mjpeg, raw_to_rgb, wall_clock_s, CaptureSettings};
-use crate::runtime::source::{Frame, FrameSource, SourceError};
+use crate::run::source::{Frame, FrameSource, SourceError};
 
 /// The FourCCs this backend converts, in order of preference.
 const FOURCCS: [&[u8; 4]; 3] = [b"YUYV", b"MJPG", b"RGB3"];
@@ -178,7 +178,7 @@ fn convert_buffer(
     width: u32,
     height: u32,
     stride: usize,
-) -> Result<crate::frame_file::RgbFrame, SourceError> {
+) -> Result<crate::image_file::RgbFrame, SourceError> {
     match decoding {
         Decoding::Raw(format) => {
             let stride = if stride == 0 {

@@ -11,16 +11,18 @@
 
 pub mod contract;
 pub mod decode;
-pub mod runtime;
+pub mod onnx_runtime;
 
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
-use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
-use pitchvision_core::{CameraGeometry, GridMaps, Image, Point2, RayTable, ScaleGridConfig};
+use pitchvision_core::ChannelOrder;
+use pitchvision_core::{
+    CameraGeometry, GridMaps, Ground, Image, Point2, RayTable, ScaleGridConfig,
+};
 use serde::Serialize;
 
 use crate::maps::{keep_ray_table, HostRayTable, HostScaleGrid};
@@ -175,7 +177,7 @@ impl Detector {
             "model file {} does not exist",
             path.display()
         );
-        let environment = runtime::environment()?;
+        let environment = onnx_runtime::environment()?;
         let session = ort::session::Session::builder(environment)
             .map_err(|e| anyhow::anyhow!("{e}"))?
             .with_intra_threads(config.threads.max(1))
@@ -335,14 +337,8 @@ impl Detector {
         letterbox: &Letterbox,
         geometry: &CameraGeometry,
     ) -> Detection {
-        // Network edge coordinates → camera edge coordinates.
-        let to_camera = |x: f32, pad: u32| (x - pad as f32) / letterbox.scale;
-        let bbox = [
-            to_camera(candidate.x0, letterbox.pad_x),
-            to_camera(candidate.y0, letterbox.pad_y),
-            to_camera(candidate.x1, letterbox.pad_x),
-            to_camera(candidate.y1, letterbox.pad_y),
-        ];
+        let bbox =
+            letterbox.box_to_camera([candidate.x0, candidate.y0, candidate.x1, candidate.y1]);
         let class = self.contract.classes[candidate.class].clone();
         // Pixel-centre coordinates are edge coordinates − 0.5.
         let centre_u = (bbox[0] + bbox[2]) / 2.0 - 0.5;
@@ -357,13 +353,14 @@ impl Detector {
                 .ok()
         };
         let ground_m = ground.map(|g| [g.x(), g.y()]);
+        let polar = ground_m.map(|[x, y]| Point2::<Ground>::new(x, y).polar());
         Detection {
             class,
             class_id: candidate.class,
             score: candidate.score,
             bbox,
-            distance_m: ground_m.map(|[x, y]| x.hypot(y)),
-            bearing_deg: ground_m.map(|[x, y]| y.atan2(x).to_degrees()),
+            distance_m: polar.map(|p| p.distance_m),
+            bearing_deg: polar.map(|p| p.bearing_rad.to_degrees()),
             ground_m,
         }
     }

@@ -15,13 +15,13 @@ pub mod plot;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use pitchvision_core::obstacle::hsv::ChannelOrder;
 use pitchvision_core::CameraGeometry;
+use pitchvision_core::ChannelOrder;
 use serde::{Deserialize, Serialize};
 
 use crate::camera_info::load_camera;
 use crate::detector::{Detector, DetectorConfig};
-use crate::frame_file::RgbFrame;
+use crate::image_file::RgbFrame;
 use crate::pose_file::load_pose;
 use metrics::{
     all_point_ap, coco_ap, coco_curve, coco_thresholds, darknet_curve, Prediction, Truth,

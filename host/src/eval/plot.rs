@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::metrics::Curve;
-use crate::frame_file::{save_rgb, RgbFrame};
+use crate::image_file::{save_rgb, RgbFrame};
 use crate::overlay::line;
 
 const WIDTH: u32 = 480;

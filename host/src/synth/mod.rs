@@ -33,11 +33,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use glam::{Mat3, Vec3};
-use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, Intrinsics, Point2};
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, Point2};
 use serde::Serialize;
 
 use crate::camera_info::CameraInfo;
-use crate::frame_file::{save_grey, save_rgb};
+use crate::image_file::{save_grey, save_rgb};
 use render::{render, RenderSetup};
 use rng::Rng;
 use scene::{sample_scene, Class, Object, Scene};
@@ -68,25 +68,6 @@ pub struct SynthOptions {
     pub progress: bool,
     /// Also write each frame's S channel (`images/SPLIT/NAME.s.npy`).
     pub s_channel: bool,
-}
-
-/// Scales a camera to another image size (normalised coordinates, and so
-/// the distortion coefficients, stay the same).
-pub fn resize_camera(camera: &CameraModel, width: u32, height: u32) -> anyhow::Result<CameraModel> {
-    let i = camera.intrinsics();
-    let (sx, sy) = (
-        width as f32 / i.width as f32,
-        height as f32 / i.height as f32,
-    );
-    let intrinsics = Intrinsics {
-        fx: i.fx * sx,
-        fy: i.fy * sy,
-        cx: (i.cx + 0.5) * sx - 0.5,
-        cy: (i.cy + 0.5) * sy - 0.5,
-        width,
-        height,
-    };
-    Ok(CameraModel::new(intrinsics, *camera.distortion())?)
 }
 
 #[derive(Serialize)]
@@ -286,7 +267,7 @@ impl SynthFrame {
 
     fn json(&self, image: String, label_image: String) -> FrameJson {
         let pose = self.geometry.pose();
-        let (yaw, pitch, roll) = head_angles(pose);
+        let (yaw, pitch, roll) = pose.angles();
         let boxes = self.boxes();
         let fractions = self.visible_fractions();
         let objects = self
@@ -334,21 +315,6 @@ impl SynthFrame {
             label_image,
         }
     }
-}
-
-/// Yaw, pitch and roll (radians) of a pose made by
-/// `CameraPose::from_height_and_angles` with |pitch| < 90°.
-pub fn head_angles(pose: &CameraPose) -> (f32, f32, f32) {
-    let r = pose.camera_to_ground().rotation();
-    // The optical axis gives yaw and pitch; the image's down axis, roll.
-    let forward = r * Vec3::Z;
-    let down = r * Vec3::Y;
-    let pitch = libm::asinf((-forward.z).clamp(-1.0, 1.0));
-    let yaw = libm::atan2f(forward.y, forward.x);
-    // Undo yaw and pitch: down = Rz Ry Rx (0, 0, -1) → Rx's (0, sin r, -cos r).
-    let undone = Mat3::from_rotation_y(-pitch) * Mat3::from_rotation_z(-yaw) * down;
-    let roll = libm::atan2f(undone.y, -undone.z);
-    (yaw, pitch, roll)
 }
 
 fn footprint(
@@ -427,7 +393,7 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
         "--supersample must be 1 to 4"
     );
     let camera = match options.size {
-        Some((w, h)) => resize_camera(&options.camera, w, h)?,
+        Some((w, h)) => options.camera.resized(w, h)?,
         None => options.camera,
     };
     let split = options.split.as_str();
@@ -576,27 +542,4 @@ fn encode_look(frame: &SynthFrame) -> anyhow::Result<Vec<u8>> {
 /// The default camera model.
 pub fn default_camera() -> anyhow::Result<CameraModel> {
     Ok(CameraInfo::from_yaml(DEFAULT_CAMERA_YAML)?.to_model()?)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn head_angles_invert_the_pose_formula() {
-        let mut rng = Rng::new(3);
-        for _ in 0..200 {
-            let (yaw, pitch, roll) = (
-                rng.range(-1.6, 1.6),
-                rng.range(-1.3, 1.3),
-                rng.range(-0.5, 0.5),
-            );
-            let pose = CameraPose::from_height_and_angles(0.5, yaw, pitch, roll).unwrap();
-            let (y, p, r) = head_angles(&pose);
-            assert!(
-                (y - yaw).abs() < 1e-4 && (p - pitch).abs() < 1e-4 && (r - roll).abs() < 1e-4,
-                "{yaw} {pitch} {roll} -> {y} {p} {r}"
-            );
-        }
-    }
 }

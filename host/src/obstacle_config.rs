@@ -23,9 +23,10 @@
 use std::path::Path;
 
 use anyhow::Context;
-use pitchvision_core::obstacle::hsv::{ChannelOrder, GreenThresholds};
+use pitchvision_core::obstacle::hsv::GreenThresholds;
 use pitchvision_core::obstacle::morphology::Element;
 use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::ChannelOrder;
 use serde::Deserialize;
 
 #[derive(Debug, Default, Deserialize)]

@@ -35,7 +35,7 @@ use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
 use serde::Serialize;
 
 use crate::detector::{Detection, Detector, StageTimes};
-use crate::frame_file::save_rgb;
+use crate::image_file::save_rgb;
 use crate::obstacles::ObstacleRunner;
 use crate::report::ObstaclesJson;
 use latency::LatencyHistogram;
@@ -342,7 +342,8 @@ pub fn run(
             options.overlay_every > 0
                 && (summary.processed - 1) % options.overlay_every as u64 == 0,
         ) {
-            let mut overlay = crate::overlay::draw(&frame.rgb, &geometry, runner.labels(), &found);
+            let mut overlay =
+                crate::overlay::draw(&frame.rgb, &geometry, runner.workspace().labels(), &found);
             if let Some(detections) = &line.detections {
                 crate::overlay::draw_detections(&mut overlay, detections);
             }

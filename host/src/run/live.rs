@@ -230,7 +230,7 @@ mod tests {
     use std::time::Instant;
 
     use super::*;
-    use crate::frame_file::RgbFrame;
+    use crate::image_file::RgbFrame;
 
     /// A camera that delivers `frames` frames every `period`, reports a bad
     /// frame at each index in `bad`, and is lost after `lose_after` frames.

@@ -15,7 +15,7 @@ use pitchvision_core::{CameraModel, CameraPose};
 
 use crate::camera_info::CameraInfo;
 
-use crate::frame_file::RgbFrame;
+use crate::image_file::RgbFrame;
 use crate::pose_file::parse_pose;
 
 /// One captured frame.

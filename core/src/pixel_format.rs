@@ -75,6 +75,7 @@ impl RawFormat {
 
 /// Why a raw frame could not be converted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum RawError {
     /// The input view's channel count is not the format's bytes per pixel.
     WrongChannels {
@@ -130,7 +131,7 @@ impl core::error::Error for RawError {}
 /// Converts a raw frame to RGB8.
 ///
 /// ```
-/// use pitchvision_core::raw::{to_rgb, RawFormat};
+/// use pitchvision_core::pixel_format::{to_rgb, RawFormat};
 /// use pitchvision_core::Image;
 /// // Two pixels of YUYV: black (Y 16) and white (Y 235), no colour.
 /// let yuyv = [16u8, 128, 235, 128];
