@@ -6,7 +6,7 @@ use pitchvision_core::ChannelOrder;
 use pitchvision_core::{CameraGeometry, Ground, Point3};
 use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::detector::{Detector, DetectorConfig};
-use pitchvision_host::image_file::RgbFrame;
+use pitchvision_host::image_file::load_rgb;
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::{fixture, read_npy_f32};
 
@@ -83,7 +83,7 @@ fn a_frame_end_to_end() {
     let sidecar = fixture("frames/robots_near_640x480.json");
     let geometry =
         CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
-    let frame = RgbFrame::load(&fixture("frames/robots_near_640x480.png")).unwrap();
+    let frame = load_rgb(&fixture("frames/robots_near_640x480.png")).unwrap();
     for name in ["test_rgb", "test_rgbs"] {
         let config = DetectorConfig {
             confidence: 0.05,
@@ -92,7 +92,7 @@ fn a_frame_end_to_end() {
         let mut detector =
             Detector::load(&fixture(&format!("models/{name}.onnx")), config).unwrap();
         let (detections, times) = detector
-            .detect(&frame.view().unwrap(), ChannelOrder::Rgb, &geometry)
+            .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
             .unwrap();
         assert!(times.inference_ms > 0.0);
         assert!(

@@ -9,7 +9,7 @@
 use std::sync::atomic::AtomicBool;
 
 use pitchvision_core::obstacle::ObstacleConfig;
-use pitchvision_host::image_file::RgbFrame;
+use pitchvision_host::image_file::{rgb_image, RgbImage};
 use pitchvision_host::run::source::{Frame, FrameSource, ReplaySource, SourceError};
 use pitchvision_host::run::{run, Emit, PoseSource, RunOptions};
 use pitchvision_testkit::{camera, fixture};
@@ -23,24 +23,21 @@ fn resident_bytes() -> u64 {
 }
 
 /// 2×2 box downscale.
-fn halve(frame: &RgbFrame) -> RgbFrame {
-    let (width, height) = (frame.width / 2, frame.height / 2);
+fn halve(frame: &RgbImage) -> RgbImage {
+    let (width, height) = (frame.width() / 2, frame.height() / 2);
+    let pixels = frame.as_slice();
     let mut data = Vec::with_capacity((width * height * 3) as usize);
     for y in 0..height as usize {
         for x in 0..width as usize {
             for c in 0..3 {
                 let at = |dx: usize, dy: usize| {
-                    frame.data[((2 * y + dy) * frame.width as usize + 2 * x + dx) * 3 + c] as u32
+                    pixels[((2 * y + dy) * frame.width() as usize + 2 * x + dx) * 3 + c] as u32
                 };
                 data.push(((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1) + 2) / 4) as u8);
             }
         }
     }
-    RgbFrame {
-        width,
-        height,
-        data,
-    }
+    rgb_image(data, width, height).unwrap()
 }
 
 struct Cycle {
@@ -65,11 +62,7 @@ impl FrameSource for Cycle {
         Ok(Some(Frame {
             name: format!("soak-{}", self.next),
             timestamp_s: self.next as f64 / 30.0,
-            rgb: RgbFrame {
-                width: template.rgb.width,
-                height: template.rgb.height,
-                data: template.rgb.data.clone(),
-            },
+            rgb: template.rgb.clone(),
             pose: template.pose,
             camera: None,
         }))
@@ -85,7 +78,7 @@ fn ten_thousand_frames_with_flat_memory() {
     let mut replay = ReplaySource::open(&fixture("frames")).unwrap();
     let mut frames = Vec::new();
     while let Some(frame) = replay.next_frame().unwrap() {
-        if frame.rgb.width == 640 {
+        if frame.rgb.width() == 640 {
             frames.push(Frame {
                 rgb: halve(&frame.rgb),
                 ..frame

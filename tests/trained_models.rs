@@ -12,7 +12,7 @@ use pitchvision_core::ChannelOrder;
 use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::detector::decode::box_iou;
 use pitchvision_host::detector::{Detector, DetectorConfig};
-use pitchvision_host::image_file::RgbFrame;
+use pitchvision_host::image_file::load_rgb;
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::fixture;
 
@@ -36,9 +36,9 @@ fn both_models_find_the_balls_and_robots_of_the_fixture_frames() {
             let sidecar = fixture(&format!("frames/{frame_name}.json"));
             let geometry =
                 CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
-            let frame = RgbFrame::load(&fixture(&format!("frames/{frame_name}.png"))).unwrap();
+            let frame = load_rgb(&fixture(&format!("frames/{frame_name}.png"))).unwrap();
             let (detections, _) = detector
-                .detect(&frame.view().unwrap(), ChannelOrder::Rgb, &geometry)
+                .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
                 .unwrap();
             let json: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(&sidecar).unwrap()).unwrap();

@@ -186,6 +186,19 @@ impl<C: AsRef<[T]>, T> Image<C, T> {
         self.data.as_ref()
     }
 
+    /// A borrowed view with the same layout (an `Image<Vec<u8>>` as the
+    /// `Image<&[u8]>` the core's functions take).
+    pub fn view(&self) -> Image<&[T], T> {
+        Image {
+            data: self.data.as_ref(),
+            width: self.width,
+            height: self.height,
+            channels: self.channels,
+            stride: self.stride,
+            element: PhantomData,
+        }
+    }
+
     /// The rows from `y` down, as a view of the same layout; `None` when `y`
     /// is past the last row.
     ///

@@ -22,9 +22,10 @@
 //! - [`obstacle`]: the classical obstacle detector (green filter, opening,
 //!   distance transform, line removal, boundary scan).
 //!
-//! Conventions (see the README for the full table): pixel centres sit at
-//! integer coordinates (OpenCV's convention), angles are radians, lengths are
-//! metres, and every fixed-point format is named next to its type.
+//! Conventions (the full table is in the README and `docs/design.md`): pixel
+//! centres sit at integer coordinates (OpenCV's convention), angles are
+//! radians, lengths are metres, and every fixed-point format is named next
+//! to its type.
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]

@@ -19,7 +19,7 @@ use pitchvision_core::{
 use crate::camera_info::load_camera;
 use crate::capture::{open_source, CaptureSettings};
 use crate::detector::{Detector, DetectorConfig};
-use crate::image_file::{save_grey, save_rgb, RgbFrame};
+use crate::image_file::{load_rgb, save_grey, save_rgb_image, RgbImage};
 use crate::maps::ScaleMaps;
 use crate::obstacle_config::load_detector_config;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
@@ -336,7 +336,7 @@ fn scale_map(args: &ScaleMapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         ..ScaleGridConfig::default()
     };
     let maps = ScaleMaps::compute(&geometry, config)?;
-    let (width, height) = (maps.width as usize, maps.height as usize);
+    let (width, height) = (maps.scale.width() as usize, maps.scale.height() as usize);
     let scale = maps.scale_f32();
     npy::write_f32(&args.out, width, height, &scale)?;
     let ground: Vec<f32> = scale.iter().copied().filter(|v| !v.is_nan()).collect();
@@ -370,7 +370,7 @@ fn scale_map(args: &ScaleMapArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 
 /// A frame with its geometry and detector settings, checked against each other.
 struct LoadedFrame {
-    frame: RgbFrame,
+    frame: RgbImage,
     geometry: CameraGeometry,
     config: ObstacleConfig,
 }
@@ -378,14 +378,14 @@ struct LoadedFrame {
 fn load_frame(args: &FrameArgs) -> anyhow::Result<LoadedFrame> {
     let geometry = load_geometry(&args.camera, &args.pose)?;
     let config = load_detector_config(args.config.as_deref())?;
-    let frame = RgbFrame::load(&args.frame)?;
+    let frame = load_rgb(&args.frame)?;
     let i = geometry.model().intrinsics();
     anyhow::ensure!(
-        (frame.width, frame.height) == (i.width, i.height),
+        (frame.width(), frame.height()) == (i.width, i.height),
         "frame {} is {}×{} but camera file {} is for {}×{}",
         args.frame.display(),
-        frame.width,
-        frame.height,
+        frame.width(),
+        frame.height(),
         args.camera.display(),
         i.width,
         i.height
@@ -403,10 +403,10 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         geometry,
         config,
     } = load_frame(&args.input)?;
-    let mut runner = ObstacleRunner::new(frame.width, frame.height);
+    let mut runner = ObstacleRunner::new(frame.width(), frame.height());
     runner.use_lookup_table(&config.thresholds);
     let found = runner
-        .detect(&frame.view()?, &geometry, &config)
+        .detect(&frame.view(), &geometry, &config)
         .with_context(|| format!("obstacles in {}", args.input.frame.display()))?;
     if found.dropped_points > 0 {
         log::warn!(
@@ -421,8 +421,8 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if args.json {
         let json = serde_json::json!({
             "frame": args.input.frame.display().to_string(),
-            "width": frame.width,
-            "height": frame.height,
+            "width": frame.width(),
+            "height": frame.height(),
             "obstacles": report,
         });
         writeln!(out, "{json}")?;
@@ -463,17 +463,17 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 
 fn dump_stages(
     dir: &Path,
-    frame: &RgbFrame,
+    frame: &RgbImage,
     geometry: &CameraGeometry,
     config: &ObstacleConfig,
     runner: &ObstacleRunner,
     found: &HostObstacles,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let (width, height) = (frame.width, frame.height);
+    let (width, height) = (frame.width(), frame.height());
     let mut green = vec![0u8; width as usize * height as usize];
     green_mask(
-        &frame.view()?,
+        &frame.view(),
         &config.thresholds,
         config.channel_order,
         &mut Image::new(&mut green[..], width, height)?,
@@ -516,7 +516,7 @@ fn dump_stages(
         .collect();
     save_grey(&dir.join("survivors.png"), width, height, survivors)?;
     let overlay = overlay::draw(frame, geometry, runner.workspace().labels(), found);
-    save_rgb(&dir.join("overlay.png"), width, height, overlay.data)?;
+    save_rgb_image(&dir.join("overlay.png"), &overlay)?;
     log::info!("stages written to {}", dir.display());
     Ok(())
 }
@@ -527,7 +527,7 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "--confidence must be between 0 and 1"
     );
     let geometry = load_geometry(&args.camera, &args.pose)?;
-    let frame = RgbFrame::load(&args.frame)?;
+    let frame = load_rgb(&args.frame)?;
     let defaults = DetectorConfig::default();
     let config = DetectorConfig {
         confidence: args.confidence,
@@ -536,16 +536,12 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     };
     let mut detector = Detector::load(&args.model, config)?;
     let (detections, times) = detector
-        .detect(&frame.view()?, ChannelOrder::Rgb, &geometry)
+        .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
         .with_context(|| format!("detections in {}", args.frame.display()))?;
     if let Some(path) = &args.overlay {
-        let mut drawn = RgbFrame {
-            width: frame.width,
-            height: frame.height,
-            data: frame.data.clone(),
-        };
+        let mut drawn = frame.clone();
         overlay::draw_detections(&mut drawn, &detections);
-        save_rgb(path, drawn.width, drawn.height, drawn.data)?;
+        save_rgb_image(path, &drawn)?;
     }
     if args.json {
         let json = serde_json::json!({
@@ -581,8 +577,8 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 
 fn bench_detector(args: &BenchArgs, model: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
     let geometry = load_geometry(&args.input.camera, &args.input.pose)?;
-    let frame = RgbFrame::load(&args.input.frame)?;
-    let view = frame.view()?;
+    let frame = load_rgb(&args.input.frame)?;
+    let view = frame.view();
     let mut detector = Detector::load(model, DetectorConfig::default())?;
     detector.detect(&view, ChannelOrder::Rgb, &geometry)?;
     let mut samples: Vec<[f64; 6]> = Vec::new();
@@ -627,7 +623,7 @@ fn bench_detector(args: &BenchArgs, model: &Path, out: &mut dyn Write) -> anyhow
 
 fn write_bench_rows(
     args: &BenchArgs,
-    frame: &RgbFrame,
+    frame: &RgbImage,
     rows: &[(&str, f64)],
     what: &str,
     out: &mut dyn Write,
@@ -642,7 +638,9 @@ fn write_bench_rows(
         writeln!(
             out,
             "{}×{}, {what}, {} iterations, median per stage:",
-            frame.width, frame.height, args.iterations
+            frame.width(),
+            frame.height(),
+            args.iterations
         )?;
         for (name, ms) in rows {
             writeln!(out, "  {name:20} {ms:9.3} ms")?;
@@ -661,8 +659,8 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         geometry,
         config,
     } = load_frame(&args.input)?;
-    let view = frame.view()?;
-    let mut runner = ObstacleRunner::new(frame.width, frame.height);
+    let view = frame.view();
+    let mut runner = ObstacleRunner::new(frame.width(), frame.height());
     if !args.no_lut {
         runner.use_lookup_table(&config.thresholds);
     }

@@ -40,16 +40,12 @@ pub fn keep_ray_table(
     Ok(())
 }
 
-/// The fixed-point maps of one camera image.
+/// The fixed-point maps of one camera image, as core images on `Vec`s.
 pub struct ScaleMaps {
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// S, Q16.16 px/m, row-major.
-    pub scale_q16: Vec<u32>,
-    /// L, Q10.6 px, row-major.
-    pub line_width_q6: Vec<u16>,
+    /// S, Q16.16 px/m.
+    pub scale: Image<Vec<u32>, u32>,
+    /// L, Q10.6 px.
+    pub line_width: Image<Vec<u16>, u16>,
 }
 
 impl ScaleMaps {
@@ -65,26 +61,19 @@ impl ScaleMaps {
             "the camera sees no ground in this pose (every grid node is at or above the horizon)"
         );
         let pixels = width as usize * height as usize;
-        let mut scale_q16 = vec![0u32; pixels];
-        let mut line_width_q6 = vec![0u16; pixels];
-        grid.fill(
-            &mut (
-                Image::new(&mut scale_q16[..], width, height)?,
-                Image::new(&mut line_width_q6[..], width, height)?,
-            ),
-            Evaluation::Interpolated,
-        )?;
-        Ok(Self {
-            width,
-            height,
-            scale_q16,
-            line_width_q6,
-        })
+        let mut maps = (
+            Image::new(vec![0u32; pixels], width, height)?,
+            Image::new(vec![0u16; pixels], width, height)?,
+        );
+        grid.fill(&mut maps, Evaluation::Interpolated)?;
+        let (scale, line_width) = maps;
+        Ok(Self { scale, line_width })
     }
 
     /// S in px/m as f32, NaN where the pixel sees no ground.
     pub fn scale_f32(&self) -> Vec<f32> {
-        self.scale_q16
+        self.scale
+            .as_slice()
             .iter()
             .map(|v| scale_px_per_m(*v).unwrap_or(f32::NAN))
             .collect()
@@ -92,7 +81,8 @@ impl ScaleMaps {
 
     /// L in pixels as f32, NaN where the pixel sees no ground.
     pub fn line_width_f32(&self) -> Vec<f32> {
-        self.line_width_q6
+        self.line_width
+            .as_slice()
             .iter()
             .map(|v| line_width_px(*v).unwrap_or(f32::NAN))
             .collect()

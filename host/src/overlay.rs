@@ -5,7 +5,7 @@
 
 use pitchvision_core::{CameraGeometry, Pixel, Point2};
 
-use crate::image_file::RgbFrame;
+use crate::image_file::RgbImage;
 use crate::obstacles::HostObstacles;
 
 fn blend(pixel: &mut [u8], colour: [u8; 3], alpha: f32) {
@@ -15,15 +15,15 @@ fn blend(pixel: &mut [u8], colour: [u8; 3], alpha: f32) {
 }
 
 /// Draws a one-pixel line (Bresenham), clipped to the frame.
-pub(crate) fn line(frame: &mut RgbFrame, from: (i64, i64), to: (i64, i64), colour: [u8; 3]) {
+pub(crate) fn line(frame: &mut RgbImage, from: (i64, i64), to: (i64, i64), colour: [u8; 3]) {
     let (mut x, mut y) = from;
     let (dx, dy) = ((to.0 - x).abs(), -(to.1 - y).abs());
     let (sx, sy) = (if x < to.0 { 1 } else { -1 }, if y < to.1 { 1 } else { -1 });
     let mut error = dx + dy;
     loop {
-        if x >= 0 && y >= 0 && (x as u32) < frame.width && (y as u32) < frame.height {
-            let i = (y as usize * frame.width as usize + x as usize) * 3;
-            frame.data[i..i + 3].copy_from_slice(&colour);
+        if x >= 0 && y >= 0 && (x as u32) < frame.width() && (y as u32) < frame.height() {
+            let i = (y as usize * frame.width() as usize + x as usize) * 3;
+            frame.as_mut_slice()[i..i + 3].copy_from_slice(&colour);
         }
         if (x, y) == to {
             break;
@@ -42,17 +42,13 @@ pub(crate) fn line(frame: &mut RgbFrame, from: (i64, i64), to: (i64, i64), colou
 
 /// Draws the overlay onto a copy of `frame`.
 pub fn draw(
-    frame: &RgbFrame,
+    frame: &RgbImage,
     geometry: &CameraGeometry,
     labels: &[u16],
     obstacles: &HostObstacles,
-) -> RgbFrame {
-    let (width, height) = (frame.width as usize, frame.height as usize);
-    let mut out = RgbFrame {
-        width: frame.width,
-        height: frame.height,
-        data: frame.data.clone(),
-    };
+) -> RgbImage {
+    let (width, height) = (frame.width() as usize, frame.height() as usize);
+    let mut out = frame.clone();
     let label = |x: usize, y: usize| labels.get(y * width + x).copied().unwrap_or(0);
     for y in 0..height {
         for x in 0..width {
@@ -61,7 +57,7 @@ pub fn draw(
             if here == 0 {
                 let pixel: Point2<Pixel> = Point2::new(x as f32, y as f32);
                 if geometry.sees_ground(pixel) {
-                    blend(&mut out.data[i..i + 3], [0, 255, 0], 0.35);
+                    blend(&mut out.as_mut_slice()[i..i + 3], [0, 255, 0], 0.35);
                 }
                 continue;
             }
@@ -74,7 +70,7 @@ pub fn draw(
                 || label(x, y - 1) != here
                 || label(x, y + 1) != here;
             if edge {
-                out.data[i..i + 3].copy_from_slice(&[255, 230, 0]);
+                out.as_mut_slice()[i..i + 3].copy_from_slice(&[255, 230, 0]);
             }
         }
     }
@@ -92,7 +88,7 @@ pub fn draw(
 
 /// Draws detection boxes (ball red, goal post yellow, robot blue, others
 /// white) onto an overlay.
-pub fn draw_detections(frame: &mut RgbFrame, detections: &[crate::detector::Detection]) {
+pub fn draw_detections(frame: &mut RgbImage, detections: &[crate::detector::Detection]) {
     for d in detections {
         let colour = match d.class.as_str() {
             "ball" => [255, 40, 40],

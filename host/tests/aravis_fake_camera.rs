@@ -65,14 +65,14 @@ fn bayer_frames_from_the_fake_gige_camera_survive_a_disconnect() {
     let mut last_time = f64::NEG_INFINITY;
     for _ in 0..5 {
         let frame = next_frame(source.as_mut(), Duration::from_secs(10), &mut bad);
-        assert_eq!((frame.rgb.width, frame.rgb.height), (1440, 1088));
-        assert_eq!(frame.rgb.data.len(), 1440 * 1088 * 3);
+        assert_eq!((frame.rgb.width(), frame.rgb.height()), (1440, 1088));
+        assert_eq!(frame.rgb.as_slice().len(), 1440 * 1088 * 3);
         assert!(frame.timestamp_s > last_time);
         last_time = frame.timestamp_s;
         // The fake camera draws a pattern, not a flat field.
         let (min, max) = frame
             .rgb
-            .data
+            .as_slice()
             .iter()
             .fold((255u8, 0u8), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         assert!(max > min + 50, "flat frame {min}..{max}");
@@ -93,7 +93,7 @@ fn bayer_frames_from_the_fake_gige_camera_survive_a_disconnect() {
         }
         assert!(started.elapsed() < Duration::from_secs(30));
     };
-    assert_eq!((frame.rgb.width, frame.rgb.height), (1440, 1088));
+    assert_eq!((frame.rgb.width(), frame.rgb.height()), (1440, 1088));
     let stats = source.stats();
     assert_eq!(stats.reconnects, 1, "{stats:?}");
     eprintln!("bad frames: {bad}, stats: {stats:?}");

@@ -9,8 +9,7 @@ use core::ops::Range;
 
 use glam::Vec2;
 
-use super::grid::{fraction, Sample, ScaleGrid};
-use super::grid::{Cell, CellKind};
+use super::grid::{fraction, Cell, CellKind, Sample, ScaleGrid};
 use super::{
     to_fixed, LineWidthFormat, MapFormat, RayTable, ScaleFormat, ScaleMapError, EXTRA_BITS,
     GRID_STRIDE_PX,

@@ -17,12 +17,18 @@
 //!    uses ([`GridMaps`]): S and L bend in different places near the horizon.
 //!    The nodes' and cell centres' rays (undistortion, most of a sample's
 //!    cost) depend on the camera alone and are kept from frame to frame.
-//! 2. [`ScaleGrid::fill_scale`] / [`ScaleGrid::fill_line_width`] expand plain
-//!    cells by bilinear interpolation in integer arithmetic only: per row a
-//!    fixed-point start value and step, per pixel one add, shift and store.
-//!    Refined cells (those that straddle the horizon or where distortion bends
-//!    the map too much) are split in four, recursively, with the same test,
-//!    down to single pixels, which are then exact. Sky cells get the sentinel.
+//! 2. [`ScaleGrid::fill`] expands plain cells by bilinear interpolation in
+//!    integer arithmetic only: per row a fixed-point start value and step,
+//!    per pixel one add, shift and store. Refined cells (those that straddle
+//!    the horizon or where distortion bends the map too much) are split,
+//!    recursively and along the axis that bends, with the same test, down to
+//!    single pixels, which are then exact. Sky cells get the sentinel.
+//!    [`ScaleGrid::visit_line_width`] walks the same cells and hands L to
+//!    the caller span by span instead of storing it.
+//!
+//! The files: `grid.rs` (nodes, cells, compute, refinement test),
+//! `expand.rs` (the expansion and its outputs), `rays.rs` (the ray table);
+//! this one holds the formats, the errors and the settings.
 //!
 //! ## Fixed-point formats
 //! - S: `u32`, Q16.16 pixels per metre (resolution 1/65536 px/m, at most
@@ -34,7 +40,8 @@
 //! [`ScaleMapError::LineWidthOutOfRange`]), never a silent clamp. Interpolated
 //! values are convex combinations of node values and so stay in range. Worst
 //! case error of a plain cell: the refinement tolerance at the cell centre
-//! (measured over the image in the README's accuracy table) plus half a unit
+//! (measured over the image by `make accuracy`, `docs/performance.md`) plus
+//! half a unit
 //! of the output format from rounding.
 //!
 //! A map can be produced at another resolution than the camera's (a network

@@ -8,10 +8,10 @@
 
 use anyhow::Context;
 
-use crate::image_file::RgbFrame;
+use crate::image_file::{rgb_image, RgbImage};
 
 /// Decodes one MJPEG frame.
-pub fn decode(frame: &[u8]) -> anyhow::Result<RgbFrame> {
+pub fn decode(frame: &[u8]) -> anyhow::Result<RgbImage> {
     let completed;
     let bytes = match with_standard_tables(frame)? {
         Some(bytes) => {
@@ -23,11 +23,8 @@ pub fn decode(frame: &[u8]) -> anyhow::Result<RgbFrame> {
     let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
         .context("cannot decode MJPEG frame")?
         .into_rgb8();
-    Ok(RgbFrame {
-        width: image.width(),
-        height: image.height(),
-        data: image.into_raw(),
-    })
+    let (width, height) = (image.width(), image.height());
+    rgb_image(image.into_raw(), width, height)
 }
 
 /// The frame with the standard Huffman tables inserted before its first
@@ -147,7 +144,7 @@ mod tests {
 
     /// A JPEG of a smooth colour pattern, encoded by the `image` crate
     /// (which writes the standard tables).
-    fn encoded() -> (Vec<u8>, RgbFrame) {
+    fn encoded() -> (Vec<u8>, RgbImage) {
         let (width, height) = (64u32, 48u32);
         let data: Vec<u8> = (0..width * height)
             .flat_map(|i| {
@@ -183,10 +180,10 @@ mod tests {
         let abbreviated = strip_tables(&jpeg);
         assert!(abbreviated.len() < jpeg.len());
         let decoded = decode(&abbreviated).unwrap();
-        assert_eq!((decoded.width, decoded.height), (64, 48));
-        assert_eq!(decoded.data, reference.data);
+        assert_eq!((decoded.width(), decoded.height()), (64, 48));
+        assert_eq!(decoded.as_slice(), reference.as_slice());
         // The pattern survives compression.
-        let error = decoded.data[3 * (20 * 64 + 30)] as i32 - 120;
+        let error = decoded.as_slice()[3 * (20 * 64 + 30)] as i32 - 120;
         assert!(error.abs() <= 8, "{error}");
     }
 

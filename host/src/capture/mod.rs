@@ -32,7 +32,7 @@ use pitchvision_core::pixel_format::{to_rgb, RawFormat};
 use pitchvision_core::Image;
 pub use settings::CaptureSettings;
 
-use crate::image_file::RgbFrame;
+use crate::image_file::{rgb_image, RgbImage};
 use crate::run::live::{LiveSource, Opener};
 use crate::run::source::{FrameSource, ReplaySource, SourceError};
 
@@ -104,17 +104,12 @@ pub fn raw_to_rgb(
     width: u32,
     height: u32,
     stride: usize,
-) -> Result<RgbFrame, SourceError> {
-    let convert = || -> anyhow::Result<RgbFrame> {
+) -> Result<RgbImage, SourceError> {
+    let convert = || -> anyhow::Result<RgbImage> {
         let raw = Image::with_layout(data, width, height, format.bytes_per_pixel(), stride)
             .with_context(|| format!("{width}×{height} {format:?} buffer"))?;
-        let mut rgb = RgbFrame {
-            width,
-            height,
-            data: vec![0; 3 * width as usize * height as usize],
-        };
-        let mut view = Image::with_layout(&mut rgb.data[..], width, height, 3, 3 * width as usize)?;
-        to_rgb(format, &raw, &mut view)?;
+        let mut rgb = rgb_image(vec![0; 3 * width as usize * height as usize], width, height)?;
+        to_rgb(format, &raw, &mut rgb)?;
         Ok(rgb)
     };
     convert().map_err(SourceError::BadFrame)
@@ -155,7 +150,7 @@ mod tests {
             Err(SourceError::BadFrame(_))
         ));
         let ok = raw_to_rgb(RawFormat::Mono8, &[5; 12], 4, 3, 4).unwrap();
-        assert_eq!((ok.width, ok.height, ok.data.len()), (4, 3, 36));
+        assert_eq!((ok.width(), ok.height(), ok.as_slice().len()), (4, 3, 36));
     }
 
     #[test]

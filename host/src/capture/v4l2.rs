@@ -178,7 +178,7 @@ fn convert_buffer(
     width: u32,
     height: u32,
     stride: usize,
-) -> Result<crate::image_file::RgbFrame, SourceError> {
+) -> Result<crate::image_file::RgbImage, SourceError> {
     match decoding {
         Decoding::Raw(format) => {
             let stride = if stride == 0 {
@@ -190,11 +190,11 @@ fn convert_buffer(
         }
         Decoding::Mjpeg => {
             let rgb = mjpeg::decode(bytes).map_err(SourceError::BadFrame)?;
-            if (rgb.width, rgb.height) != (width, height) {
+            if (rgb.width(), rgb.height()) != (width, height) {
                 return Err(SourceError::BadFrame(anyhow::anyhow!(
                     "MJPEG frame is {}×{}, the stream {width}×{height}",
-                    rgb.width,
-                    rgb.height
+                    rgb.width(),
+                    rgb.height()
                 )));
             }
             Ok(rgb)
@@ -297,7 +297,7 @@ mod tests {
             padded.extend_from_slice(&[0xAA; 4]);
         }
         let rgb = convert_buffer(Decoding::Raw(RawFormat::Yuyv), &padded, 4, 2, 12).unwrap();
-        assert_eq!(&rgb.data[..6], &[255, 255, 255, 0, 0, 0]);
+        assert_eq!(&rgb.as_slice()[..6], &[255, 255, 255, 0, 0, 0]);
         assert!(matches!(
             convert_buffer(Decoding::Raw(RawFormat::Yuyv), &padded[..15], 4, 2, 12),
             Err(SourceError::BadFrame(_))

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera_info::load_camera;
 use crate::detector::{Detector, DetectorConfig};
-use crate::image_file::RgbFrame;
+use crate::image_file::load_rgb;
 use crate::pose_file::load_pose;
 use metrics::{
     all_point_ap, coco_ap, coco_curve, coco_thresholds, darknet_curve, Prediction, Truth,
@@ -256,13 +256,13 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
     let mut results = Vec::new();
     for image in &dataset.images {
         let path = options.dataset.join(&image.file_name);
-        let frame = RgbFrame::load(&path)?;
+        let frame = load_rgb(&path)?;
         let sidecar = sidecar_of(&options.dataset, &image.file_name);
         let camera = load_camera(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
         let pose = load_pose(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
         let (detections, _) = detector
             .detect(
-                &frame.view()?,
+                &frame.view(),
                 ChannelOrder::Rgb,
                 &CameraGeometry::new(camera, pose),
             )

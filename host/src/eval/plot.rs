@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::metrics::Curve;
-use crate::image_file::{save_rgb, RgbFrame};
+use crate::image_file::{rgb_image, save_rgb_image};
 use crate::overlay::line;
 
 const WIDTH: u32 = 480;
@@ -21,11 +21,7 @@ fn colour(class: usize) -> [u8; 3] {
 
 /// Writes the curves (one per class, in class order) to `path`.
 pub fn write_pr_curves(curves: &[Curve], path: &Path) -> anyhow::Result<()> {
-    let mut frame = RgbFrame {
-        width: WIDTH,
-        height: HEIGHT,
-        data: vec![255; (WIDTH * HEIGHT * 3) as usize],
-    };
+    let mut frame = rgb_image(vec![255; (WIDTH * HEIGHT * 3) as usize], WIDTH, HEIGHT)?;
     let (w, h) = (WIDTH as i64 - 2 * MARGIN, HEIGHT as i64 - 2 * MARGIN);
     let to_pixel = |recall: f64, precision: f64| {
         (
@@ -57,5 +53,5 @@ pub fn write_pr_curves(curves: &[Curve], path: &Path) -> anyhow::Result<()> {
             );
         }
     }
-    save_rgb(path, frame.width, frame.height, frame.data)
+    save_rgb_image(path, &frame)
 }

@@ -230,7 +230,7 @@ mod tests {
     use std::time::Instant;
 
     use super::*;
-    use crate::image_file::RgbFrame;
+    use crate::image_file::rgb_image;
 
     /// A camera that delivers `frames` frames every `period`, reports a bad
     /// frame at each index in `bad`, and is lost after `lose_after` frames.
@@ -260,11 +260,7 @@ mod tests {
             Ok(Some(Frame {
                 name: index.to_string(),
                 timestamp_s: index as f64,
-                rgb: RgbFrame {
-                    width: 1,
-                    height: 1,
-                    data: vec![0; 3],
-                },
+                rgb: rgb_image(vec![0; 3], 1, 1).expect("a 1×1 image"),
                 pose: None,
                 camera: None,
             }))

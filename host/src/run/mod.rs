@@ -35,7 +35,7 @@ use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
 use serde::Serialize;
 
 use crate::detector::{Detection, Detector, StageTimes};
-use crate::image_file::save_rgb;
+use crate::image_file::save_rgb_image;
 use crate::obstacles::ObstacleRunner;
 use crate::report::ObstaclesJson;
 use latency::LatencyHistogram;
@@ -256,20 +256,20 @@ pub fn run(
             continue;
         };
         let intrinsics = *camera.intrinsics();
-        if (frame.rgb.width, frame.rgb.height) != (intrinsics.width, intrinsics.height) {
+        if (frame.rgb.width(), frame.rgb.height()) != (intrinsics.width, intrinsics.height) {
             summary.skipped_bad_frame += 1;
             log::error!(
                 "{}: {}×{} but the camera is {}×{}, skipped",
                 frame.name,
-                frame.rgb.width,
-                frame.rgb.height,
+                frame.rgb.width(),
+                frame.rgb.height(),
                 intrinsics.width,
                 intrinsics.height
             );
             continue;
         }
         let geometry = CameraGeometry::new(camera, pose);
-        let view = frame.rgb.view()?;
+        let view = frame.rgb.view();
         let runner = match runners
             .iter()
             .position(|r| r.size() == (intrinsics.width, intrinsics.height))
@@ -348,7 +348,7 @@ pub fn run(
                 crate::overlay::draw_detections(&mut overlay, detections);
             }
             let path = dir.join("overlays").join(format!("{}.png", frame.name));
-            save_rgb(&path, overlay.width, overlay.height, overlay.data)?;
+            save_rgb_image(&path, &overlay)?;
         }
     }
     sink.flush()?;

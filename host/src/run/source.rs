@@ -15,7 +15,7 @@ use pitchvision_core::{CameraModel, CameraPose};
 
 use crate::camera_info::CameraInfo;
 
-use crate::image_file::RgbFrame;
+use crate::image_file::{load_rgb, RgbImage};
 use crate::pose_file::parse_pose;
 
 /// One captured frame.
@@ -25,7 +25,7 @@ pub struct Frame {
     /// Capture time, seconds.
     pub timestamp_s: f64,
     /// The RGB pixels.
-    pub rgb: RgbFrame,
+    pub rgb: RgbImage,
     /// The pose that came with the frame, if any.
     pub pose: Option<CameraPose>,
     /// The camera that came with the frame (its sidecar), if any.
@@ -120,7 +120,7 @@ impl ReplaySource {
             .and_then(|s| s.to_str())
             .unwrap_or("frame")
             .to_owned();
-        let rgb = RgbFrame::load(&path)?;
+        let rgb = load_rgb(&path)?;
         let sidecar = path.with_extension("json");
         let (pose, timestamp, camera) = if sidecar.is_file() {
             let text = std::fs::read_to_string(&sidecar)
