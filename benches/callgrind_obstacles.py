@@ -28,10 +28,10 @@ STAGES = {
     "green filter": ["obstacle::hsv::green_mask"],
     "opening": ["obstacle::morphology::open"],
     "distance transform": ["obstacle::distance::distance_transform"],
-    "scale grid": ["scale_map::ScaleGrid<_>::compute"],
-    "line removal spans": ["scale_map::ScaleGrid<_>::visit_line_width"],
+    "scale grid": ["scale_map::grid::ScaleGrid<_>::compute"],
+    "line removal spans": ["ScaleGrid<_>>::visit_line_width"],
     "clusters": ["obstacle::clusters::label_clusters"],
-    "boundary scan": ["obstacle::scan_boundaries"],
+    "boundary scan": ["obstacle::boundary::scan_boundaries"],
 }
 
 subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
@@ -44,10 +44,11 @@ with tempfile.TemporaryDirectory() as tmp:
     subprocess.run(command + (["--no-lut"] if NO_LUT else []), cwd=ROOT, check=True, capture_output=True)
     report = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
                             capture_output=True, text=True).stdout
-# Lines read "  12,345 (1.23%)  path/file.rs:crate::module::function [binary]".
+# Lines read "  12,345 (1.23%)  path/file.rs:crate::module::function [binary]"; a
+# method of an impl block reads "crate::module::<impl crate::Type<_>>::method".
 counts = {}
 for line in report.splitlines():
-    m = re.match(r"\s*([\d,]+) \(\s*[\d.]+%\)\s+\S+?:(\S+)(?: \[.*\])?$", line)
+    m = re.match(r"\s*([\d,]+) \(\s*[\d.]+%\)\s+\S+?:(.+?)(?: \[.*\])?$", line)
     if not m:
         continue
     value, function = int(m.group(1).replace(",", "")), m.group(2)
