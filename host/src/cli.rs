@@ -24,7 +24,7 @@ use crate::maps::ScaleMaps;
 use crate::obstacle_config::load_detector_config;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::pose_file::load_pose;
-use crate::report::ObstaclesJson;
+use crate::report::{GreenJson, ObstaclesJson};
 use crate::run::udp_pose::PoseStream;
 use crate::run::{self, Emit, PoseSource, RunOptions};
 use crate::synth::{self, run_synth, SynthOptions};
@@ -423,6 +423,7 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             "frame": args.input.frame.display().to_string(),
             "width": frame.width(),
             "height": frame.height(),
+            "green": GreenJson::from_core(&found.green),
             "obstacles": report,
         });
         writeln!(out, "{json}")?;

@@ -12,6 +12,7 @@
 //! max_range_m = 3.0
 //! column_step = 1
 //! [green]
+//! mode = "fixed"              # or "auto": estimated per frame, these bounds the fallback
 //! h_min = 35
 //! h_max = 85
 //! s_min = 60
@@ -25,7 +26,7 @@ use std::path::Path;
 use anyhow::Context;
 use pitchvision_core::obstacle::hsv::GreenThresholds;
 use pitchvision_core::obstacle::morphology::Element;
-use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
 use pitchvision_core::ChannelOrder;
 use serde::Deserialize;
 
@@ -49,6 +50,7 @@ struct File {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Green {
+    mode: Option<String>,
     h_min: Option<u8>,
     h_max: Option<u8>,
     s_min: Option<u8>,
@@ -73,6 +75,11 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
             anyhow::bail!("opening_element must be \"square\" or \"cross\", not {other:?}")
         }
     };
+    let green_mode = match file.green.as_ref().and_then(|g| g.mode.as_deref()) {
+        None | Some("fixed") => GreenMode::Fixed,
+        Some("auto") => GreenMode::Auto,
+        Some(other) => anyhow::bail!("[green] mode must be \"auto\" or \"fixed\", not {other:?}"),
+    };
     let t = defaults.thresholds;
     let thresholds = match file.green {
         None => t,
@@ -91,6 +98,7 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
     );
     let config = ObstacleConfig {
         thresholds,
+        green_mode,
         channel_order,
         opening_element,
         opening_radius: file.opening_radius.unwrap_or(defaults.opening_radius),

@@ -1,7 +1,9 @@
 //! The obstacle detector on the host: heap-allocated buffers of the frame's
 //! size around the core's [`detect`], reused frame after frame, with the
-//! green lookup table and the camera's ray table.
+//! green lookup table, the camera's ray table and the field colour tracked
+//! from frame to frame.
 
+use pitchvision_core::obstacle::field_colour::FieldColourTracker;
 use pitchvision_core::obstacle::hsv::{GreenLut, GreenThresholds, LUT_WORDS};
 use pitchvision_core::obstacle::{
     detect_observed, workspace_bytes, workspace_words, ObstacleConfig, ObstacleError,
@@ -35,6 +37,8 @@ pub struct ObstacleRunner {
     lut: Option<GreenLut<Vec<u32>>>,
     /// Every pixel's ray, for the camera of the last frame.
     rays: Option<HostRayTable>,
+    /// The field colour of the frames so far (`[green] mode = "auto"`).
+    field_colour: FieldColourTracker,
 }
 
 impl ObstacleRunner {
@@ -50,6 +54,7 @@ impl ObstacleRunner {
             grid: Box::default(),
             lut: None,
             rays: None,
+            field_colour: FieldColourTracker::new(),
         }
     }
 
@@ -86,6 +91,7 @@ impl ObstacleRunner {
         let mut buffers = self.workspace.buffers(width, height)?;
         buffers.green_lut = self.lut.as_ref().map(GreenLut::view);
         buffers.rays = self.rays.as_ref().map(RayTable::view);
+        buffers.field_colour = Some(&mut self.field_colour);
         detect_observed(
             frame,
             geometry,

@@ -1,5 +1,6 @@
 //! JSON and text forms of the detector's results.
 
+use pitchvision_core::obstacle::field_colour::{Fallback, FieldColour, GreenSource};
 use pitchvision_core::obstacle::{FreeSpace, Obstacles};
 use serde::Serialize;
 
@@ -79,6 +80,63 @@ impl ObstaclesJson {
                 })
                 .collect(),
             free_space: FreeSpaceJson::from_core(&obstacles.free_space),
+        }
+    }
+}
+
+/// The green filter's thresholds in JSON, with where they came from.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct GreenJson {
+    /// `fixed`, `estimated`, `held` (an earlier frame's estimate) or
+    /// `fallback` (the configured thresholds, the estimate refused).
+    pub source: &'static str,
+    /// Why the estimate was refused (`no_ground`, `no_field_colour`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<&'static str>,
+    /// The carpet's hue, OpenCV units.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_hue: Option<u8>,
+    /// The carpet's share of the samples (or the best candidate's, when
+    /// refused), 0 to 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub support: Option<f32>,
+    /// `[h_min, h_max, s_min, s_max, v_min, v_max]`, OpenCV HSV units.
+    pub thresholds: [u8; 6],
+}
+
+impl GreenJson {
+    /// From the core's record.
+    pub fn from_core(green: &FieldColour) -> Self {
+        let t = green.thresholds;
+        let (source, reason, peak_hue, support) = match green.source {
+            GreenSource::Fixed => ("fixed", None, None, None),
+            GreenSource::Estimated {
+                peak_hue,
+                support_permille,
+            } => (
+                "estimated",
+                None,
+                Some(peak_hue),
+                Some(support_permille as f32 / 1000.0),
+            ),
+            GreenSource::Held { .. } => ("held", None, None, None),
+            GreenSource::Fallback(Fallback::NoGround) => {
+                ("fallback", Some("no_ground"), None, None)
+            }
+            GreenSource::Fallback(Fallback::NoFieldColour { support_permille }) => (
+                "fallback",
+                Some("no_field_colour"),
+                None,
+                Some(support_permille as f32 / 1000.0),
+            ),
+            GreenSource::Fallback(_) => ("fallback", None, None, None),
+        };
+        Self {
+            source,
+            reason,
+            peak_hue,
+            support,
+            thresholds: [t.h_min, t.h_max, t.s_min, t.s_max, t.v_min, t.v_max],
         }
     }
 }

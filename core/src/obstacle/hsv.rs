@@ -97,22 +97,24 @@ pub struct GreenThresholds {
 }
 
 impl Default for GreenThresholds {
-    /// Field green under typical hall lighting: hue 35..85 (70°..170°),
-    /// saturation at least 60, value 20..255 (dark enough for a badly lit
-    /// hall; greys and black robots fail the saturation bound instead).
     fn default() -> Self {
-        Self {
-            h_min: 35,
-            h_max: 85,
-            s_min: 60,
-            s_max: 255,
-            v_min: 20,
-            v_max: 255,
-        }
+        Self::DEFAULT
     }
 }
 
 impl GreenThresholds {
+    /// Field green under typical hall lighting: hue 35..85 (70°..170°),
+    /// saturation at least 60, value 20..255 (dark enough for a badly lit
+    /// hall; greys and black robots fail the saturation bound instead).
+    pub const DEFAULT: Self = Self {
+        h_min: 35,
+        h_max: 85,
+        s_min: 60,
+        s_max: 255,
+        v_min: 20,
+        v_max: 255,
+    };
+
     /// Whether the bounds are ordered (`min ≤ max`) and the hue within 0..=180.
     pub fn is_valid(&self) -> bool {
         self.h_min <= self.h_max

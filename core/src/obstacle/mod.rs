@@ -38,6 +38,7 @@ pub mod band;
 pub mod boundary;
 pub mod clusters;
 pub mod distance;
+pub mod field_colour;
 pub mod hsv;
 pub mod morphology;
 pub mod survivors;
@@ -59,6 +60,7 @@ use band::Band;
 use boundary::scan_boundaries;
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, DistanceError};
+use field_colour::{FieldColour, FieldColourTracker, GreenSource};
 use hsv::{GreenLut, GreenMaskError, GreenThresholds, GREEN};
 use morphology::{Element, MorphologyError, MorphologyScratch};
 use survivors::{fill_zero, fold_or, SurvivorTest};
@@ -81,11 +83,26 @@ pub const LINE_WIDTH_TOLERANCE: f32 = 0.03;
 /// would split cells down to single pixels).
 pub const LINE_WIDTH_FLOOR_PX: f32 = 1.0 / 16.0;
 
+/// How the green filter's thresholds are chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GreenMode {
+    /// The configured thresholds, on every frame.
+    #[default]
+    Fixed,
+    /// Estimated from each frame below the horizon
+    /// ([`field_colour::estimate`]); the configured thresholds where a frame
+    /// shows no field colour.
+    Auto,
+}
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObstacleConfig {
-    /// What counts as green.
+    /// What counts as green (in [`GreenMode::Auto`], where the estimate
+    /// falls back).
     pub thresholds: GreenThresholds,
+    /// Fixed thresholds, or estimated per frame.
+    pub green_mode: GreenMode,
     /// Byte order of the frame.
     pub channel_order: ChannelOrder,
     /// Structuring element of the opening.
@@ -111,6 +128,7 @@ impl Default for ObstacleConfig {
     fn default() -> Self {
         Self {
             thresholds: GreenThresholds::default(),
+            green_mode: GreenMode::Fixed,
             channel_order: ChannelOrder::Rgb,
             opening_element: Element::Square,
             opening_radius: 1,
@@ -216,6 +234,8 @@ pub struct Obstacles<const N: usize, const K: usize> {
     /// `u16::MAX`, no survivors); the height of the frame when no pixel sees
     /// the ground.
     pub band_start_row: u32,
+    /// The green filter's thresholds and where they came from.
+    pub green: FieldColour,
 }
 
 impl<const N: usize, const K: usize> Obstacles<N, K> {
@@ -227,6 +247,7 @@ impl<const N: usize, const K: usize> Obstacles<N, K> {
             free_space: FreeSpace::clear(),
             clusters: 0,
             band_start_row: 0,
+            green: FieldColour::fixed(GreenThresholds::DEFAULT),
         }
     }
 }
@@ -382,6 +403,9 @@ pub struct Buffers<'a> {
     /// their rays up instead of undistorting them (the L map agrees within
     /// the undistortion tolerance).
     pub rays: Option<RayTable<&'a [Vec2]>>,
+    /// In [`GreenMode::Auto`], smooths the estimate over a stream of frames
+    /// (`pitchvision run`); without it each frame stands alone.
+    pub field_colour: Option<&'a mut FieldColourTracker>,
 }
 
 /// The pipeline's stages, in order, as reported to a stage observer.
@@ -484,6 +508,7 @@ where
         seen,
         green_lut,
         rays,
+        field_colour,
     } = buffers;
     let row_len = width as usize;
     let sizes = [
@@ -508,6 +533,24 @@ where
     // The band of rows the pixel stages process (see `Band`): a guess from
     // the first ground row, proved by the line removal, else the whole frame.
     let mut band = Band::below(grid.first_ground_row(), height, config);
+    // The green filter's thresholds: configured, or estimated below the
+    // horizon.
+    let green = match config.green_mode {
+        GreenMode::Fixed => FieldColour::fixed(config.thresholds),
+        GreenMode::Auto => {
+            let estimate = field_colour::estimate(
+                frame,
+                config.channel_order,
+                grid.first_ground_row().unwrap_or(height),
+                &config.thresholds,
+            );
+            match field_colour {
+                Some(tracker) => tracker.update(estimate),
+                None => estimate,
+            }
+        }
+    };
+    out.green = green;
     let test = SurvivorTest::new(config);
     loop {
         let buffers = PixelBuffers {
@@ -518,7 +561,7 @@ where
             row: &mut *row,
             green_lut: green_lut.as_ref(),
         };
-        pixel_stages(frame, config, band, buffers, &mut stage_done)?;
+        pixel_stages(frame, config, &green, band, buffers, &mut stage_done)?;
         // 4. Line removal: the survivor test against the line-width map span
         // by span, into the label buffer (survivors 1, the rest 0). Plain
         // spans are never stored: the test needs only two distance
@@ -608,6 +651,7 @@ struct PixelBuffers<'a, 'l> {
 fn pixel_stages<CF: AsRef<[u8]>>(
     frame: &Image<CF, u8>,
     config: &ObstacleConfig,
+    green: &FieldColour,
     band: Band,
     buffers: PixelBuffers<'_, '_>,
     stage_done: &mut impl FnMut(Stage),
@@ -638,13 +682,15 @@ fn pixel_stages<CF: AsRef<[u8]>>(
     let rows = frame.height();
     let mut mask = Image::new(mask, width, rows).map_err(image)?;
     // 1. Green filter.
-    let thresholds = config.thresholds;
+    // The lookup table serves the thresholds it was built for; estimated
+    // ones that differ take the direct conversion.
+    let thresholds = green.thresholds;
     match green_lut {
         Some(lut) if *lut.thresholds() == thresholds => {
             hsv::green_mask_lut(&frame, lut, config.channel_order, &mut mask)
         }
-        Some(_) => return Err(ObstacleError::LutMismatch),
-        None => hsv::green_mask(&frame, &thresholds, config.channel_order, &mut mask),
+        Some(_) if green.source == GreenSource::Fixed => return Err(ObstacleError::LutMismatch),
+        _ => hsv::green_mask(&frame, &thresholds, config.channel_order, &mut mask),
     }
     .map_err(ObstacleError::GreenMask)?;
     stage_done(Stage::GreenFilter);

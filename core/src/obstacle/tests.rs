@@ -187,6 +187,7 @@ fn wrong_frames_and_settings_are_errors() {
             seen: &mut [],
             green_lut: None,
             rays: None,
+            field_colour: None,
         },
         &mut out,
     );
@@ -245,6 +246,11 @@ fn any_input_never_panics() {
                 s_max,
                 v_min,
                 v_max,
+            },
+            green_mode: if column_step % 2 == 0 {
+                GreenMode::Auto
+            } else {
+                GreenMode::Fixed
             },
             channel_order: if cross {
                 ChannelOrder::Bgr
@@ -310,6 +316,7 @@ fn any_input_never_panics() {
             seen: &mut seen,
             green_lut: Some(default_lut().view()),
             rays: Some(rays.view()),
+            field_colour: None,
         };
         let mut out = Obstacles::<32, 8>::default();
         if detect(

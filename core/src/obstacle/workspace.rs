@@ -121,6 +121,7 @@ where
             seen,
             green_lut: None,
             rays: None,
+            field_colour: None,
         })
     }
 

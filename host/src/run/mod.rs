@@ -37,7 +37,7 @@ use serde::Serialize;
 use crate::detector::{Detection, Detector, StageTimes};
 use crate::image_file::save_rgb_image;
 use crate::obstacles::ObstacleRunner;
-use crate::report::ObstaclesJson;
+use crate::report::{GreenJson, ObstaclesJson};
 use latency::LatencyHistogram;
 use source::{Frame, FrameSource, SourceError};
 
@@ -168,6 +168,7 @@ struct FrameLine<'a> {
     frame: &'a str,
     timestamp_s: f64,
     pose: [[f32; 4]; 4],
+    green: GreenJson,
     obstacles: ObstaclesJson,
     #[serde(skip_serializing_if = "Option::is_none")]
     detections: Option<Vec<Detection>>,
@@ -323,6 +324,7 @@ pub fn run(
             frame: &frame.name,
             timestamp_s: frame.timestamp_s,
             pose: pose.to_row_major(),
+            green: GreenJson::from_core(&found.green),
             obstacles: ObstaclesJson::from_core(&found),
             detections,
             timings_ms: Timings {
