@@ -9,13 +9,15 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use pitchvision_core::obstacle::distance::UNITS_PER_PX;
-use pitchvision_core::obstacle::hsv::green_mask;
+use pitchvision_core::obstacle::field_colour::GreenSource;
+use pitchvision_core::obstacle::hsv::{green_mask, GreenThresholds};
 use pitchvision_core::obstacle::{ObstacleConfig, Stage};
 use pitchvision_core::ChannelOrder;
 use pitchvision_core::{
     CameraGeometry, CameraModel, CameraPose, HorizonCrossing, Image, ScaleGridConfig,
 };
 
+use crate::calibrate;
 use crate::camera_info::load_camera;
 use crate::capture::{open_source, CaptureSettings};
 use crate::detector::{Detector, DetectorConfig};
@@ -60,6 +62,10 @@ enum Command {
     /// Score a detector on a labelled dataset (`pitchvision synth` layout):
     /// darknet AP at IoU 0.5…0.9 and COCO mAP@[.5:.95].
     Eval(EvalArgs),
+    /// Write fixed green thresholds for a venue from sample frames (the
+    /// median of each frame's estimated field colour) and print how much of
+    /// each frame's ground they call green.
+    Calibrate(CalibrateArgs),
 }
 
 #[derive(Debug, Args)]
@@ -209,6 +215,26 @@ fn parse_size(text: &str) -> Result<(u32, u32), String> {
 }
 
 #[derive(Debug, Args)]
+struct CalibrateArgs {
+    /// Sample frames of the venue, PNG or JPEG.
+    #[arg(required = true)]
+    frames: Vec<PathBuf>,
+    /// ROS camera_info YAML file, or `sidecar` (each frame's NAME.json).
+    #[arg(long)]
+    camera: String,
+    /// POSE.json used for every frame, or `sidecar` (each frame's NAME.json).
+    #[arg(long)]
+    pose: String,
+    /// Byte order of the frames' pixels after decoding (`rgb`; `bgr` for
+    /// frames stored swapped).
+    #[arg(long, default_value = "rgb")]
+    channel_order: String,
+    /// The DETECTOR.toml to write (its `[green]` table).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Debug, Args)]
 struct FrameArgs {
     /// The frame, PNG or JPEG, of the camera's size.
     frame: PathBuf,
@@ -313,6 +339,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Detect(args) => detect(&args, out),
         Command::Run(args) => run_pipeline(&args, out),
         Command::Eval(args) => run_eval(&args, out),
+        Command::Calibrate(args) => run_calibrate(&args, out),
     }
 }
 
@@ -852,5 +879,57 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         )?;
     }
     writeln!(out, "COCO mAP@[.5:.95] {:.3}", report.coco_map_50_95)?;
+    Ok(())
+}
+
+fn run_calibrate(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let order = match args.channel_order.as_str() {
+        "rgb" => ChannelOrder::Rgb,
+        "bgr" => ChannelOrder::Bgr,
+        other => anyhow::bail!("--channel-order must be rgb or bgr, not {other:?}"),
+    };
+    let sidecar = |frame: &Path| frame.with_extension("json");
+    let mut samples = Vec::new();
+    for path in &args.frames {
+        let camera = match args.camera.as_str() {
+            "sidecar" => sidecar(path),
+            file => PathBuf::from(file),
+        };
+        let pose = match args.pose.as_str() {
+            "sidecar" => sidecar(path),
+            file => PathBuf::from(file),
+        };
+        samples.push(calibrate::Sample {
+            path: path.clone(),
+            frame: load_rgb(path)?,
+            geometry: load_geometry(&camera, &pose)?,
+        });
+    }
+    let (venue, reports) = calibrate::calibrate(&samples, order, &GreenThresholds::default())?;
+    calibrate::write_config(&args.out, &venue, samples.len())?;
+    for report in &reports {
+        let estimate = match report.estimate.source {
+            GreenSource::Estimated { peak_hue, .. } => format!("carpet hue {peak_hue}"),
+            _ => "no field colour, left out".to_owned(),
+        };
+        writeln!(
+            out,
+            "{}: {:.1} % of the ground green ({estimate})",
+            report.path.display(),
+            100.0 * report.green_share
+        )?;
+    }
+    let t = venue;
+    writeln!(
+        out,
+        "[green] H {}..{}, S {}..{}, V {}..{} → {}",
+        t.h_min,
+        t.h_max,
+        t.s_min,
+        t.s_max,
+        t.v_min,
+        t.v_max,
+        args.out.display()
+    )?;
     Ok(())
 }

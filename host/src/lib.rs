@@ -5,6 +5,7 @@
 //! here computes anything about pixels or geometry, except the renderer
 //! ([`synth`]), a tool of its own.
 //!
+//! - [`calibrate`]: `pitchvision calibrate`, fixed green thresholds from sample frames;
 //! - [`camera_info`]: ROS `camera_info` YAML → [`pitchvision_core::CameraModel`];
 //! - [`pose_file`]: `POSE.json` → [`pitchvision_core::CameraPose`];
 //! - [`npy`]: NumPy `.npy` output;
@@ -21,6 +22,7 @@
 //! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
+pub mod calibrate;
 pub mod camera_info;
 pub mod capture;
 pub mod cli;

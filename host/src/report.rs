@@ -99,7 +99,7 @@ pub struct GreenJson {
     /// The carpet's share of the samples (or the best candidate's, when
     /// refused), 0 to 1.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub support: Option<f32>,
+    pub support: Option<f64>,
     /// `[h_min, h_max, s_min, s_max, v_min, v_max]`, OpenCV HSV units.
     pub thresholds: [u8; 6],
 }
@@ -117,7 +117,7 @@ impl GreenJson {
                 "estimated",
                 None,
                 Some(peak_hue),
-                Some(support_permille as f32 / 1000.0),
+                Some(support_permille as f64 / 1000.0),
             ),
             GreenSource::Held { .. } => ("held", None, None, None),
             GreenSource::Fallback(Fallback::NoGround) => {
@@ -127,7 +127,7 @@ impl GreenJson {
                 "fallback",
                 Some("no_field_colour"),
                 None,
-                Some(support_permille as f32 / 1000.0),
+                Some(support_permille as f64 / 1000.0),
             ),
             GreenSource::Fallback(_) => ("fallback", None, None, None),
         };

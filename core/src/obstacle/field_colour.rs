@@ -22,7 +22,8 @@
 //! takes from the scale grid (the first row that can see the ground):
 //! 1. candidates are samples with S ≥ [`S_FLOOR`] and V ≥ [`V_FLOOR`] (greys
 //!    and black have no meaningful hue);
-//! 2. their hue histogram, smoothed over ±2 bins, has its peak searched
+//! 2. their hue histogram, smoothed over ±2 bins, has its peak (ties to the
+//!    bin with more samples) searched
 //!    within [`HUE_BOUNDS`] (yellow-green to cyan: no venue carpet is red or
 //!    blue);
 //! 3. the candidates within ±[`PEAK_REACH`] of the peak are the carpet; if
@@ -231,11 +232,11 @@ impl<const BINS: usize> Histogram<BINS> {
 /// use pitchvision_core::obstacle::field_colour::{estimate, GreenSource};
 /// use pitchvision_core::obstacle::hsv::GreenThresholds;
 /// use pitchvision_core::{ChannelOrder, Image};
-/// // A carpet under a strong green-yellow cast: hue 42 (OpenCV units).
+/// // A carpet under a strong green-yellow cast: hue 40 (OpenCV units).
 /// let frame: Vec<u8> = [120u8, 160, 40].repeat(64 * 48);
 /// let image = Image::with_layout(&frame[..], 64, 48, 3, 64 * 3).unwrap();
 /// let found = estimate(&image, ChannelOrder::Rgb, 0, &GreenThresholds::default());
-/// assert!(matches!(found.source, GreenSource::Estimated { peak_hue: 40..=44, .. }));
+/// assert!(matches!(found.source, GreenSource::Estimated { peak_hue: 40, .. }));
 /// // A grey frame: no field colour, the configured thresholds.
 /// let grey = [128u8; 64 * 48 * 3];
 /// let image = Image::with_layout(&grey[..], 64, 48, 3, 64 * 3).unwrap();
@@ -285,8 +286,10 @@ pub fn estimate<C: AsRef<[u8]>>(
     };
     let (low, high) = (HUE_BOUNDS.0 as usize, HUE_BOUNDS.1 as usize);
     let mut peak = low;
+    // Ties of the smoothed count go to the bin with more samples itself.
+    let rank = |h: usize| (smoothed(h), hues.counts[h]);
     for h in low..=high {
-        if smoothed(h) > smoothed(peak) {
+        if rank(h) > rank(peak) {
             peak = h;
         }
     }

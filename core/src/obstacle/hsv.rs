@@ -238,6 +238,37 @@ where
     Ok(())
 }
 
+/// How many pixels of `frame`'s rows from `first_row` down `thresholds`
+/// call green, and how many pixels those rows hold: `(green, pixels)`.
+///
+/// ```
+/// use pitchvision_core::obstacle::hsv::{green_share, GreenThresholds};
+/// use pitchvision_core::{ChannelOrder, Image};
+/// let frame = [40, 140, 50, 250, 250, 250, 40, 140, 50, 40, 140, 50u8];
+/// let image = Image::with_layout(&frame[..], 2, 2, 3, 6).unwrap();
+/// assert_eq!(green_share(&image, &GreenThresholds::default(), ChannelOrder::Rgb, 0), (3, 4));
+/// assert_eq!(green_share(&image, &GreenThresholds::default(), ChannelOrder::Rgb, 1), (2, 2));
+/// ```
+pub fn green_share<C: AsRef<[u8]>>(
+    frame: &Image<C, u8>,
+    thresholds: &GreenThresholds,
+    order: ChannelOrder,
+    first_row: u32,
+) -> (u64, u64) {
+    let (mut green, mut pixels) = (0u64, 0u64);
+    if frame.channels() != 3 {
+        return (0, 0);
+    }
+    for y in first_row..frame.height() {
+        for pixel in frame.row(y).chunks_exact(3) {
+            let (r, g, b) = order.split(pixel);
+            green += thresholds.is_green(r, g, b) as u64;
+            pixels += 1;
+        }
+    }
+    (green, pixels)
+}
+
 /// [`green_mask`] through a lookup table: one bit per pixel, looked up in a
 /// row loop with the table's size known, so no per-pixel bounds check or
 /// call remains. The same mask as the direct filter for the table's
