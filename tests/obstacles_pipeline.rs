@@ -94,6 +94,50 @@ fn robots_found_with(camera: &str) {
             errors.push(error);
         }
     }
+    // Shadow flags against the truth: a point more than 0.1 m off every
+    // footprint is behind its obstacle.
+    let (mut behind, mut behind_flagged, mut on, mut on_flagged) = (0, 0, 0, 0);
+    for point in &found.points {
+        let error = blocks
+            .iter()
+            .map(|b| b.distance_to_footprint(point.ground.x(), point.ground.y()))
+            .fold(f32::INFINITY, f32::min);
+        if error > 0.1 {
+            behind += 1;
+            behind_flagged += point.shadow as u32;
+        } else {
+            on += 1;
+            on_flagged += point.shadow as u32;
+            if point.shadow && std::env::var_os("SHOW").is_some() {
+                println!(
+                    "on footprint, flagged: {:?} {:?} c{} d={:.2}",
+                    point.pixel, point.ground, point.cluster, point.distance_m
+                );
+            }
+        }
+    }
+    println!(
+        "{camera}: shadows: {behind_flagged} of {behind} points behind a footprint, {on_flagged} of {on} on one"
+    );
+    // The points behind a footprint lie on the outer columns of the tall
+    // boxes (the image of their vertical edges): most are flagged; of those
+    // on a footprint, few are (mostly edge points a few centimetres up).
+    assert!(behind_flagged as f32 >= 0.8 * behind as f32);
+    assert!(on_flagged as f32 <= 0.1 * on as f32);
+    // Every block is an object whose nearest point is its near face.
+    for (index, block) in blocks.iter().enumerate() {
+        let front = block.x_min.hypot(block.y_min.abs().min(block.y_max.abs()));
+        let object = found
+            .objects
+            .iter()
+            .find(|o| block.distance_to_footprint(o.nearest.x(), o.nearest.y()) <= 0.1)
+            .unwrap_or_else(|| panic!("block {index}: no object, {:?}", found.objects));
+        assert!(
+            (object.nearest_m - front).abs() <= 0.1,
+            "block {index}: nearest {} m, front {front} m",
+            object.nearest_m
+        );
+    }
     let share = on_footprint as f32 / found.points.len() as f32;
     assert!(share >= 0.85, "{share} of the points on a footprint");
     errors.sort_by(f32::total_cmp);

@@ -1,6 +1,7 @@
 //! The debug overlay in the style of the paper's figures: walkable field
 //! tinted green, cluster boundaries in yellow, rays from the robot to each
-//! obstacle point in red. Drawing only; the pixels it reads were computed by
+//! obstacle point in red (orange for shadow points), each object's nearest
+//! point a white cross. Drawing only; the pixels it reads were computed by
 //! the core.
 
 use pitchvision_core::{CameraGeometry, Pixel, Point2};
@@ -76,12 +77,34 @@ pub fn draw(
     }
     // The robot stands below the image: rays start at the bottom centre.
     let origin = (width as i64 / 2, height as i64 - 1);
+    // Shadow points (behind an overhang) in orange, the others in red.
     for point in &obstacles.points {
         let target = (
             point.pixel.x().round() as i64,
             point.pixel.y().round() as i64,
         );
-        line(&mut out, origin, target, [230, 20, 20]);
+        let colour = if point.shadow {
+            [255, 150, 0]
+        } else {
+            [230, 20, 20]
+        };
+        line(&mut out, origin, target, colour);
+    }
+    // Each object's nearest point: a white cross.
+    for object in &obstacles.objects {
+        let Some(point) = obstacles
+            .points
+            .iter()
+            .find(|p| p.cluster == object.cluster && p.ground == object.nearest)
+        else {
+            continue;
+        };
+        let (x, y) = (
+            point.pixel.x().round() as i64,
+            point.pixel.y().round() as i64,
+        );
+        line(&mut out, (x - 6, y - 6), (x + 6, y + 6), [255, 255, 255]);
+        line(&mut out, (x - 6, y + 6), (x + 6, y - 6), [255, 255, 255]);
     }
     out
 }

@@ -21,6 +21,28 @@ pub struct PointJson {
     pub bearing_deg: f32,
     /// Cluster number.
     pub cluster: u16,
+    /// On a part that overhangs the carpet: behind the object, a limit of
+    /// free space, not an obstacle itself.
+    pub shadow: bool,
+}
+
+/// One obstacle object in JSON.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ObjectJson {
+    /// Cluster number.
+    pub cluster: u16,
+    /// Nearest ground point (not a shadow), metres: forward, left.
+    pub nearest_m: [f32; 2],
+    /// Its distance, metres.
+    pub distance_m: f32,
+    /// Bearing interval of the object's points, degrees.
+    pub bearing_deg: [f32; 2],
+    /// Extent across the bearing of the nearest point, metres.
+    pub width_m: f32,
+    /// Points, shadows included.
+    pub points: u16,
+    /// Shadow points among them.
+    pub shadow_points: u16,
 }
 
 /// The free-space summary in JSON: `nearest_m[i]` for bearings
@@ -42,6 +64,10 @@ pub struct ObstaclesJson {
     pub dropped_points: u32,
     /// The points.
     pub points: Vec<PointJson>,
+    /// One object per cluster with a point that is not a shadow.
+    pub objects: Vec<ObjectJson>,
+    /// Objects that did not fit the output.
+    pub dropped_objects: u32,
     /// The free-space summary.
     pub free_space: FreeSpaceJson,
 }
@@ -77,8 +103,23 @@ impl ObstaclesJson {
                     distance_m: p.distance_m,
                     bearing_deg: p.bearing_rad.to_degrees(),
                     cluster: p.cluster,
+                    shadow: p.shadow,
                 })
                 .collect(),
+            objects: obstacles
+                .objects
+                .iter()
+                .map(|o| ObjectJson {
+                    cluster: o.cluster,
+                    nearest_m: [o.nearest.x(), o.nearest.y()],
+                    distance_m: o.nearest_m,
+                    bearing_deg: [o.bearing_rad.0.to_degrees(), o.bearing_rad.1.to_degrees()],
+                    width_m: o.width_m,
+                    points: o.points,
+                    shadow_points: o.shadow_points,
+                })
+                .collect(),
+            dropped_objects: obstacles.dropped_objects,
             free_space: FreeSpaceJson::from_core(&obstacles.free_space),
         }
     }

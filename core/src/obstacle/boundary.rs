@@ -201,6 +201,7 @@ impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
             distance_m,
             bearing_rad,
             cluster: label,
+            shadow: false,
         };
         if out.points.push(point).is_err() {
             out.dropped_points += 1;

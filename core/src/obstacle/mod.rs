@@ -25,7 +25,8 @@
 //!    column, moved down through non-green pixels to the object's real
 //!    boundary (the survivors lie `L/2 + margin` inside it); those foot
 //!    points projected to the ground, kept within range, with a polar
-//!    free-space summary.
+//!    free-space summary; then [`objects`]: shadow points (parts that
+//!    overhang the carpet) and one object per cluster.
 //!
 //! This module holds the settings, results and errors, and the driver
 //! ([`detect`]) that runs the stages on the band ([`band`]).
@@ -41,6 +42,7 @@ pub mod distance;
 pub mod field_colour;
 pub mod hsv;
 pub mod morphology;
+pub mod objects;
 pub mod survivors;
 #[cfg(test)]
 pub(crate) mod test_masks;
@@ -63,6 +65,7 @@ use distance::{distance_transform, DistanceError};
 use field_colour::{FieldColour, FieldColourTracker, GreenSource};
 use hsv::{GreenLut, GreenMaskError, GreenThresholds, GREEN};
 use morphology::{Element, MorphologyError, MorphologyScratch};
+use objects::{ObstacleObject, MAX_OBJECTS};
 use survivors::{fill_zero, fold_or, SurvivorTest};
 
 use crate::coords::{Ground, Pixel, Point2};
@@ -183,6 +186,9 @@ pub struct ObstaclePoint {
     pub bearing_rad: f32,
     /// Cluster number, 1-based.
     pub cluster: u16,
+    /// The pixel lies on a part that overhangs the carpet, so the point is
+    /// behind the object, not on it ([`objects`]).
+    pub shadow: bool,
 }
 
 /// Distance to the nearest obstacle in each of `K` bearing bins. Bin `i`
@@ -228,6 +234,11 @@ pub struct Obstacles<const N: usize, const K: usize> {
     pub free_space: FreeSpace<K>,
     /// Clusters found (within range or not).
     pub clusters: u16,
+    /// One object per cluster with a point that is not a shadow, in order
+    /// of their first point.
+    pub objects: heapless::Vec<ObstacleObject, MAX_OBJECTS>,
+    /// Objects that did not fit in `objects`.
+    pub dropped_objects: u32,
     /// The first row the distance transform covered: the scale grid's first
     /// ground row less [`BAND_GUARD_ROWS`], or 0 where the frame ran whole.
     /// Above it the stage buffers hold no result (mask not green, distance
@@ -246,6 +257,8 @@ impl<const N: usize, const K: usize> Obstacles<N, K> {
             dropped_points: 0,
             free_space: FreeSpace::clear(),
             clusters: 0,
+            objects: heapless::Vec::new(),
+            dropped_objects: 0,
             band_start_row: 0,
             green: FieldColour::fixed(GreenThresholds::DEFAULT),
         }
@@ -424,7 +437,7 @@ pub enum Stage {
     LineRemoval,
     /// 8-connected labelling of the survivors.
     Clusters,
-    /// Boundary scan, projection and range filter.
+    /// Boundary scan, projection, range filter, shadows and objects.
     BoundaryScan,
 }
 
@@ -630,6 +643,7 @@ where
         seen,
         out,
     );
+    objects::find_objects(config, seen, out);
     stage_done(Stage::BoundaryScan);
     Ok(())
 }
