@@ -32,6 +32,7 @@ STAGES = {
     "line removal spans": ["ScaleGrid<_>>::visit_line_width"],
     "clusters": ["obstacle::clusters::label_clusters"],
     "boundary scan": ["obstacle::boundary::scan_boundaries"],
+    "objects": ["obstacle::objects::find_objects"],
 }
 
 subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
