@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test robot train setup bench accuracy fixtures
+.PHONY: demo test test-rust robot train setup bench accuracy fixtures
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -17,12 +17,21 @@ demo: setup
 	cargo build --release
 	./target/release/pitchvision run --source dir:fixtures/frames --model $(MODEL) --out out/run --overlay-every 1
 	./target/release/pitchvision scale-map --camera $(CAMERA) --pose $(POSE) --out out/S.npy --line-width-out out/L.npy
+	@echo "demo: JSON lines in out/run/frames.jsonl, overlays in out/run/overlays/, summary in out/run/summary.json, S and L maps in out/"
+	@python3 -c 'import json; s = json.load(open("out/run/summary.json")); print("demo: {} frames, {} processed, latency p50 {:.1} ms".format(s["frames"], s["processed"], s["latency_ms_p50"]))' 2>/dev/null || true
 
 # The live capture backends, on in the tests and in `make robot`.
 LIVE_FEATURES = pitchvision-host/aravis,pitchvision-host/v4l2
 
+# The Rust suite alone (no PyTorch download): unit, integration and doc
+# tests, with the capture backends.
+test-rust:
+	scripts/setup --live
+	cargo test --workspace --features $(LIVE_FEATURES)
+
 # The whole test suite: unit tests, integration tests over fixtures/, doc
-# tests, and the capture backends (Aravis against its fake GigE camera).
+# tests, the capture backends (Aravis against its fake GigE camera), and the
+# Python tests of train/ (installs PyTorch, about 3 GB, when missing).
 test:
 	scripts/setup --live --train
 	cargo test --workspace --features $(LIVE_FEATURES)

@@ -65,6 +65,7 @@ impl FrameSource for Cycle {
             rgb: template.rgb.clone(),
             pose: template.pose,
             camera: None,
+            sidecar: None,
         }))
     }
 

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, thiserror::Error)]
 pub enum CameraInfoError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: String,
@@ -31,7 +31,7 @@ pub enum CameraInfoError {
         source: std::io::Error,
     },
     /// The YAML is malformed or a required field is missing.
-    #[error("not a valid camera_info file: {0}")]
+    #[error("not a valid camera_info file")]
     Yaml(#[from] serde_yaml::Error),
     /// A matrix has the wrong number of elements.
     #[error("{field} must have {expected} elements, found {found}")]
@@ -50,7 +50,7 @@ pub enum CameraInfoError {
     #[error("distortion_model {0:?} is not supported (use plumb_bob, equidistant or none)")]
     UnsupportedModel(String),
     /// The parameters are out of range.
-    #[error("invalid camera parameters: {0}")]
+    #[error("invalid camera parameters")]
     Camera(#[from] CameraError),
 }
 

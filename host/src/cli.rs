@@ -44,27 +44,35 @@ pub struct Cli {
 enum Command {
     /// Compute the scale map S (px/m) and optionally the line-width map L (px)
     /// of a camera pose, as float32 .npy (NaN above the horizon).
+    #[command(allow_negative_numbers = true)]
     ScaleMap(ScaleMapArgs),
     /// Detect obstacles in one frame with the classical pipeline and print the
     /// obstacle points and the free-space summary.
+    #[command(allow_negative_numbers = true)]
     Obstacles(ObstaclesArgs),
     /// Time the obstacle pipeline per stage on one frame (median, single thread).
+    #[command(allow_negative_numbers = true)]
     Bench(BenchArgs),
     /// Render synthetic RoboCup frames with exact ground truth (PNG, JSON
     /// sidecars, YOLO labels, COCO annotations, per-pixel class images).
+    #[command(allow_negative_numbers = true)]
     Synth(SynthArgs),
     /// Detect balls, goal posts and robots with an ONNX model (RGB or RGB-S)
     /// and place them on the field.
+    #[command(allow_negative_numbers = true)]
     Detect(DetectArgs),
     /// Run the pipeline on a frame source: one JSON line per frame, overlays
     /// every Nth frame, a summary on exit (also on SIGINT/SIGTERM).
+    #[command(allow_negative_numbers = true)]
     Run(RunArgs),
     /// Score a detector on a labelled dataset (`pitchvision synth` layout):
     /// darknet AP at IoU 0.5…0.9 and COCO mAP@[.5:.95].
+    #[command(allow_negative_numbers = true)]
     Eval(EvalArgs),
     /// Write fixed green thresholds for a venue from sample frames (the
     /// median of each frame's estimated field colour) and print how much of
     /// each frame's ground they call green.
+    #[command(allow_negative_numbers = true)]
     Calibrate(CalibrateArgs),
 }
 

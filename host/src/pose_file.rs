@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, thiserror::Error)]
 pub enum PoseFileError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: String,
@@ -25,10 +25,10 @@ pub enum PoseFileError {
         source: std::io::Error,
     },
     /// Malformed JSON or missing fields.
-    #[error("not a valid pose: {0} (expected {{\"height_m\", \"pitch_deg\", \"roll_deg\", \"yaw_deg\"}} or {{\"camera_to_ground\": 4×4 rows}})")]
+    #[error("not a valid pose (expected {{\"height_m\", \"pitch_deg\", \"roll_deg\", \"yaw_deg\"}} or {{\"camera_to_ground\": 4×4 rows}})")]
     Json(#[from] serde_json::Error),
     /// The numbers do not make a valid pose.
-    #[error("invalid pose: {0}")]
+    #[error("invalid pose")]
     Pose(#[from] PoseError),
 }
 

@@ -149,6 +149,7 @@ impl AravisSource {
             rgb,
             pose: None,
             camera: None,
+            sidecar: None,
         })
     }
 }

@@ -248,6 +248,7 @@ impl FrameSource for V4l2Source {
                         rgb,
                         pose: None,
                         camera: None,
+                        sidecar: None,
                     }));
                 }
                 Err(error) if error.kind() == ErrorKind::TimedOut => {

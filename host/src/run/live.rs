@@ -263,6 +263,7 @@ mod tests {
                 rgb: rgb_image(vec![0; 3], 1, 1).expect("a 1×1 image"),
                 pose: None,
                 camera: None,
+                sidecar: None,
             }))
         }
 

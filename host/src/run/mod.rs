@@ -241,11 +241,23 @@ pub fn run(
         };
         let Some(pose) = pose else {
             summary.skipped_no_pose += 1;
-            log::error!(
-                "{}: no pose for t = {:.3} s, skipped",
-                frame.name,
-                frame.timestamp_s
-            );
+            match (&options.poses, &frame.sidecar) {
+                (PoseSource::Sidecar, Some(sidecar)) if !sidecar.is_file() => log::error!(
+                    "{}: its sidecar {} is missing, so it has no pose; skipped",
+                    frame.name,
+                    sidecar.display()
+                ),
+                (PoseSource::Sidecar, Some(sidecar)) => log::error!(
+                    "{}: its sidecar {} holds no valid pose; skipped",
+                    frame.name,
+                    sidecar.display()
+                ),
+                _ => log::error!(
+                    "{}: no pose for t = {:.3} s, skipped",
+                    frame.name,
+                    frame.timestamp_s
+                ),
+            }
             continue;
         };
         let Some(camera) = options.camera.or(frame.camera) else {

@@ -30,6 +30,8 @@ pub struct Frame {
     pub pose: Option<CameraPose>,
     /// The camera that came with the frame (its sidecar), if any.
     pub camera: Option<CameraModel>,
+    /// The sidecar file its pose and camera were looked for in (replay).
+    pub sidecar: Option<std::path::PathBuf>,
 }
 
 /// Why a source gave no frame.
@@ -130,7 +132,7 @@ impl ReplaySource {
             let pose = match parse_pose(&text) {
                 Ok(pose) => Some(pose),
                 Err(error) => {
-                    log::warn!("{}: {error}", sidecar.display());
+                    log::warn!("{}: {:#}", sidecar.display(), anyhow::Error::from(error));
                     None
                 }
             };
@@ -140,7 +142,11 @@ impl ReplaySource {
             let camera = match camera {
                 Some(Ok(camera)) => Some(camera),
                 Some(Err(error)) => {
-                    log::warn!("{}: camera: {error}", sidecar.display());
+                    log::warn!(
+                        "{}: camera: {:#}",
+                        sidecar.display(),
+                        anyhow::Error::from(error)
+                    );
                     None
                 }
                 None => None,
@@ -159,6 +165,7 @@ impl ReplaySource {
             rgb,
             pose,
             camera,
+            sidecar: Some(sidecar),
         }))
     }
 }
