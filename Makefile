@@ -18,7 +18,7 @@ demo: setup
 	./target/release/pitchvision run --source dir:fixtures/frames --model $(MODEL) --out out/run --overlay-every 1
 	./target/release/pitchvision scale-map --camera $(CAMERA) --pose $(POSE) --out out/S.npy --line-width-out out/L.npy
 	@echo "demo: JSON lines in out/run/frames.jsonl, overlays in out/run/overlays/, summary in out/run/summary.json, S and L maps in out/"
-	@python3 -c 'import json; s = json.load(open("out/run/summary.json")); print("demo: {} frames, {} processed, latency p50 {:.1} ms".format(s["frames"], s["processed"], s["latency_ms_p50"]))' 2>/dev/null || true
+	@python3 -c 'import json; s = json.load(open("out/run/summary.json")); print("demo: {} frames, {} processed, latency p50 {:.1f} ms".format(s["frames"], s["processed"], s["latency_ms_p50"]))' 2>/dev/null || true
 
 # The live capture backends, on in the tests and in `make robot`.
 LIVE_FEATURES = pitchvision-host/aravis,pitchvision-host/v4l2

@@ -17,27 +17,118 @@ pub type HostScaleGrid = ScaleGrid<HOST_GRID_NODES>;
 /// A ray table kept on the heap from frame to frame.
 pub type HostRayTable = RayTable<Vec<glam::Vec2>>;
 
-/// Makes `table` the ray table of this camera and map, building it only when
-/// there is none yet or it belongs to another camera, size or transform (one
-/// undistortion a pixel, once per camera).
-pub fn keep_ray_table(
-    table: &mut Option<HostRayTable>,
-    model: &CameraModel,
-    width: u32,
-    height: u32,
-    transform: MapTransform,
-) -> Result<(), ScaleMapError> {
-    if table
-        .as_ref()
-        .is_some_and(|rays| rays.is_for(model, width, height, transform))
-    {
-        return Ok(());
+/// The ray tables of the last few cameras and maps, most recently used
+/// first, so a stream that alternates cameras (a replay of two robots' logs,
+/// a head with two cameras) builds each table once rather than on every
+/// switch. A table costs one undistortion a pixel to build and 8 bytes a
+/// pixel to keep.
+pub struct RayTableCache {
+    tables: Vec<HostRayTable>,
+    capacity: usize,
+    builds: u64,
+}
+
+impl Default for RayTableCache {
+    /// Four tables.
+    fn default() -> Self {
+        Self::new(4)
     }
-    let start = std::time::Instant::now();
-    let storage = vec![glam::Vec2::ZERO; width as usize * height as usize];
-    *table = Some(RayTable::build(model, width, height, transform, storage)?);
-    log::debug!("ray table {width}x{height} in {:?}", start.elapsed());
-    Ok(())
+}
+
+impl RayTableCache {
+    /// A cache of at most `capacity` tables (at least one).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            tables: Vec::new(),
+            capacity: capacity.max(1),
+            builds: 0,
+        }
+    }
+
+    /// The table of this camera and map, built only when the cache holds
+    /// none; the least recently used one makes room.
+    pub fn get(
+        &mut self,
+        model: &CameraModel,
+        width: u32,
+        height: u32,
+        transform: MapTransform,
+    ) -> Result<&HostRayTable, ScaleMapError> {
+        match self
+            .tables
+            .iter()
+            .position(|rays| rays.is_for(model, width, height, transform))
+        {
+            Some(index) => self.tables[..=index].rotate_right(1),
+            None => {
+                let start = std::time::Instant::now();
+                let storage = vec![glam::Vec2::ZERO; width as usize * height as usize];
+                let table = RayTable::build(model, width, height, transform, storage)?;
+                log::debug!("ray table {width}x{height} in {:?}", start.elapsed());
+                self.tables.truncate(self.capacity - 1);
+                self.tables.insert(0, table);
+                self.builds += 1;
+            }
+        }
+        Ok(&self.tables[0])
+    }
+
+    /// Tables built so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Tables held.
+    pub fn len(&self) -> usize {
+        self.tables.len()
+    }
+
+    /// Whether the cache holds no table.
+    pub fn is_empty(&self) -> bool {
+        self.tables.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use pitchvision_core::{Distortion, Intrinsics};
+
+    use super::*;
+
+    fn camera(f: f32) -> CameraModel {
+        let intrinsics = Intrinsics {
+            fx: f,
+            fy: f,
+            cx: 15.5,
+            cy: 11.5,
+            width: 32,
+            height: 24,
+        };
+        CameraModel::new(intrinsics, Distortion::None).unwrap()
+    }
+
+    #[test]
+    fn alternating_cameras_build_each_table_once() {
+        let (a, b, c) = (camera(30.0), camera(40.0), camera(50.0));
+        let mut cache = RayTableCache::new(2);
+        let id = MapTransform::IDENTITY;
+        let address = |cache: &mut RayTableCache, m: &CameraModel| {
+            cache
+                .get(m, 32, 24, id)
+                .unwrap()
+                .view()
+                .is_for(m, 32, 24, id)
+        };
+        for _ in 0..3 {
+            assert!(address(&mut cache, &a) && address(&mut cache, &b));
+        }
+        assert_eq!((cache.len(), cache.builds()), (2, 2));
+        // A third camera evicts the least recently used one (a).
+        assert!(address(&mut cache, &c));
+        assert_eq!((cache.len(), cache.builds()), (2, 3));
+        assert!(cache.tables.iter().all(|t| !t.is_for(&a, 32, 24, id)));
+        assert!(cache.tables[1].is_for(&b, 32, 24, id));
+    }
 }
 
 /// The fixed-point maps of one camera image, as core images on `Vec`s.

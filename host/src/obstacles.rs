@@ -9,9 +9,9 @@ use pitchvision_core::obstacle::{
     detect_observed, workspace_bytes, workspace_words, ObstacleConfig, ObstacleError,
     ObstacleWorkspace, Obstacles, Stage,
 };
-use pitchvision_core::{CameraGeometry, Image, MapTransform, RayTable};
+use pitchvision_core::{CameraGeometry, Image, MapTransform};
 
-use crate::maps::{keep_ray_table, HostRayTable, HostScaleGrid};
+use crate::maps::{HostScaleGrid, RayTableCache};
 
 /// Obstacle points kept per frame on the host.
 pub const HOST_MAX_POINTS: usize = 4096;
@@ -35,8 +35,8 @@ pub struct ObstacleRunner {
     workspace: HostWorkspace,
     grid: Box<HostScaleGrid>,
     lut: Option<GreenLut<Vec<u32>>>,
-    /// Every pixel's ray, for the camera of the last frame.
-    rays: Option<HostRayTable>,
+    /// Every pixel's ray, for the last two cameras of this size.
+    rays: RayTableCache,
     /// The field colour of the frames so far (`[green] mode = "auto"`).
     field_colour: FieldColourTracker,
 }
@@ -53,7 +53,7 @@ impl ObstacleRunner {
             ),
             grid: Box::default(),
             lut: None,
-            rays: None,
+            rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
         }
     }
@@ -87,10 +87,12 @@ impl ObstacleRunner {
         // map's refined cells on the horizon then undistort nothing.
         let model = geometry.model();
         let (width, height) = (model.intrinsics().width, model.intrinsics().height);
-        keep_ray_table(&mut self.rays, model, width, height, MapTransform::IDENTITY)?;
+        let rays = self
+            .rays
+            .get(model, width, height, MapTransform::IDENTITY)?;
         let mut buffers = self.workspace.buffers(width, height)?;
         buffers.green_lut = self.lut.as_ref().map(GreenLut::view);
-        buffers.rays = self.rays.as_ref().map(RayTable::view);
+        buffers.rays = Some(rays.view());
         buffers.field_colour = Some(&mut self.field_colour);
         detect_observed(
             frame,

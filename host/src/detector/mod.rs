@@ -20,12 +20,10 @@ use std::time::Instant;
 use anyhow::Context;
 use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
 use pitchvision_core::ChannelOrder;
-use pitchvision_core::{
-    CameraGeometry, GridMaps, Ground, Image, Point2, RayTable, ScaleGridConfig,
-};
+use pitchvision_core::{CameraGeometry, GridMaps, Ground, Image, Point2, ScaleGridConfig};
 use serde::Serialize;
 
-use crate::maps::{keep_ray_table, HostRayTable, HostScaleGrid};
+use crate::maps::{HostScaleGrid, RayTableCache};
 use contract::{ModelContract, OutputLayout};
 use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 
@@ -53,7 +51,7 @@ pub const S_CHANNEL_FLOOR_PX_PER_M: f32 = 0.25;
 pub struct SChannelBuilder {
     grid: Box<HostScaleGrid>,
     scratch: Vec<u32>,
-    rays: Option<HostRayTable>,
+    rays: RayTableCache,
 }
 
 impl SChannelBuilder {
@@ -67,7 +65,6 @@ impl SChannelBuilder {
     ) -> anyhow::Result<()> {
         let (width, height) = (letterbox.width, letterbox.height);
         let transform = letterbox.map_transform()?;
-        keep_ray_table(&mut self.rays, geometry.model(), width, height, transform)?;
         self.grid.compute(
             geometry,
             width,
@@ -81,8 +78,11 @@ impl SChannelBuilder {
             },
         )?;
         self.scratch.resize((width * height) as usize, 0);
-        let rays = self.rays.as_ref().map(RayTable::view);
-        s_channel(&self.grid, letterbox, rays.as_ref(), &mut self.scratch, out)?;
+        let rays = self
+            .rays
+            .get(geometry.model(), width, height, transform)?
+            .view();
+        s_channel(&self.grid, letterbox, Some(&rays), &mut self.scratch, out)?;
         Ok(())
     }
 }
