@@ -89,48 +89,6 @@ impl RayTableCache {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use pitchvision_core::{Distortion, Intrinsics};
-
-    use super::*;
-
-    fn camera(f: f32) -> CameraModel {
-        let intrinsics = Intrinsics {
-            fx: f,
-            fy: f,
-            cx: 15.5,
-            cy: 11.5,
-            width: 32,
-            height: 24,
-        };
-        CameraModel::new(intrinsics, Distortion::None).unwrap()
-    }
-
-    #[test]
-    fn alternating_cameras_build_each_table_once() {
-        let (a, b, c) = (camera(30.0), camera(40.0), camera(50.0));
-        let mut cache = RayTableCache::new(2);
-        let id = MapTransform::IDENTITY;
-        let address = |cache: &mut RayTableCache, m: &CameraModel| {
-            cache
-                .get(m, 32, 24, id)
-                .unwrap()
-                .view()
-                .is_for(m, 32, 24, id)
-        };
-        for _ in 0..3 {
-            assert!(address(&mut cache, &a) && address(&mut cache, &b));
-        }
-        assert_eq!((cache.len(), cache.builds()), (2, 2));
-        // A third camera evicts the least recently used one (a).
-        assert!(address(&mut cache, &c));
-        assert_eq!((cache.len(), cache.builds()), (2, 3));
-        assert!(cache.tables.iter().all(|t| !t.is_for(&a, 32, 24, id)));
-        assert!(cache.tables[1].is_for(&b, 32, 24, id));
-    }
-}
-
 /// The fixed-point maps of one camera image, as core images on `Vec`s.
 pub struct ScaleMaps {
     /// S, Q16.16 px/m.
@@ -177,5 +135,47 @@ impl ScaleMaps {
             .iter()
             .map(|v| line_width_px(*v).unwrap_or(f32::NAN))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use pitchvision_core::{Distortion, Intrinsics};
+
+    use super::*;
+
+    fn camera(f: f32) -> CameraModel {
+        let intrinsics = Intrinsics {
+            fx: f,
+            fy: f,
+            cx: 15.5,
+            cy: 11.5,
+            width: 32,
+            height: 24,
+        };
+        CameraModel::new(intrinsics, Distortion::None).unwrap()
+    }
+
+    #[test]
+    fn alternating_cameras_build_each_table_once() {
+        let (a, b, c) = (camera(30.0), camera(40.0), camera(50.0));
+        let mut cache = RayTableCache::new(2);
+        let id = MapTransform::IDENTITY;
+        let address = |cache: &mut RayTableCache, m: &CameraModel| {
+            cache
+                .get(m, 32, 24, id)
+                .unwrap()
+                .view()
+                .is_for(m, 32, 24, id)
+        };
+        for _ in 0..3 {
+            assert!(address(&mut cache, &a) && address(&mut cache, &b));
+        }
+        assert_eq!((cache.len(), cache.builds()), (2, 2));
+        // A third camera evicts the least recently used one (a).
+        assert!(address(&mut cache, &c));
+        assert_eq!((cache.len(), cache.builds()), (2, 3));
+        assert!(cache.tables.iter().all(|t| !t.is_for(&a, 32, 24, id)));
+        assert!(cache.tables[1].is_for(&b, 32, 24, id));
     }
 }
