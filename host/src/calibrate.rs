@@ -82,19 +82,12 @@ pub fn calibrate(
         !accepted.is_empty(),
         "no frame shows a field colour (every estimate fell back): take frames that look at the field"
     );
-    let median = |bound: fn(&GreenThresholds) -> u8| {
-        let mut values: Vec<u8> = accepted.iter().map(bound).collect();
+    let bounds: Vec<[u8; 6]> = accepted.iter().map(GreenThresholds::to_array).collect();
+    let venue = GreenThresholds::from_array(core::array::from_fn(|i| {
+        let mut values: Vec<u8> = bounds.iter().map(|b| b[i]).collect();
         values.sort_unstable();
         values[values.len() / 2]
-    };
-    let venue = GreenThresholds {
-        h_min: median(|t| t.h_min),
-        h_max: median(|t| t.h_max),
-        s_min: median(|t| t.s_min),
-        s_max: median(|t| t.s_max),
-        v_min: median(|t| t.v_min),
-        v_max: median(|t| t.v_max),
-    };
+    }));
     // Medians of ordered bounds taken separately can cross only if the
     // frames disagree wildly; refuse rather than write nonsense.
     anyhow::ensure!(
@@ -118,7 +111,6 @@ pub fn calibrate(
 
 /// The `[green]` table of a DETECTOR.toml with fixed thresholds.
 pub fn config_text(thresholds: &GreenThresholds, frames: usize) -> String {
-    let t = thresholds;
     let mut text = String::new();
     let _ = writeln!(
         text,
@@ -126,14 +118,8 @@ pub fn config_text(thresholds: &GreenThresholds, frames: usize) -> String {
          # bound of the frames' estimated field colour (OpenCV HSV units)."
     );
     let _ = writeln!(text, "[green]\nmode = \"fixed\"");
-    for (key, value) in [
-        ("h_min", t.h_min),
-        ("h_max", t.h_max),
-        ("s_min", t.s_min),
-        ("s_max", t.s_max),
-        ("v_min", t.v_min),
-        ("v_max", t.v_max),
-    ] {
+    let keys = ["h_min", "h_max", "s_min", "s_max", "v_min", "v_max"];
+    for (key, value) in keys.iter().zip(thresholds.to_array()) {
         let _ = writeln!(text, "{key} = {value}");
     }
     text

@@ -148,7 +148,6 @@ pub struct GreenJson {
 impl GreenJson {
     /// From the core's record.
     pub fn from_core(green: &FieldColour) -> Self {
-        let t = green.thresholds;
         let (source, reason, peak_hue, support) = match green.source {
             GreenSource::Fixed => ("fixed", None, None, None),
             GreenSource::Estimated {
@@ -177,7 +176,7 @@ impl GreenJson {
             reason,
             peak_hue,
             support,
-            thresholds: [t.h_min, t.h_max, t.s_min, t.s_max, t.v_min, t.v_max],
+            thresholds: green.thresholds.to_array(),
         }
     }
 }

@@ -139,21 +139,10 @@ impl FieldColourTracker {
 
     /// The thresholds for this frame from its own `estimate`.
     pub fn update(&mut self, estimate: FieldColour) -> FieldColour {
-        let bounds = |t: &GreenThresholds| [t.h_min, t.h_max, t.s_min, t.s_max, t.v_min, t.v_max];
-        let thresholds = |b: [u16; 6]| {
-            let [h_min, h_max, s_min, s_max, v_min, v_max] = b.map(|v| ((v + 8) >> 4) as u8);
-            GreenThresholds {
-                h_min,
-                h_max,
-                s_min,
-                s_max,
-                v_min,
-                v_max,
-            }
-        };
+        let thresholds = |b: [u16; 6]| GreenThresholds::from_array(b.map(|v| ((v + 8) >> 4) as u8));
         match estimate.source {
             GreenSource::Estimated { .. } => {
-                let new = bounds(&estimate.thresholds).map(|v| (v as u16) << 4);
+                let new = estimate.thresholds.to_array().map(|v| (v as u16) << 4);
                 let smoothed = match self.smoothed {
                     None => new,
                     Some(old) => {

@@ -115,6 +115,25 @@ impl GreenThresholds {
         v_max: 255,
     };
 
+    /// The bounds as `[h_min, h_max, s_min, s_max, v_min, v_max]`.
+    pub const fn to_array(&self) -> [u8; 6] {
+        [
+            self.h_min, self.h_max, self.s_min, self.s_max, self.v_min, self.v_max,
+        ]
+    }
+
+    /// Bounds from `[h_min, h_max, s_min, s_max, v_min, v_max]`.
+    pub const fn from_array([h_min, h_max, s_min, s_max, v_min, v_max]: [u8; 6]) -> Self {
+        Self {
+            h_min,
+            h_max,
+            s_min,
+            s_max,
+            v_min,
+            v_max,
+        }
+    }
+
     /// Whether the bounds are ordered (`min ≤ max`) and the hue within 0..=180.
     pub fn is_valid(&self) -> bool {
         self.h_min <= self.h_max

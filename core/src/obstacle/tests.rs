@@ -239,14 +239,7 @@ fn any_input_never_panics() {
         let (s_min, s_max) = ordered(bounds[2], bounds[3]);
         let (v_min, v_max) = ordered(bounds[4], bounds[5]);
         let config = ObstacleConfig {
-            thresholds: GreenThresholds {
-                h_min,
-                h_max,
-                s_min,
-                s_max,
-                v_min,
-                v_max,
-            },
+            thresholds: GreenThresholds::from_array([h_min, h_max, s_min, s_max, v_min, v_max]),
             green_mode: if column_step % 2 == 0 {
                 GreenMode::Auto
             } else {
