@@ -278,7 +278,11 @@ projection_matrix:
     #[test]
     fn bad_files_say_what_is_wrong() {
         let missing = BLACKFLY.replace("image_width: 1440\n", "");
-        let error = CameraInfo::from_yaml(&missing).unwrap_err().to_string();
+        // The cause is the error's source, as the CLI prints the chain.
+        let error = format!(
+            "{:#}",
+            anyhow::Error::from(CameraInfo::from_yaml(&missing).unwrap_err())
+        );
         assert!(error.contains("image_width"), "{error}");
         let rational = BLACKFLY.replace("plumb_bob", "rational_polynomial");
         let error = CameraInfo::from_yaml(&rational)

@@ -145,7 +145,9 @@ mod tests {
     fn bad_poses_are_clear_errors() {
         let missing =
             parse_pose(r#"{"height_m": 0.55, "pitch_deg": 35, "roll_deg": 0}"#).unwrap_err();
-        assert!(missing.to_string().contains("yaw_deg"), "{missing}");
+        // The cause is the error's source, as the CLI prints the chain.
+        let missing = format!("{:#}", anyhow::Error::from(missing));
+        assert!(missing.contains("yaw_deg"), "{missing}");
         let typo = parse_pose(
             r#"{"height_m": 0.5, "pitch": 35, "pitch_deg": 1, "roll_deg": 0, "yaw_deg": 0}"#,
         );
