@@ -108,12 +108,6 @@ fn robots_found_with(camera: &str) {
         } else {
             on += 1;
             on_flagged += point.shadow as u32;
-            if point.shadow && std::env::var_os("SHOW").is_some() {
-                println!(
-                    "on footprint, flagged: {:?} {:?} c{} d={:.2}",
-                    point.pixel, point.ground, point.cluster, point.distance_m
-                );
-            }
         }
     }
     println!(
