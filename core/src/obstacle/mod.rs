@@ -509,7 +509,9 @@ where
     if frame.width() != width || frame.height() != height || frame.channels() != 3 {
         return Err(ObstacleError::FrameMismatch { width, height });
     }
-    let pixels = width as usize * height as usize;
+    // Saturating: a size that does not fit `usize` (a 32-bit board) fails
+    // the buffer check below instead of wrapping.
+    let pixels = (width as usize).saturating_mul(height as usize);
     let Buffers {
         mask,
         temp,

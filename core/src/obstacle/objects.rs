@@ -188,11 +188,10 @@ fn walk<const N: usize, const K: usize>(
 ) {
     let mut ground = [f32::NAN; N];
     for i in order {
-        let (Some(&neighbour), Some(here)) = (link.get(i), out.points.get(i).map(|p| p.pixel))
-        else {
+        let (Some(&neighbour), Some(point)) = (link.get(i), out.points.get(i).copied()) else {
             continue;
         };
-        let here_m = out.points[i].distance_m;
+        let (here, here_m) = (point.pixel, point.distance_m);
         let before = out
             .points
             .get(neighbour as usize)
@@ -217,7 +216,7 @@ fn walk<const N: usize, const K: usize>(
             .and_then(|_| out.points.get(neighbour as usize))
             .is_some_and(|b| {
                 let (sin, cos) = (libm::sinf(b.bearing_rad), libm::cosf(b.bearing_rad));
-                let h = out.points[i].ground;
+                let h = point.ground;
                 let (dx, dy) = (h.x() - b.ground.x(), h.y() - b.ground.y());
                 let radial = cos * dx + sin * dy;
                 let lateral = libm::fabsf(-sin * dx + cos * dy);

@@ -200,6 +200,21 @@ fn wrong_frames_and_settings_are_errors() {
     );
 }
 
+#[test]
+fn workspace_sizes_saturate_instead_of_wrapping() {
+    // 2 · (2³² − 1)² bytes fit no usize: the size saturates and the
+    // workspace refuses it.
+    assert_eq!(workspace_bytes(u32::MAX, u32::MAX), usize::MAX);
+    let mut workspace = Small::new();
+    assert!(matches!(
+        workspace.buffers(u32::MAX, u32::MAX),
+        Err(ObstacleError::BuffersTooSmall {
+            buffer: Buffer::WorkspaceBytes,
+            ..
+        })
+    ));
+}
+
 /// The whole entry point on any frame, pose and settings: a result or an
 /// error, never a panic; most cases must get through to the detector.
 #[test]

@@ -38,15 +38,21 @@ pub struct ObstacleWorkspace<B, W> {
 }
 
 /// Bytes of workspace a `width × height` frame needs: two masks and a row.
+/// Saturates at `usize::MAX` (a size no storage holds) rather than wrap.
 pub const fn workspace_bytes(width: u32, height: u32) -> usize {
-    2 * (width as usize * height as usize) + width as usize
+    (width as usize)
+        .saturating_mul(height as usize)
+        .saturating_mul(2)
+        .saturating_add(width as usize)
 }
 
 /// 16-bit words of workspace a `width × height` frame with up to `labels`
 /// provisional clusters needs: the distance and the labels, a row of column
-/// counts, the union-find table and the scan marks.
+/// counts, the union-find table and the scan marks. Saturates at
+/// `usize::MAX` rather than wrap.
 pub const fn workspace_words(width: u32, height: u32, labels: usize) -> usize {
-    2 * (width as usize * height as usize) + width as usize + 2 * labels
+    // Two planes and a row, as the bytes, then two tables of `labels`.
+    workspace_bytes(width, height).saturating_add(labels.saturating_mul(2))
 }
 
 impl<B, W> ObstacleWorkspace<B, W> {
@@ -84,7 +90,7 @@ where
     /// The buffers cut for a `width × height` frame, without a green lookup
     /// table or a ray table (set them on the result to use them).
     pub fn buffers(&mut self, width: u32, height: u32) -> Result<Buffers<'_>, ObstacleError> {
-        let pixels = width as usize * height as usize;
+        let pixels = (width as usize).saturating_mul(height as usize);
         let row = width as usize;
         let bytes_needed = workspace_bytes(width, height);
         let words_fixed = workspace_words(width, height, 0);

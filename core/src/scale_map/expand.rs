@@ -9,11 +9,9 @@ use core::ops::Range;
 
 use glam::Vec2;
 
+use super::format::{to_fixed, LineWidthFormat, MapFormat, ScaleFormat, EXTRA_BITS};
 use super::grid::{fraction, Cell, CellKind, Sample, ScaleGrid};
-use super::{
-    to_fixed, LineWidthFormat, MapFormat, RayTable, ScaleFormat, ScaleMapError, EXTRA_BITS,
-    GRID_STRIDE_PX,
-};
+use super::{RayTable, ScaleMapError, GRID_STRIDE_PX};
 use crate::image::Image;
 
 /// How a fill evaluates the maps.
@@ -357,47 +355,57 @@ pub trait Sink {
     fn pixel(&mut self, x: u32, y: u32, sample: &Sample);
 }
 
-impl<C: AsRef<[u32]> + AsMut<[u32]>> Sink for Image<C, u32> {
-    fn maps(&self) -> (bool, bool) {
-        (true, false)
-    }
-
-    fn fits(&self, width: u32, height: u32) -> bool {
-        fits(self, width, height)
-    }
-
-    fn bilinear(&mut self, cell: &Cell) {
-        fill_bilinear::<ScaleFormat, C>(self, cell);
-    }
-
-    fn sky(&mut self, cell: &Cell) {
-        fill_sky::<ScaleFormat, C>(self, cell);
-    }
-
-    fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
-        store_pixel::<ScaleFormat, C>(self, x, y, sample);
-    }
+/// The element type of a map image names its fixed-point format: `u32` is
+/// S (Q16.16 px/m), `u16` is L (Q10.6 px).
+pub trait MapElement: Copy {
+    /// The format.
+    type Format: MapFormat<Value = Self>;
+    /// The maps an image of this element holds: (S, L).
+    const MAPS: (bool, bool);
 }
 
-impl<C: AsRef<[u16]> + AsMut<[u16]>> Sink for Image<C, u16> {
+impl MapElement for u32 {
+    type Format = ScaleFormat;
+    const MAPS: (bool, bool) = (true, false);
+}
+
+impl MapElement for u16 {
+    type Format = LineWidthFormat;
+    const MAPS: (bool, bool) = (false, true);
+}
+
+impl<C: AsRef<[T]> + AsMut<[T]>, T: MapElement> Sink for Image<C, T> {
     fn maps(&self) -> (bool, bool) {
-        (false, true)
+        T::MAPS
     }
 
     fn fits(&self, width: u32, height: u32) -> bool {
-        fits(self, width, height)
+        self.width() == width && self.height() == height && self.channels() == 1
     }
 
     fn bilinear(&mut self, cell: &Cell) {
-        fill_bilinear::<LineWidthFormat, C>(self, cell);
+        fill_bilinear::<T::Format, C>(self, cell);
     }
 
     fn sky(&mut self, cell: &Cell) {
-        fill_sky::<LineWidthFormat, C>(self, cell);
+        for y in cell.y0..=cell.y1 {
+            if let Some(span) = self.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) {
+                span.fill(T::Format::NO_GROUND);
+            }
+        }
     }
 
     fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
-        store_pixel::<LineWidthFormat, C>(self, x, y, sample);
+        let value = if sample.sees_ground() {
+            T::Format::from_raw(
+                (to_fixed::<T::Format>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS,
+            )
+        } else {
+            T::Format::NO_GROUND
+        };
+        if let Some(pixel) = self.row_mut(y).get_mut(x as usize) {
+            *pixel = value;
+        }
     }
 }
 
@@ -446,37 +454,6 @@ impl<A: Sink, B: Sink> Sink for (A, B) {
     fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
         self.0.pixel(x, y, sample);
         self.1.pixel(x, y, sample);
-    }
-}
-
-fn fits<C: AsRef<[T]>, T>(image: &Image<C, T>, width: u32, height: u32) -> bool {
-    image.width() == width && image.height() == height && image.channels() == 1
-}
-
-fn fill_sky<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-    out: &mut Image<C, F::Value>,
-    cell: &Cell,
-) {
-    for y in cell.y0..=cell.y1 {
-        if let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) {
-            span.fill(F::NO_GROUND);
-        }
-    }
-}
-
-fn store_pixel<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
-    out: &mut Image<C, F::Value>,
-    x: u32,
-    y: u32,
-    sample: &Sample,
-) {
-    let value = if sample.sees_ground() {
-        F::from_raw((to_fixed::<F>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
-    } else {
-        F::NO_GROUND
-    };
-    if let Some(pixel) = out.row_mut(y).get_mut(x as usize) {
-        *pixel = value;
     }
 }
 

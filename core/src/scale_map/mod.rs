@@ -48,12 +48,11 @@
 //! input, say) through a [`MapTransform`]; its values are then in map pixels.
 
 mod expand;
+mod format;
 mod grid;
 mod rays;
 #[cfg(test)]
 mod tests;
-
-use grid::Sample;
 
 use crate::coords::{Pixel, Point2};
 
@@ -279,51 +278,4 @@ impl Default for ScaleGridConfig {
     fn default() -> Self {
         Self::DEFAULT
     }
-}
-
-/// One fixed-point output map: how node samples become stored values.
-pub(crate) trait MapFormat {
-    type Value: Copy;
-    const FRAC_BITS: u32;
-    const NO_GROUND: Self::Value;
-    fn sample_value(sample: &Sample) -> f32;
-    /// From a raw fixed-point number with `FRAC_BITS` fractional bits, below
-    /// the sentinel.
-    fn from_raw(raw: i64) -> Self::Value;
-}
-
-pub(crate) struct ScaleFormat;
-pub(crate) struct LineWidthFormat;
-
-impl MapFormat for ScaleFormat {
-    type Value = u32;
-    const FRAC_BITS: u32 = SCALE_FRAC_BITS;
-    const NO_GROUND: u32 = NO_GROUND_SCALE;
-    fn sample_value(sample: &Sample) -> f32 {
-        sample.scale
-    }
-    #[inline(always)]
-    fn from_raw(raw: i64) -> u32 {
-        raw.clamp(0, (NO_GROUND_SCALE - 1) as i64) as u32
-    }
-}
-
-impl MapFormat for LineWidthFormat {
-    type Value = u16;
-    const FRAC_BITS: u32 = LINE_WIDTH_FRAC_BITS;
-    const NO_GROUND: u16 = NO_GROUND_LINE_WIDTH;
-    fn sample_value(sample: &Sample) -> f32 {
-        sample.line_width
-    }
-    #[inline(always)]
-    fn from_raw(raw: i64) -> u16 {
-        raw.clamp(0, (NO_GROUND_LINE_WIDTH - 1) as i64) as u16
-    }
-}
-
-/// Extra fractional bits carried through interpolation, dropped (rounded) on store.
-pub(crate) const EXTRA_BITS: u32 = 16;
-
-pub(crate) fn to_fixed<F: MapFormat>(sample: &Sample) -> i64 {
-    (F::sample_value(sample) * (1u64 << (F::FRAC_BITS + EXTRA_BITS)) as f32) as i64
 }
