@@ -32,7 +32,7 @@ pub enum CameraInfoError {
     },
     /// The YAML is malformed or a required field is missing.
     #[error("not a valid camera_info file")]
-    Yaml(#[from] serde_yaml::Error),
+    Yaml(#[from] YamlError),
     /// A matrix has the wrong number of elements.
     #[error("{field} must have {expected} elements, found {found}")]
     WrongLength {
@@ -52,6 +52,25 @@ pub enum CameraInfoError {
     /// The parameters are out of range.
     #[error("invalid camera parameters")]
     Camera(#[from] CameraError),
+}
+
+/// A YAML syntax or field error, with its line and column, on one line.
+#[derive(Debug)]
+pub struct YamlError(serde_saphyr::Error);
+
+impl std::fmt::Display for YamlError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The parser's own rendering adds a multi-line source snippet.
+        write!(f, "{}", self.0.without_snippet())
+    }
+}
+
+impl std::error::Error for YamlError {}
+
+impl From<serde_saphyr::Error> for CameraInfoError {
+    fn from(error: serde_saphyr::Error) -> Self {
+        Self::Yaml(YamlError(error))
+    }
 }
 
 /// A `rows × cols` matrix as ROS writes it.
@@ -88,10 +107,14 @@ impl CameraInfo {
     /// with a `camera` member, as `pitchvision synth` writes, is read through
     /// that member.
     pub fn from_yaml(text: &str) -> Result<Self, CameraInfoError> {
-        let value: serde_yaml::Value = serde_yaml::from_str(text)?;
-        match value.get("camera") {
-            Some(camera) if camera.is_mapping() => Ok(serde_yaml::from_value(camera.clone())?),
-            _ => Ok(serde_yaml::from_value(value)?),
+        // Parsed twice: first only to see whether the document is a sidecar,
+        // then into the form it has, so that errors keep their line numbers.
+        let probe: SidecarProbe = serde_saphyr::from_str(text)?;
+        if probe.camera.is_some() {
+            let sidecar: Sidecar = serde_saphyr::from_str(text)?;
+            Ok(sidecar.camera)
+        } else {
+            Ok(serde_saphyr::from_str(text)?)
         }
     }
 
@@ -207,8 +230,21 @@ impl CameraInfo {
 
     /// YAML text in the ROS layout.
     pub fn to_yaml(&self) -> String {
-        serde_yaml::to_string(self).unwrap_or_default()
+        serde_saphyr::to_string(self).unwrap_or_default()
     }
+}
+
+/// Any document; says whether it has a `camera` member.
+#[derive(Deserialize)]
+struct SidecarProbe {
+    #[serde(default)]
+    camera: Option<serde::de::IgnoredAny>,
+}
+
+/// A frame sidecar, read for its camera only.
+#[derive(Deserialize)]
+struct Sidecar {
+    camera: CameraInfo,
 }
 
 /// Reads and validates a `camera_info` file.
@@ -305,10 +341,12 @@ projection_matrix:
             CameraInfo::from_yaml(&negative).unwrap().to_model(),
             Err(CameraInfoError::Camera(CameraError::NonPositiveFocalLength))
         ));
+        // A non-finite number is refused by the parser, naming it.
         let nan = BLACKFLY.replace("0.07,", ".nan,");
-        assert!(matches!(
-            CameraInfo::from_yaml(&nan).unwrap().to_model(),
-            Err(CameraInfoError::Camera(CameraError::NonFiniteParameter))
-        ));
+        let error = format!(
+            "{:#}",
+            anyhow::Error::from(CameraInfo::from_yaml(&nan).unwrap_err())
+        );
+        assert!(error.contains(".nan"), "{error}");
     }
 }
