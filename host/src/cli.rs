@@ -20,7 +20,7 @@ use pitchvision_core::{
 use crate::calibrate;
 use crate::camera_info::load_camera;
 use crate::capture::{open_source, CaptureSettings};
-use crate::detector::{Detector, DetectorConfig};
+use crate::detector::{Detector, DetectorConfig, DEFAULT_CONTAINMENT};
 use crate::image_file::{load_rgb, save_grey, save_rgb_image, RgbImage};
 use crate::maps::ScaleMaps;
 use crate::obstacle_config::load_detector_config;
@@ -93,6 +93,11 @@ struct EvalArgs {
     /// Lowest score kept (darknet's map uses 0.005).
     #[arg(long, default_value_t = 0.005)]
     confidence: f32,
+    /// NMS: drop a box when more than this share of it lies inside a
+    /// stronger box of its class. Off (1) by default, as in darknet's map;
+    /// 0.8 scores the NMS of `detect` and `run`.
+    #[arg(long, default_value_t = 1.0)]
+    containment: f32,
     /// Write the detections in COCO results format.
     #[arg(long)]
     predictions_out: Option<PathBuf>,
@@ -161,6 +166,10 @@ struct DetectArgs {
     /// Minimum score.
     #[arg(long, default_value_t = 0.25)]
     confidence: f32,
+    /// NMS: drop a box when more than this share of it lies inside a
+    /// stronger box of its class (1 turns the rule off).
+    #[arg(long, default_value_t = DEFAULT_CONTAINMENT)]
+    containment: f32,
     /// ONNX Runtime threads (default: the machine's cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -562,11 +571,13 @@ fn detect(args: &DetectArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         args.confidence.is_finite() && (0.0..=1.0).contains(&args.confidence),
         "--confidence must be between 0 and 1"
     );
+    ensure_containment(args.containment)?;
     let geometry = load_geometry(&args.camera, &args.pose)?;
     let frame = load_rgb(&args.frame)?;
     let defaults = DetectorConfig::default();
     let config = DetectorConfig {
         confidence: args.confidence,
+        containment: args.containment,
         threads: args.threads.unwrap_or(defaults.threads),
         ..defaults
     };
@@ -824,8 +835,18 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn ensure_containment(containment: f32) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        containment.is_finite() && containment > 0.0,
+        "--containment must be above 0 (1 turns the rule off), not {containment}"
+    );
+    Ok(())
+}
+
 fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    use crate::eval::plot::{write_pr_curves, ClassCurve};
     use crate::eval::{load_ground_truth, metrics, predict, score, CocoResult, EvalOptions};
+    ensure_containment(args.containment)?;
 
     let (dataset, results) = match (&args.model, &args.predictions) {
         (Some(model), _) => predict(&EvalOptions {
@@ -833,6 +854,7 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             dataset: args.dataset.clone(),
             split: args.split.clone(),
             confidence: args.confidence,
+            containment: args.containment,
             threads: args.threads,
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         })?,
@@ -858,8 +880,17 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             let curves: Vec<metrics::Curve> = (0..dataset.categories.len())
                 .map(|c| metrics::darknet_curve(&truths, &predictions, c, threshold))
                 .collect();
+            let classes: Vec<ClassCurve> = dataset
+                .categories
+                .iter()
+                .zip(&curves)
+                .map(|(category, curve)| ClassCurve {
+                    name: &category.name,
+                    curve,
+                })
+                .collect();
             let path = dir.join(format!("pr_iou{:.0}.png", threshold * 100.0));
-            crate::eval::plot::write_pr_curves(&curves, &path)?;
+            write_pr_curves(&classes, threshold, &path)?;
         }
     }
     if args.json {

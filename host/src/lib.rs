@@ -24,6 +24,7 @@
 
 pub mod calibrate;
 pub mod camera_info;
+pub mod canvas;
 pub mod capture;
 pub mod cli;
 pub mod detector;

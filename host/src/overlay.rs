@@ -2,13 +2,13 @@
 //! tinted green, cluster boundaries in yellow, rays from the robot to each
 //! obstacle point in red (orange for shadow points), each object's nearest
 //! point a white cross; detections as boxes labelled with class and score
-//! in a colour per class; a legend in the top-left corner ([`colours`]). Drawing only; the pixels it reads were computed by
-//! the core.
+//! in a colour per class; a legend in the top-left corner ([`colours`]).
+//! Drawing only (through [`crate::canvas`]); the pixels it reads were
+//! computed by the core.
 
 use pitchvision_core::{CameraGeometry, Pixel, Point2};
 
-use font8x8::UnicodeFonts;
-
+use crate::canvas::{Canvas, CHAR_SIZE};
 use crate::image_file::RgbImage;
 use crate::obstacles::HostObstacles;
 
@@ -34,40 +34,18 @@ pub mod colours {
     pub const OTHER: [u8; 3] = [200, 200, 200];
 }
 
-/// Writes `text` in the 8×8 bitmap font of `font8x8` with its top-left
-/// corner at `(x, y)`, on a black background, clipped to the frame.
-fn text(frame: &mut RgbImage, x: i64, y: i64, text: &str, colour: [u8; 3]) {
-    let (width, height) = (frame.width() as i64, frame.height() as i64);
-    for (k, c) in text.chars().enumerate() {
-        let glyph = font8x8::BASIC_FONTS.get(c).unwrap_or([0; 8]);
-        for (row, bits) in glyph.iter().enumerate() {
-            for column in 0..8 {
-                let (px, py) = (x + 8 * k as i64 + column, y + row as i64);
-                if px < 0 || py < 0 || px >= width || py >= height {
-                    continue;
-                }
-                let i = (py as usize * width as usize + px as usize) * 3;
-                let on = bits >> column & 1 == 1;
-                frame.as_mut_slice()[i..i + 3].copy_from_slice(if on {
-                    &colour
-                } else {
-                    &[0, 0, 0]
-                });
-            }
-        }
-    }
-}
-
 /// A legend line at row `y`: a colour swatch and a name per entry.
-fn legend(frame: &mut RgbImage, y: i64, entries: &[([u8; 3], &str)]) {
+fn legend(canvas: &mut Canvas<'_>, y: i32, entries: &[([u8; 3], &str)]) {
     let mut x = 2;
     for (colour, name) in entries {
-        // The swatch: a filled 8×8 square.
-        for dy in 0..8 {
-            line(frame, (x, y + dy), (x + 7, y + dy), *colour);
-        }
-        text(frame, x + 10, y, name, [255, 255, 255]);
-        x += 10 + 8 * name.chars().count() as i64 + 12;
+        canvas.fill((x, y), (CHAR_SIZE.1 as u32, CHAR_SIZE.1 as u32), *colour);
+        let end = canvas.text(
+            (x + CHAR_SIZE.1 + 2, y),
+            name,
+            [255, 255, 255],
+            Some([0, 0, 0]),
+        );
+        x = end + 10;
     }
 }
 
@@ -77,30 +55,9 @@ fn blend(pixel: &mut [u8], colour: [u8; 3], alpha: f32) {
     }
 }
 
-/// Draws a one-pixel line (Bresenham), clipped to the frame.
-pub(crate) fn line(frame: &mut RgbImage, from: (i64, i64), to: (i64, i64), colour: [u8; 3]) {
-    let (mut x, mut y) = from;
-    let (dx, dy) = ((to.0 - x).abs(), -(to.1 - y).abs());
-    let (sx, sy) = (if x < to.0 { 1 } else { -1 }, if y < to.1 { 1 } else { -1 });
-    let mut error = dx + dy;
-    loop {
-        if x >= 0 && y >= 0 && (x as u32) < frame.width() && (y as u32) < frame.height() {
-            let i = (y as usize * frame.width() as usize + x as usize) * 3;
-            frame.as_mut_slice()[i..i + 3].copy_from_slice(&colour);
-        }
-        if (x, y) == to {
-            break;
-        }
-        let twice = 2 * error;
-        if twice >= dy {
-            error += dy;
-            x += sx;
-        }
-        if twice <= dx {
-            error += dx;
-            y += sy;
-        }
-    }
+/// A pixel position rounded to the canvas grid (saturating far off-frame).
+fn at(pixel: Point2<Pixel>) -> (i32, i32) {
+    (pixel.x().round() as i32, pixel.y().round() as i32)
 }
 
 /// Draws the overlay onto a copy of `frame`.
@@ -137,20 +94,17 @@ pub fn draw(
             }
         }
     }
+    let mut canvas = Canvas::new(&mut out);
     // The robot stands below the image: rays start at the bottom centre.
-    let origin = (width as i64 / 2, height as i64 - 1);
+    let origin = (width as i32 / 2, height as i32 - 1);
     // Shadow points (behind an overhang) in orange, the others in red.
     for point in &obstacles.points {
-        let target = (
-            point.pixel.x().round() as i64,
-            point.pixel.y().round() as i64,
-        );
         let colour = if point.shadow {
             colours::SHADOW
         } else {
             colours::RAY
         };
-        line(&mut out, origin, target, colour);
+        canvas.line(origin, at(point.pixel), colour);
     }
     // Each object's nearest point: a white cross.
     for object in &obstacles.objects {
@@ -161,15 +115,12 @@ pub fn draw(
         else {
             continue;
         };
-        let (x, y) = (
-            point.pixel.x().round() as i64,
-            point.pixel.y().round() as i64,
-        );
-        line(&mut out, (x - 6, y - 6), (x + 6, y + 6), colours::NEAREST);
-        line(&mut out, (x - 6, y + 6), (x + 6, y - 6), colours::NEAREST);
+        let (x, y) = at(point.pixel);
+        canvas.line((x - 6, y - 6), (x + 6, y + 6), colours::NEAREST);
+        canvas.line((x - 6, y + 6), (x + 6, y - 6), colours::NEAREST);
     }
     legend(
-        &mut out,
+        &mut canvas,
         2,
         &[
             (colours::WALKABLE, "walkable"),
@@ -191,30 +142,27 @@ pub fn draw_detections(frame: &mut RgbImage, detections: &[crate::detector::Dete
         "robot" => colours::ROBOT,
         _ => colours::OTHER,
     };
+    let mut canvas = Canvas::new(frame);
     for d in detections {
         let colour = colour_of(&d.class);
-        let [x0, y0, x1, y1] = d.bbox.map(|v| v.round() as i64);
-        for (a, b) in [
-            ((x0, y0), (x1, y0)),
-            ((x1, y0), (x1, y1)),
-            ((x1, y1), (x0, y1)),
-            ((x0, y1), (x0, y0)),
-        ] {
-            line(frame, a, b, colour);
-        }
+        let [x0, y0, x1, y1] = d.bbox.map(|v| v.round() as i32);
+        canvas.rectangle((x0, y0), (x1, y1), colour, 1);
         // The label above the box, or inside it at the top of the frame.
-        let label_y = if y0 >= 10 { y0 - 9 } else { y0 + 1 };
-        text(
-            frame,
-            x0,
-            label_y,
+        let label_y = if y0 > CHAR_SIZE.1 {
+            y0 - CHAR_SIZE.1 - 1
+        } else {
+            y0 + 1
+        };
+        canvas.text(
+            (x0, label_y),
             &format!("{} {:.2}", d.class, d.score),
             colour,
+            Some([0, 0, 0]),
         );
     }
     legend(
-        frame,
-        12,
+        &mut canvas,
+        2 + CHAR_SIZE.1 + 2,
         &[
             (colours::BALL, "ball"),
             (colours::GOALPOST, "goalpost"),

@@ -130,16 +130,40 @@ pub fn box_iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
     }
 }
 
-/// Per-class greedy NMS: highest score first, dropping boxes of the same class
-/// that overlap a kept one by more than `iou_threshold`. Ties keep input order.
-pub fn non_maximum_suppression(candidates: &mut Vec<Candidate>, iou_threshold: f32) {
+/// Intersection over the smaller box's area ("intersection over smaller",
+/// the `IOS` match metric of SAHI, Akyon et al. 2022): 1 when one box lies
+/// wholly inside the other, whatever their sizes; 0 when either has no area.
+pub fn intersection_over_smaller(a: &Candidate, b: &Candidate) -> f32 {
+    let w = (a.x1.min(b.x1) - a.x0.max(b.x0)).max(0.0);
+    let h = (a.y1.min(b.y1) - a.y0.max(b.y0)).max(0.0);
+    let area = |c: &Candidate| (c.x1 - c.x0).max(0.0) * (c.y1 - c.y0).max(0.0);
+    let smaller = area(a).min(area(b));
+    if smaller <= 0.0 {
+        0.0
+    } else {
+        w * h / smaller
+    }
+}
+
+/// Per-class greedy NMS: highest score first, dropping a box of the same
+/// class as a kept one when their IoU exceeds `iou_threshold`, or when their
+/// intersection covers more than `containment` of the smaller box (a part
+/// box nested in a whole one, which IoU alone keeps). `containment` of 1 or
+/// more turns the second rule off. Ties keep input order.
+pub fn non_maximum_suppression(
+    candidates: &mut Vec<Candidate>,
+    iou_threshold: f32,
+    containment: f32,
+) {
     candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
     let mut kept: Vec<Candidate> = Vec::with_capacity(candidates.len());
     for candidate in candidates.drain(..) {
-        if kept
-            .iter()
-            .all(|k| k.class != candidate.class || iou(k, &candidate) <= iou_threshold)
-        {
+        let suppressed = kept.iter().any(|k| {
+            k.class == candidate.class
+                && (iou(k, &candidate) > iou_threshold
+                    || intersection_over_smaller(k, &candidate) > containment)
+        });
+        if !suppressed {
             kept.push(candidate);
         }
     }
@@ -207,9 +231,44 @@ mod tests {
             b(1, 0.8, 0.0),
             b(0, 0.5, 50.0),
         ];
-        non_maximum_suppression(&mut boxes, 0.45);
+        non_maximum_suppression(&mut boxes, 0.45, 1.0);
         assert_eq!(boxes, vec![b(0, 0.9, 0.0), b(1, 0.8, 0.0), b(0, 0.5, 50.0)]);
         assert!((iou(&b(0, 1.0, 0.0), &b(0, 1.0, 5.0)) - 50.0 / 150.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn nested_boxes_are_suppressed_by_containment() {
+        let b = |class, score, x0: f32, y0: f32, side: f32| Candidate {
+            class,
+            score,
+            x0,
+            y0,
+            x1: x0 + side,
+            y1: y0 + side,
+        };
+        let whole = b(0, 0.9, 0.0, 0.0, 40.0);
+        // Inside the whole box: IoU 100 / 1600, intersection over smaller 1.
+        let part = b(0, 0.3, 10.0, 10.0, 10.0);
+        assert!((iou(&whole, &part) - 0.0625).abs() < 1e-6);
+        assert_eq!(intersection_over_smaller(&whole, &part), 1.0);
+        // Half of it inside: intersection over smaller 0.5.
+        let straddling = b(0, 0.3, 35.0, 10.0, 10.0);
+        assert!((intersection_over_smaller(&whole, &straddling) - 0.5).abs() < 1e-6);
+        let other_class = b(1, 0.3, 10.0, 10.0, 10.0);
+
+        let mut boxes = vec![part, whole, straddling, other_class];
+        non_maximum_suppression(&mut boxes, 0.45, 1.0);
+        assert_eq!(boxes.len(), 4, "containment 1 keeps nested boxes");
+        let mut boxes = vec![part, whole, straddling, other_class];
+        non_maximum_suppression(&mut boxes, 0.45, 0.8);
+        assert_eq!(boxes, vec![whole, straddling, other_class]);
+        // A weaker whole box around a stronger part goes too.
+        let mut boxes = vec![b(0, 0.2, 0.0, 0.0, 40.0), b(0, 0.7, 10.0, 10.0, 10.0)];
+        non_maximum_suppression(&mut boxes, 0.45, 0.8);
+        assert_eq!(boxes, vec![b(0, 0.7, 10.0, 10.0, 10.0)]);
+        // Boxes without area are never contained.
+        let empty = b(0, 0.1, 5.0, 5.0, 0.0);
+        assert_eq!(intersection_over_smaller(&whole, &empty), 0.0);
     }
 
     #[test]

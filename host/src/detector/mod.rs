@@ -87,6 +87,14 @@ impl SChannelBuilder {
     }
 }
 
+/// The NMS containment threshold of `detect` and `run` (see
+/// [`DetectorConfig::containment`]). On the synthetic test split at score
+/// 0.25 it removes every box nested in a stronger one of its class (28 for
+/// RGB-S, 4 of them true) for a fall of 0.010 in mAP@0.5 at score 0.005,
+/// which is why `eval` scores with it off by default
+/// (`fixtures/models/containment_test.md`).
+pub const DEFAULT_CONTAINMENT: f32 = 0.8;
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DetectorConfig {
@@ -94,6 +102,10 @@ pub struct DetectorConfig {
     pub confidence: f32,
     /// NMS overlap above which the weaker box of a class is dropped.
     pub iou: f32,
+    /// Share of the smaller box inside a stronger box of its class above
+    /// which it is dropped too (1 turns the rule off); see
+    /// [`decode::non_maximum_suppression`].
+    pub containment: f32,
     /// ONNX Runtime intra-op threads (default: the machine's cores).
     pub threads: usize,
     /// Ball radius for placing balls on the field, metres.
@@ -105,6 +117,7 @@ impl Default for DetectorConfig {
         Self {
             confidence: 0.25,
             iou: 0.45,
+            containment: DEFAULT_CONTAINMENT,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             ball_radius_m: 0.11,
         }
@@ -321,7 +334,11 @@ impl Detector {
         }
         times.decode_ms = start.elapsed().as_secs_f64() * 1e3;
         let start = Instant::now();
-        non_maximum_suppression(&mut self.candidates, self.config.iou);
+        non_maximum_suppression(
+            &mut self.candidates,
+            self.config.iou,
+            self.config.containment,
+        );
         let detections = self
             .candidates
             .iter()

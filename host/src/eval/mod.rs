@@ -204,6 +204,8 @@ pub struct EvalOptions {
     pub split: String,
     /// Lowest score kept.
     pub confidence: f32,
+    /// NMS containment threshold ([`DetectorConfig::containment`]).
+    pub containment: f32,
     /// ONNX Runtime threads.
     pub threads: Option<usize>,
     /// Show a progress bar.
@@ -225,6 +227,7 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
     let dataset = load_ground_truth(&options.dataset, &options.split)?;
     let mut config = DetectorConfig {
         confidence: options.confidence,
+        containment: options.containment,
         ..DetectorConfig::default()
     };
     if let Some(threads) = options.threads {

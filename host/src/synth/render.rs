@@ -496,7 +496,7 @@ pub fn render(
                     .enumerate()
                 {
                     let v = (first_row + row_in_chunk) as u32;
-                    if row_in_chunk == 0 || v % TILE == 0 {
+                    if row_in_chunk == 0 || v.is_multiple_of(TILE) {
                         let band = v..(v - v % TILE + TILE).min(last_row);
                         tiles = (0..width.div_ceil(TILE))
                             .map(|t| {
