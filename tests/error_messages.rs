@@ -128,6 +128,18 @@ fn no_message_repeats_a_clause() {
             "--pose",
             &sidecar,
         ]),
+        error_of(&[
+            "detect",
+            &frame,
+            "--model",
+            "/nope.onnx",
+            "--camera",
+            &sidecar,
+            "--pose",
+            &sidecar,
+            "--containment",
+            "-0.5",
+        ]),
     ];
     for message in &cases {
         let clauses: Vec<&str> = message.split(": ").collect();
@@ -141,4 +153,7 @@ fn no_message_repeats_a_clause() {
     // The range check speaks for a negative number.
     assert!(cases[9].contains("line-width-m"), "{}", cases[9]);
     assert!(cases[2].contains("above the field"), "{}", cases[2]);
+    assert!(cases[15].contains("--containment"), "{}", cases[15]);
+    // A YAML error names where it is.
+    assert!(cases[6].contains("line 1"), "{}", cases[6]);
 }
