@@ -809,6 +809,17 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .with_context(|| format!("config {}", path.display()))?,
         None => CaptureSettings::default(),
     };
+    // A live camera is set to the camera file's size (or fails to open),
+    // rather than delivering frames that would all be skipped.
+    let live = ["aravis:", "v4l2:"]
+        .iter()
+        .any(|kind| args.source.starts_with(kind));
+    let capture = match &camera {
+        Some(camera) if live => capture
+            .with_frame_size_of(camera)
+            .with_context(|| format!("camera file {}", args.camera))?,
+        _ => capture,
+    };
     let stop = run::stop_on_signals();
     let mut source = open_source(&args.source, &capture, stop.clone())?;
     let mut detector = match &args.model {

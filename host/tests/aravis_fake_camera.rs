@@ -2,7 +2,8 @@
 //! (`ArvGvFakeCamera`, a real GVCP/GVSP peer on 127.0.0.1), through the same
 //! `--source aravis:…` path the robot uses: 1440×1088 BayerRG8 frames,
 //! demosaiced, then the camera disappears and comes back, and the live
-//! source reopens it.
+//! source reopens it; then the same camera by its Aravis ID, at a camera
+//! file's size.
 //!
 //! One test function on purpose: fake GigE cameras on one port must not run
 //! side by side.
@@ -97,6 +98,32 @@ fn bayer_frames_from_the_fake_gige_camera_survive_a_disconnect() {
     let stats = source.stats();
     assert_eq!(stats.reconnects, 1, "{stats:?}");
     eprintln!("bad frames: {bad}, stats: {stats:?}");
+    drop(source);
+
+    // By its Aravis ID, at the size of a camera file: the camera answers
+    // discovery on the network interface too, and is reopened by its
+    // address so that its stream reaches loopback.
+    let camera_file = pitchvision_core::CameraModel::new(
+        pitchvision_core::Intrinsics {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 319.5,
+            cy: 239.5,
+            width: 640,
+            height: 480,
+        },
+        pitchvision_core::Distortion::None,
+    )
+    .unwrap();
+    let sized = CaptureSettings::from_config_text("[capture]\nframe_rate_hz = 20.0\n")
+        .unwrap()
+        .with_frame_size_of(&camera_file)
+        .unwrap();
+    let mut source = open_source("aravis:Aravis-Fake-PV01", &sized, stop.clone()).unwrap();
+    for _ in 0..3 {
+        let frame = next_frame(source.as_mut(), Duration::from_secs(10), &mut bad);
+        assert_eq!((frame.rgb.width(), frame.rgb.height()), (640, 480));
+    }
     drop(source);
 
     // Wrong settings and unknown cameras are clean errors at start-up.

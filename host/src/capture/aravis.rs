@@ -20,6 +20,8 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use aravis::prelude::*;
 use aravis::{AcquisitionMode, Buffer, BufferStatus, Camera, PixelFormat, Stream};
+use gio::prelude::{InetAddressExt, InetSocketAddressExt};
+use glib::prelude::Cast;
 use pitchvision_core::pixel_format::{BayerPattern, RawFormat};
 
 use super::{raw_to_rgb, CaptureSettings};
@@ -69,9 +71,7 @@ fn glib(error: glib::Error) -> anyhow::Error {
 impl AravisSource {
     /// Opens the camera `id` and starts acquisition with `settings`.
     pub fn open(id: &str, settings: &CaptureSettings) -> anyhow::Result<Self> {
-        let camera = Camera::new(Some(id))
-            .map_err(glib)
-            .with_context(|| format!("no Aravis camera {id:?}"))?;
+        let camera = open_camera(id)?;
         configure(&camera, settings).with_context(|| format!("camera {id}"))?;
         let stream = camera
             .create_stream()
@@ -152,6 +152,52 @@ impl AravisSource {
             sidecar: None,
         })
     }
+}
+
+/// Opens the camera `id`. A GigE camera found by its ID is opened through
+/// the host interface its discovery answer came in on. Aravis broadcasts
+/// discovery on every interface, and a camera on the loopback address (a
+/// simulated one: `arv-fake-gv-camera-0.8`) answers the broadcast of the
+/// network interface too; opened through that interface, the camera would
+/// stream to the network address, where no packet from loopback arrives.
+/// Such a camera is reopened by its address, which binds the stream to
+/// loopback.
+fn open_camera(id: &str) -> anyhow::Result<Camera> {
+    let open = |id: &str| {
+        Camera::new(Some(id))
+            .map_err(glib)
+            .with_context(|| format!("no Aravis camera {id:?}"))
+    };
+    let camera = open(id)?;
+    let Some((device, interface)) = gv_addresses(&camera) else {
+        return Ok(camera);
+    };
+    if device.is_loopback() && !interface.is_loopback() {
+        let address = device.to_str().to_string();
+        log::info!(
+            "aravis:{id} is at {address} but was reached through {}; opened by its address",
+            interface.to_str()
+        );
+        drop(camera);
+        return open(&address);
+    }
+    Ok(camera)
+}
+
+/// The IP addresses of a GigE camera and of the host interface Aravis
+/// talks to it through; `None` for other cameras.
+fn gv_addresses(camera: &Camera) -> Option<(gio::InetAddress, gio::InetAddress)> {
+    let device = camera.device()?.downcast::<aravis::GvDevice>().ok()?;
+    let ip = |address: gio::SocketAddress| {
+        address
+            .downcast::<gio::InetSocketAddress>()
+            .ok()
+            .map(|a| a.address())
+    };
+    Some((
+        ip(device.device_address()?)?,
+        ip(device.interface_address()?)?,
+    ))
 }
 
 fn configure(camera: &Camera, settings: &CaptureSettings) -> anyhow::Result<()> {

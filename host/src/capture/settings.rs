@@ -1,7 +1,8 @@
 //! The `[capture]` table of the `--config` file: what a live camera is set
 //! to when it is opened (and reopened). Every key is optional: an absent key
 //! leaves the camera's own setting. Unknown keys and nonsense values are
-//! refused at start-up.
+//! refused at start-up. `pitchvision run` with a camera file fills in
+//! `width` and `height` from it, and refuses a `[capture]` size that differs.
 //!
 //! ```toml
 //! [capture]
@@ -18,6 +19,7 @@
 //! reconnect_max_s = 5.0     # longest wait between reopening attempts
 //! ```
 
+use pitchvision_core::CameraModel;
 use serde::Deserialize;
 
 /// Capture settings.
@@ -82,6 +84,28 @@ impl CaptureSettings {
         Ok(settings)
     }
 
+    /// These settings with the frame size of `camera` (the camera file the
+    /// frames are processed with), so that a live camera delivers frames of
+    /// that size or fails at start-up: an unset `width` or `height` is taken
+    /// from the camera; a set one must agree with it.
+    pub fn with_frame_size_of(mut self, camera: &CameraModel) -> anyhow::Result<Self> {
+        let intrinsics = camera.intrinsics();
+        for (name, setting, size) in [
+            ("width", &mut self.width, intrinsics.width),
+            ("height", &mut self.height, intrinsics.height),
+        ] {
+            match *setting {
+                Some(value) if value != size => anyhow::bail!(
+                    "[capture] {name} {value} differs from the camera file's {}×{}",
+                    intrinsics.width,
+                    intrinsics.height
+                ),
+                _ => *setting = Some(size),
+            }
+        }
+        Ok(self)
+    }
+
     fn check(&self) -> anyhow::Result<()> {
         let positive = |name: &str, value: Option<f64>| match value {
             Some(v) if !(v.is_finite() && v > 0.0) => {
@@ -141,5 +165,33 @@ mod tests {
         ] {
             assert!(CaptureSettings::from_config_text(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn the_camera_file_sets_the_frame_size_or_disagrees() {
+        let camera = CameraModel::new(
+            pitchvision_core::Intrinsics {
+                fx: 500.0,
+                fy: 500.0,
+                cx: 319.5,
+                cy: 239.5,
+                width: 640,
+                height: 480,
+            },
+            pitchvision_core::Distortion::None,
+        )
+        .unwrap();
+        let filled = CaptureSettings::default()
+            .with_frame_size_of(&camera)
+            .unwrap();
+        assert_eq!((filled.width, filled.height), (Some(640), Some(480)));
+        let same = CaptureSettings::from_config_text("[capture]\nwidth = 640\n").unwrap();
+        assert_eq!(same.with_frame_size_of(&camera).unwrap().height, Some(480));
+        let other = CaptureSettings::from_config_text("[capture]\nheight = 512\n").unwrap();
+        let message = other.with_frame_size_of(&camera).unwrap_err().to_string();
+        assert!(
+            message.contains("height 512") && message.contains("640×480"),
+            "{message}"
+        );
     }
 }
