@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Instructions per pixel of each obstacle stage, counted by callgrind.
 
-    python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut]
+    python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut] [--config DETECTOR.toml]
 
 Runs `pitchvision bench --iterations 1` (a warm-up frame and one timed frame)
 under `valgrind --tool=callgrind`, takes the inclusive count of each stage's
@@ -18,13 +18,20 @@ import sys
 import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-args = [a for a in sys.argv[1:] if a != "--no-lut"]
-NO_LUT = "--no-lut" in sys.argv[1:]
+argv = sys.argv[1:]
+CONFIG = []
+if "--config" in argv:
+    at = argv.index("--config")
+    CONFIG = ["--config", argv[at + 1]]
+    del argv[at:at + 2]
+args = [a for a in argv if a != "--no-lut"]
+NO_LUT = "--no-lut" in argv
 FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
     "fixtures/frames/robots_near_1440x1088.png",
     "fixtures/frames/robots_near_1440x1088.json",
 )
 STAGES = {
+    "field colour estimate": ["obstacle::field_colour::estimate"],
     "green filter": ["obstacle::hsv::green_mask"],
     "opening": ["obstacle::morphology::open"],
     "distance transform": ["obstacle::distance::distance_transform"],
@@ -41,7 +48,7 @@ width, height = (int(v) for v in re.search(r"_(\d+)x(\d+)\.", FRAME).groups())
 with tempfile.TemporaryDirectory() as tmp:
     out = f"{tmp}/callgrind.out"
     command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(binary), "bench",
-               FRAME, "--camera", SIDECAR, "--pose", SIDECAR, "--iterations", "1"]
+               FRAME, "--camera", SIDECAR, "--pose", SIDECAR, "--iterations", "1"] + CONFIG
     subprocess.run(command + (["--no-lut"] if NO_LUT else []), cwd=ROOT, check=True, capture_output=True)
     report = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", out], check=True,
                             capture_output=True, text=True).stdout
@@ -54,10 +61,11 @@ for line in report.splitlines():
         continue
     value, function = int(m.group(1).replace(",", "")), m.group(2)
     for stage, names in STAGES.items():
-        if any(function.endswith(name) or function.endswith(name + "_lut") for name in names):
+        if any(function.endswith(name + suffix) for name in names for suffix in ("", "_lut", "_hs")):
             counts[stage] = max(counts.get(stage, 0), value)
 pixels = 2 * width * height
-print(f"{FRAME}: {width}x{height}, {'HSV direct' if NO_LUT else 'lookup table'}, instructions per pixel")
+print(f"{FRAME}: {width}x{height}, {'HSV direct' if NO_LUT else 'lookup tables'} {' '.join(CONFIG)}, "
+      "instructions per pixel")
 total = 0.0
 for stage in STAGES:
     per_pixel = counts.get(stage, 0) / pixels

@@ -448,7 +448,7 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         config,
     } = load_frame(&args.input)?;
     let mut runner = ObstacleRunner::new(frame.width(), frame.height());
-    runner.use_lookup_table(&config.thresholds);
+    runner.use_tables(&config);
     let found = runner
         .detect(&frame.view(), &geometry, &config)
         .with_context(|| format!("obstacles in {}", args.input.frame.display()))?;
@@ -709,7 +709,7 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let view = frame.view();
     let mut runner = ObstacleRunner::new(frame.width(), frame.height());
     if !args.no_lut {
-        runner.use_lookup_table(&config.thresholds);
+        runner.use_tables(&config);
     }
     const STAGES: usize = Stage::ALL.len();
     let mut samples: Vec<[f64; STAGES + 1]> = Vec::with_capacity(args.iterations as usize);

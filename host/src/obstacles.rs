@@ -1,12 +1,16 @@
 //! The obstacle detector on the host: heap-allocated buffers of the frame's
 //! size around the core's [`detect`], reused frame after frame, with the
-//! green lookup table, the camera's ray table and the field colour tracked
+//! green lookup tables, the camera's ray table and the field colour tracked
 //! from frame to frame.
 
+use std::sync::OnceLock;
+
 use pitchvision_core::obstacle::field_colour::FieldColourTracker;
-use pitchvision_core::obstacle::hsv::{GreenLut, GreenThresholds, LUT_WORDS};
+use pitchvision_core::obstacle::hsv::{
+    GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
+};
 use pitchvision_core::obstacle::{
-    detect_observed, workspace_bytes, workspace_words, ObstacleConfig, ObstacleError,
+    detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig, ObstacleError,
     ObstacleWorkspace, Obstacles, Stage,
 };
 use pitchvision_core::{CameraGeometry, Image, MapTransform};
@@ -23,6 +27,15 @@ pub const HOST_MAX_LABELS: usize = 16384;
 /// What one frame yields on the host.
 pub type HostObstacles = Obstacles<HOST_MAX_POINTS, HOST_BEARING_BINS>;
 
+/// The hue–saturation table, built on first use and shared by every runner
+/// of the process (it does not depend on the camera or the thresholds).
+pub fn hs_table() -> Option<&'static HsTable<Vec<u16>>> {
+    static TABLE: OnceLock<Option<HsTable<Vec<u16>>>> = OnceLock::new();
+    TABLE
+        .get_or_init(|| HsTable::build(vec![0u16; HS_TABLE_ENTRIES]))
+        .as_ref()
+}
+
 /// The core's workspace on `Vec`s.
 pub type HostWorkspace = ObstacleWorkspace<Vec<u8>, Vec<u16>>;
 
@@ -35,6 +48,9 @@ pub struct ObstacleRunner {
     workspace: HostWorkspace,
     grid: Box<HostScaleGrid>,
     lut: Option<GreenLut<Vec<u32>>>,
+    /// Every colour's hue and saturation, for estimated thresholds (one
+    /// table for the process, [`hs_table`]).
+    hs: Option<&'static HsTable<Vec<u16>>>,
     /// Every pixel's ray, for the last two cameras of this size.
     rays: RayTableCache,
     /// The field colour of the frames so far (`[green] mode = "auto"`).
@@ -53,6 +69,7 @@ impl ObstacleRunner {
             ),
             grid: Box::default(),
             lut: None,
+            hs: None,
             rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
         }
@@ -61,7 +78,21 @@ impl ObstacleRunner {
     /// Builds the 2 MiB green lookup table for `thresholds`, so
     /// that frames with these thresholds skip the HSV conversion.
     pub fn use_lookup_table(&mut self, thresholds: &GreenThresholds) {
-        self.lut = GreenLut::build(thresholds, vec![0u32; LUT_WORDS]);
+        self.lut = match self.hs {
+            Some(hs) => GreenLut::build_from(hs, thresholds, vec![0u32; LUT_WORDS]),
+            None => GreenLut::build(thresholds, vec![0u32; LUT_WORDS]),
+        };
+    }
+
+    /// The tables `config` needs to skip the HSV conversion: the green
+    /// lookup table for its thresholds, and in `[green] mode = "auto"` the
+    /// 32 MiB hue–saturation table for the estimated ones (built first, so
+    /// the lookup table is built from it).
+    pub fn use_tables(&mut self, config: &ObstacleConfig) {
+        if config.green_mode == GreenMode::Auto {
+            self.hs = hs_table();
+        }
+        self.use_lookup_table(&config.thresholds);
     }
 
     /// Runs the detector on an RGB (or BGR, per `config`) frame.
@@ -92,6 +123,7 @@ impl ObstacleRunner {
             .get(model, width, height, MapTransform::IDENTITY)?;
         let mut buffers = self.workspace.buffers(width, height)?;
         buffers.green_lut = self.lut.as_ref().map(GreenLut::view);
+        buffers.hs_table = self.hs.map(HsTable::view);
         buffers.rays = Some(rays.view());
         buffers.field_colour = Some(&mut self.field_colour);
         detect_observed(

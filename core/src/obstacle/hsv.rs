@@ -214,6 +214,169 @@ impl<C: AsRef<[u32]>> GreenLut<C> {
     }
 }
 
+/// Entries of an [`HsTable`]: one per 24-bit colour, 32 MiB of `u16`s.
+pub const HS_TABLE_ENTRIES: usize = 1 << 24;
+
+/// Every colour's OpenCV hue and saturation, precomputed: entry
+/// `(b << 16) | (g << 8) | r` (the index of [`GreenLut`]) is `h << 8 | s`.
+/// Unlike a [`GreenLut`] it does not depend on the thresholds, so frames
+/// whose thresholds change (estimated field colour) are filtered with one
+/// lookup and three range tests per pixel ([`green_mask_hs`]), and a
+/// [`GreenLut`] for new thresholds is built from it without converting
+/// colours ([`GreenLut::build_from`]). Value is `max(r, g, b)`, computed
+/// per pixel. Host-sized: a board keeps the direct filter.
+pub struct HsTable<C> {
+    entries: C,
+}
+
+impl<C: AsRef<[u16]> + AsMut<[u16]>> HsTable<C> {
+    /// Fills `storage`, which must hold [`HS_TABLE_ENTRIES`] entries.
+    pub fn build(mut storage: C) -> Option<Self> {
+        let entries = storage.as_mut().get_mut(..HS_TABLE_ENTRIES)?;
+        for (colour, entry) in entries.iter_mut().enumerate() {
+            let hsv = rgb_to_hsv(colour as u8, (colour >> 8) as u8, (colour >> 16) as u8);
+            *entry = (hsv.h as u16) << 8 | hsv.s as u16;
+        }
+        Some(Self { entries: storage })
+    }
+}
+
+impl<C: AsRef<[u16]>> HsTable<C> {
+    /// A borrowed view of the table.
+    pub fn view(&self) -> HsTable<&[u16]> {
+        HsTable {
+            entries: self.entries.as_ref(),
+        }
+    }
+
+    /// The full table, or `None` if the storage is short.
+    fn entries(&self) -> Option<&[u16; HS_TABLE_ENTRIES]> {
+        self.entries
+            .as_ref()
+            .get(..HS_TABLE_ENTRIES)
+            .and_then(|entries| <&[u16; HS_TABLE_ENTRIES]>::try_from(entries).ok())
+    }
+}
+
+impl<C: AsRef<[u32]> + AsMut<[u32]>> GreenLut<C> {
+    /// [`Self::build`] from an [`HsTable`]: the same bits, without
+    /// converting a colour. `None` if either storage is short.
+    pub fn build_from<T: AsRef<[u16]>>(
+        hs: &HsTable<T>,
+        thresholds: &GreenThresholds,
+        mut storage: C,
+    ) -> Option<Self> {
+        let entries = hs.entries()?;
+        let words = storage.as_mut().get_mut(..LUT_WORDS)?;
+        let test = RangeTest::new(thresholds);
+        for (index, (word, colours)) in words.iter_mut().zip(entries.chunks_exact(32)).enumerate() {
+            let base = index as u32 * 32;
+            let mut bits = 0u32;
+            for (bit, &entry) in colours.iter().enumerate() {
+                bits |= (test.passes(entry, value_of(base + bit as u32)) as u32) << bit;
+            }
+            *word = bits;
+        }
+        Some(Self {
+            bits: storage,
+            thresholds: *thresholds,
+        })
+    }
+}
+
+/// `max(r, g, b)` of a colour index `(b << 16) | (g << 8) | r`.
+#[inline(always)]
+fn value_of(colour: u32) -> u8 {
+    (colour as u8)
+        .max((colour >> 8) as u8)
+        .max((colour >> 16) as u8)
+}
+
+/// The thresholds as wrapping range tests: `x` is in `min..=max` exactly
+/// when `x - min` (mod 256) is at most `max - min`; thresholds with a
+/// bound pair out of order hold no colour, as in [`GreenThresholds::contains`].
+#[derive(Clone, Copy)]
+struct RangeTest {
+    ordered: bool,
+    h_min: u8,
+    h_span: u8,
+    s_min: u8,
+    s_span: u8,
+    v_min: u8,
+    v_span: u8,
+}
+
+impl RangeTest {
+    fn new(t: &GreenThresholds) -> Self {
+        Self {
+            ordered: t.h_min <= t.h_max && t.s_min <= t.s_max && t.v_min <= t.v_max,
+            h_min: t.h_min,
+            h_span: t.h_max.wrapping_sub(t.h_min),
+            s_min: t.s_min,
+            s_span: t.s_max.wrapping_sub(t.s_min),
+            v_min: t.v_min,
+            v_span: t.v_max.wrapping_sub(t.v_min),
+        }
+    }
+
+    /// Whether a colour with table entry `h << 8 | s` and value `v` passes.
+    #[inline(always)]
+    fn passes(&self, entry: u16, v: u8) -> bool {
+        let (h, s) = ((entry >> 8) as u8, entry as u8);
+        (h.wrapping_sub(self.h_min) <= self.h_span)
+            & (s.wrapping_sub(self.s_min) <= self.s_span)
+            & self.passes_value(v)
+    }
+
+    /// Whether value `v` passes (and the thresholds hold any colour).
+    #[inline(always)]
+    fn passes_value(&self, v: u8) -> bool {
+        self.ordered & (v.wrapping_sub(self.v_min) <= self.v_span)
+    }
+}
+
+/// [`green_mask`] through an [`HsTable`], for any thresholds: per pixel, its
+/// table entry indexes a 64 KiB table of which hue–saturation pairs pass
+/// (built on the stack for `thresholds`, 65 536 tests), and its value a
+/// 256-byte one. The same mask as the direct filter.
+pub fn green_mask_hs<CF, CM, CT>(
+    frame: &Image<CF, u8>,
+    table: &HsTable<CT>,
+    thresholds: &GreenThresholds,
+    order: ChannelOrder,
+    mask: &mut Image<CM, u8>,
+) -> Result<(), GreenMaskError>
+where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+    CT: AsRef<[u16]>,
+{
+    check_sizes(frame, mask)?;
+    let Some(entries) = table.entries() else {
+        return Err(GreenMaskError::TableTooShort);
+    };
+    let test = RangeTest::new(thresholds);
+    // GREEN where the pair (or the value) passes, NOT_GREEN elsewhere; the
+    // value table folds in whether the thresholds hold any colour.
+    let mut pairs = [NOT_GREEN; 1 << 16];
+    for (entry, pass) in pairs.iter_mut().enumerate() {
+        *pass = 0u8.wrapping_sub(test.passes(entry as u16, test.v_min) as u8);
+    }
+    let mut values = [NOT_GREEN; 256];
+    for (v, pass) in values.iter_mut().enumerate() {
+        *pass = 0u8.wrapping_sub(test.passes_value(v as u8) as u8);
+    }
+    let looked_up = |colour: u32| -> u8 {
+        let entry = entries[(colour & 0x00ff_ffff) as usize];
+        pairs[entry as usize] & values[value_of(colour) as usize]
+    };
+    match order {
+        ChannelOrder::Rgb => colour_rows::<false, _, _>(frame, mask, looked_up),
+        ChannelOrder::Bgr => colour_rows::<true, _, _>(frame, mask, looked_up),
+    }
+    Ok(())
+}
+
 /// Mask value of a green pixel.
 pub const GREEN: u8 = 255;
 /// Mask value of a non-green pixel.
@@ -384,11 +547,25 @@ fn lut_rows<const BGR: bool, CF, CM>(
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]> + AsMut<[u8]>,
 {
-    let looked_up = |colour: u32| -> u8 {
+    colour_rows::<BGR, _, _>(frame, mask, |colour: u32| -> u8 {
         let bit = table[(colour >> 5) as usize].wrapping_shr(colour) & 1;
         // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
         0u8.wrapping_sub(bit as u8)
-    };
+    });
+}
+
+/// Writes `looked_up(colour)` for every pixel, where `colour` is the
+/// pixel's 24-bit index `(b << 16) | (g << 8) | r`; the loads of
+/// [`lut_rows`].
+#[inline(always)]
+fn colour_rows<const BGR: bool, CF, CM>(
+    frame: &Image<CF, u8>,
+    mask: &mut Image<CM, u8>,
+    looked_up: impl Fn(u32) -> u8,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+{
     let at_start = |bytes: [u8; 4]| {
         if BGR {
             u32::from_be_bytes(bytes) >> 8
@@ -534,6 +711,55 @@ mod tests {
                     )
                     .unwrap();
                     assert!(direct == looked_up, "red {r}, width {width}, {order:?}");
+                }
+            }
+        }
+    }
+
+    /// Thresholds the field-colour estimate can produce, one with a bound
+    /// pair out of order, and the extremes.
+    fn varied_thresholds() -> [GreenThresholds; 5] {
+        let t = GreenThresholds::from_array;
+        [
+            GreenThresholds::DEFAULT,
+            t([52, 73, 47, 255, 31, 228]),
+            t([0, 180, 0, 255, 0, 255]),
+            t([60, 60, 200, 200, 255, 255]),
+            t([40, 80, 100, 60, 20, 255]),
+        ]
+    }
+
+    #[test]
+    fn hs_table_filter_and_its_lookup_tables_equal_the_direct_filter() {
+        let hs = HsTable::build(std::vec![0u16; HS_TABLE_ENTRIES]).unwrap();
+        assert!(HsTable::build([0u16; 16]).is_none());
+        for thresholds in varied_thresholds() {
+            let direct = GreenLut::build(&thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+            let from_hs =
+                GreenLut::build_from(&hs, &thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+            assert!(direct.bits == from_hs.bits, "{thresholds:?}");
+        }
+        // The mask, every colour of the cube as in the test above, both
+        // byte orders, a tail of three pixels.
+        let stride = 256 * 3 + 5;
+        let mut frame = std::vec![0u8; stride * 256];
+        let (mut direct, mut looked_up) = (std::vec![0u8; 256 * 256], std::vec![0u8; 256 * 256]);
+        for r in (0..=255u8).step_by(3) {
+            for g in 0..256 {
+                for b in 0..256 {
+                    frame[g * stride + b * 3..][..3].copy_from_slice(&[r, g as u8, b as u8]);
+                }
+            }
+            for (k, thresholds) in varied_thresholds().iter().enumerate() {
+                let width = if k % 2 == 0 { 256 } else { 255 };
+                let image = Image::with_layout(&frame[..], width, 256, 3, stride).unwrap();
+                let pixels = width as usize * 256;
+                for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+                    let mut mask = Image::new(&mut direct[..pixels], width, 256).unwrap();
+                    green_mask(&image, thresholds, order, &mut mask).unwrap();
+                    let mut mask = Image::new(&mut looked_up[..pixels], width, 256).unwrap();
+                    green_mask_hs(&image, &hs.view(), thresholds, order, &mut mask).unwrap();
+                    assert!(direct == looked_up, "red {r}, {thresholds:?}, {order:?}");
                 }
             }
         }

@@ -63,7 +63,7 @@ use boundary::scan_boundaries;
 use clusters::{label_clusters, ClusterError};
 use distance::{distance_transform, DistanceError};
 use field_colour::{FieldColour, FieldColourTracker, GreenSource};
-use hsv::{GreenLut, GreenMaskError, GreenThresholds, GREEN};
+use hsv::{GreenLut, GreenMaskError, GreenThresholds, HsTable, GREEN};
 use morphology::{Element, MorphologyError, MorphologyScratch};
 use objects::{ObstacleObject, MAX_OBJECTS};
 use survivors::{fill_zero, fold_or, SurvivorTest};
@@ -412,6 +412,10 @@ pub struct Buffers<'a> {
     /// A green lookup table for the configured thresholds: one bit lookup
     /// per pixel instead of the HSV conversion (same result).
     pub green_lut: Option<GreenLut<&'a [u32]>>,
+    /// Every colour's hue and saturation: thresholds the lookup table was
+    /// not built for (an estimated field colour) are tested with one lookup
+    /// per pixel instead of the HSV conversion (same result).
+    pub hs_table: Option<HsTable<&'a [u16]>>,
     /// The camera's [`RayTable`]: refined cells of the line-width map look
     /// their rays up instead of undistorting them (the L map agrees within
     /// the undistortion tolerance).
@@ -522,6 +526,7 @@ where
         parents,
         seen,
         green_lut,
+        hs_table,
         rays,
         field_colour,
     } = buffers;
@@ -575,6 +580,7 @@ where
             counts: &mut *counts,
             row: &mut *row,
             green_lut: green_lut.as_ref(),
+            hs_table: hs_table.as_ref(),
         };
         pixel_stages(frame, config, &green, band, buffers, &mut stage_done)?;
         // 4. Line removal: the survivor test against the line-width map span
@@ -659,6 +665,7 @@ struct PixelBuffers<'a, 'l> {
     counts: &'a mut [u16],
     row: &'a mut [u8],
     green_lut: Option<&'a GreenLut<&'l [u32]>>,
+    hs_table: Option<&'a HsTable<&'l [u16]>>,
 }
 
 /// Stages 1 to 3 over the band: green filter, opening, distance transform.
@@ -679,6 +686,7 @@ fn pixel_stages<CF: AsRef<[u8]>>(
         counts,
         row,
         green_lut,
+        hs_table,
     } = buffers;
     let (width, height) = (frame.width(), frame.height());
     let image = |e: ImageError| ObstacleError::Image(e);
@@ -699,13 +707,19 @@ fn pixel_stages<CF: AsRef<[u8]>>(
     let mut mask = Image::new(mask, width, rows).map_err(image)?;
     // 1. Green filter.
     // The lookup table serves the thresholds it was built for; estimated
-    // ones that differ take the direct conversion.
+    // ones that differ take the hue–saturation table, else the direct
+    // conversion (all three give the same mask).
     let thresholds = green.thresholds;
-    match green_lut {
-        Some(lut) if *lut.thresholds() == thresholds => {
+    match (green_lut, hs_table) {
+        (Some(lut), _) if *lut.thresholds() == thresholds => {
             hsv::green_mask_lut(&frame, lut, config.channel_order, &mut mask)
         }
-        Some(_) if green.source == GreenSource::Fixed => return Err(ObstacleError::LutMismatch),
+        (Some(_), _) if green.source == GreenSource::Fixed => {
+            return Err(ObstacleError::LutMismatch)
+        }
+        (_, Some(table)) => {
+            hsv::green_mask_hs(&frame, table, &thresholds, config.channel_order, &mut mask)
+        }
         _ => hsv::green_mask(&frame, &thresholds, config.channel_order, &mut mask),
     }
     .map_err(ObstacleError::GreenMask)?;

@@ -186,6 +186,7 @@ fn wrong_frames_and_settings_are_errors() {
             parents: &mut [],
             seen: &mut [],
             green_lut: None,
+            hs_table: None,
             rays: None,
             field_colour: None,
         },
@@ -323,6 +324,7 @@ fn any_input_never_panics() {
             parents: &mut parents,
             seen: &mut seen,
             green_lut: Some(default_lut().view()),
+            hs_table: None,
             rays: Some(rays.view()),
             field_colour: None,
         };

@@ -126,6 +126,7 @@ where
             parents,
             seen,
             green_lut: None,
+            hs_table: None,
             rays: None,
             field_colour: None,
         })

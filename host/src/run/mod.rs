@@ -290,7 +290,7 @@ pub fn run(
             Some(index) => &mut runners[index],
             None => {
                 let mut runner = ObstacleRunner::new(intrinsics.width, intrinsics.height);
-                runner.use_lookup_table(&options.obstacles.thresholds);
+                runner.use_tables(&options.obstacles);
                 runners.push(runner);
                 runners.last_mut().expect("just pushed")
             }
