@@ -210,18 +210,30 @@ impl<C: AsRef<[T]>, T> Image<C, T> {
     /// assert!(image.rows_from(3).is_none());
     /// ```
     pub fn rows_from(&self, y: u32) -> Option<Image<&[T], T>> {
+        self.row_range(y..self.height)
+    }
+
+    /// Rows `rows.start..rows.end` as a view of the same layout; `None` when
+    /// the range is empty or ends past the last row.
+    ///
+    /// ```
+    /// use pitchvision_core::Image;
+    /// let pixels = [0, 1, 2, 3, 4, 5u8];
+    /// let image = Image::new(&pixels[..], 2, 3).unwrap();
+    /// let middle = image.row_range(1..2).unwrap();
+    /// assert_eq!((middle.height(), middle.row(0)), (1, &[2, 3][..]));
+    /// assert!(image.row_range(2..4).is_none());
+    /// ```
+    pub fn row_range(&self, rows: core::ops::Range<u32>) -> Option<Image<&[T], T>> {
+        if rows.start >= rows.end || rows.end > self.height {
+            return None;
+        }
+        let y = rows.start;
         if y >= self.height {
             return None;
         }
         let data = self.data.as_ref().get(y as usize * self.stride..)?;
-        Image::with_layout(
-            data,
-            self.width,
-            self.height - y,
-            self.channels,
-            self.stride,
-        )
-        .ok()
+        Image::with_layout(data, self.width, rows.end - y, self.channels, self.stride).ok()
     }
 }
 
