@@ -220,9 +220,9 @@ mod tests {
 
     #[test]
     fn bad_strips_are_refused() {
-        let mask = vec![0u8; 12];
+        let mask = [0u8; 12];
         let mask = Image::new(&mask[..], 4, 3).unwrap();
-        let mut out = vec![0u16; 8];
+        let mut out = [0u16; 8];
         let mut window = vec![0u16; window_len(4, 2, 10)];
         let mut out2 = Image::new(&mut out[..], 4, 2).unwrap();
         assert_eq!(
