@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Instructions per pixel of each obstacle stage, counted by callgrind.
 
-    python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut] [--config DETECTOR.toml]
+    python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut] [--config DETECTOR.toml] [--threads N]
 
 Runs `pitchvision bench --iterations 1` (a warm-up frame and one timed frame)
 under `valgrind --tool=callgrind`, takes the inclusive count of each stage's
@@ -20,10 +20,11 @@ import tempfile
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 argv = sys.argv[1:]
 CONFIG = []
-if "--config" in argv:
-    at = argv.index("--config")
-    CONFIG = ["--config", argv[at + 1]]
-    del argv[at:at + 2]
+for option in ("--config", "--threads"):
+    if option in argv:
+        at = argv.index(option)
+        CONFIG += [option, argv[at + 1]]
+        del argv[at:at + 2]
 args = [a for a in argv if a != "--no-lut"]
 NO_LUT = "--no-lut" in argv
 FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
@@ -40,7 +41,11 @@ STAGES = {
     "clusters": ["obstacle::clusters::label_clusters"],
     "boundary scan": ["obstacle::boundary::scan_boundaries"],
     "objects": ["obstacle::objects::find_objects"],
+    # With --threads above 1: the green filter, opening and distance
+    # transform of every strip, summed over the threads.
+    "pixel stages in strips": ["obstacle::strip_pixel_stages::{{closure}}"],
 }
+PIXEL_STAGES = ("green filter", "opening", "distance transform")
 
 subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
 binary = ROOT / "target/release/pitchvision"
@@ -67,7 +72,10 @@ pixels = 2 * width * height
 print(f"{FRAME}: {width}x{height}, {'HSV direct' if NO_LUT else 'lookup tables'} {' '.join(CONFIG)}, "
       "instructions per pixel")
 total = 0.0
+in_strips = counts.get("pixel stages in strips", 0) > 0
 for stage in STAGES:
+    if in_strips and stage in PIXEL_STAGES or not in_strips and stage == "pixel stages in strips":
+        continue
     per_pixel = counts.get(stage, 0) / pixels
     total += per_pixel
     print(f"  {stage:20} {per_pixel:6.1f}")

@@ -101,6 +101,7 @@ fn ten_thousand_frames_with_flat_memory() {
         emit: Emit::Stdout,
         overlay_every: 0,
         max_frames: 0,
+        threads: 1,
     };
     let summary = run(
         &options,

@@ -145,6 +145,10 @@ struct RunArgs {
     /// Write an overlay every N processed frames (0: never).
     #[arg(long, default_value_t = 10)]
     overlay_every: u32,
+    /// Threads of the obstacle detector's pixel stages (strips of rows;
+    /// the same result on any number).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Stop after N frames (0: at the end of the source).
     #[arg(long, default_value_t = 0)]
     max_frames: u64,
@@ -278,6 +282,10 @@ struct ObstaclesArgs {
     /// (a few rows over the horizon) opened.png is black and distance.npy NaN.
     #[arg(long, value_name = "DIR")]
     dump_stages: Option<PathBuf>,
+    /// Threads of the obstacle detector's pixel stages (strips of rows;
+    /// the same result on any number).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
 }
 
 #[derive(Debug, Args)]
@@ -293,6 +301,10 @@ struct BenchArgs {
     /// Classify green with the HSV conversion instead of the lookup table.
     #[arg(long)]
     no_lut: bool,
+    /// Threads of the obstacle detector's pixel stages (strips of rows;
+    /// the same result on any number).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Time this ONNX detector (per stage) instead of the obstacle pipeline.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -447,8 +459,14 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         geometry,
         config,
     } = load_frame(&args.input)?;
+    anyhow::ensure!(
+        args.threads == 1 || args.dump_stages.is_none(),
+        "--dump-stages runs on one thread (its distance.npy holds whole distances)"
+    );
+    anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
     let mut runner = ObstacleRunner::new(frame.width(), frame.height());
     runner.use_tables(&config);
+    runner.set_threads(args.threads);
     let found = runner
         .detect(&frame.view(), &geometry, &config)
         .with_context(|| format!("obstacles in {}", args.input.frame.display()))?;
@@ -707,10 +725,12 @@ fn bench(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         config,
     } = load_frame(&args.input)?;
     let view = frame.view();
+    anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
     let mut runner = ObstacleRunner::new(frame.width(), frame.height());
     if !args.no_lut {
         runner.use_tables(&config);
     }
+    runner.set_threads(args.threads);
     const STAGES: usize = Stage::ALL.len();
     let mut samples: Vec<[f64; STAGES + 1]> = Vec::with_capacity(args.iterations as usize);
     // One untimed frame warms the caches and the buffers.
@@ -777,6 +797,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 }
 
 fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
     let camera = match args.camera.as_str() {
         "sidecar" => None,
         path => Some(load_camera(Path::new(path)).with_context(|| format!("camera file {path}"))?),
@@ -834,6 +855,7 @@ fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         emit,
         overlay_every: args.overlay_every,
         max_frames: args.max_frames,
+        threads: args.threads,
     };
     let summary = run::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
     let text = serde_json::to_string_pretty(&summary)?;

@@ -9,9 +9,13 @@ use pitchvision_core::obstacle::field_colour::FieldColourTracker;
 use pitchvision_core::obstacle::hsv::{
     GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
 };
+use pitchvision_core::obstacle::strips::{
+    strip_scratch_bytes, strip_scratch_words, StripJob, StripRunner, StripScratch, StripTask,
+    MAX_STRIPS,
+};
 use pitchvision_core::obstacle::{
-    detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig, ObstacleError,
-    ObstacleWorkspace, Obstacles, Stage,
+    detect_in_strips, detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig,
+    ObstacleError, ObstacleWorkspace, Obstacles, Stage, Strips,
 };
 use pitchvision_core::{CameraGeometry, Image, MapTransform};
 
@@ -55,6 +59,47 @@ pub struct ObstacleRunner {
     rays: RayTableCache,
     /// The field colour of the frames so far (`[green] mode = "auto"`).
     field_colour: FieldColourTracker,
+    /// One scratch per strip when the pixel stages run on several threads.
+    strips: Vec<StripStorage>,
+}
+
+/// The buffers of one strip ([`StripScratch`]).
+struct StripStorage {
+    mask: Vec<u8>,
+    temp: Vec<u8>,
+    distance: Vec<u16>,
+    counts: Vec<u16>,
+    row: Vec<u8>,
+}
+
+/// Runs the strips on scoped threads, the first on the calling thread.
+struct ScopedThreads;
+
+impl StripRunner for ScopedThreads {
+    fn run(
+        &mut self,
+        tasks: &mut [StripTask<'_, '_>],
+        job: &StripJob<'_>,
+    ) -> Result<(), ObstacleError> {
+        let Some((first, rest)) = tasks.split_first_mut() else {
+            return Ok(());
+        };
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = rest
+                .iter_mut()
+                .map(|task| scope.spawn(move || job(task)))
+                .collect();
+            let mut result = job(first);
+            for handle in handles {
+                // The core does not panic; a panic is a bug, passed on.
+                let outcome = handle
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                result = result.and(outcome);
+            }
+            result
+        })
+    }
 }
 
 impl ObstacleRunner {
@@ -72,7 +117,54 @@ impl ObstacleRunner {
             hs: None,
             rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
+            strips: Vec::new(),
         }
+    }
+
+    /// Runs the green filter, the opening and the distance transform in
+    /// `threads` strips of rows at the same time (at most [`MAX_STRIPS`];
+    /// 1: the serial pipeline). The results are the serial pipeline's
+    /// (`detect_in_strips`); the stored distance image is then saturated at
+    /// the strip bound.
+    pub fn set_threads(&mut self, threads: usize) {
+        let threads = threads.clamp(1, MAX_STRIPS);
+        self.strips.clear();
+        if threads == 1 {
+            return;
+        }
+        // Sized on the first frame, for its opening radius (`ensure_strips`).
+        self.strips = (0..threads)
+            .map(|_| StripStorage {
+                mask: Vec::new(),
+                temp: Vec::new(),
+                distance: Vec::new(),
+                counts: vec![0; self.width as usize],
+                row: vec![0; self.width as usize],
+            })
+            .collect();
+    }
+
+    /// Grows the strips' scratch to what `config` needs (once, unless the
+    /// opening radius grows).
+    fn ensure_strips(&mut self, config: &ObstacleConfig) {
+        let strip_rows = self.height.div_ceil(self.strips.len().max(1) as u32);
+        let bytes = strip_scratch_bytes(self.width, strip_rows, config.opening_radius);
+        let words = strip_scratch_words(self.width, strip_rows);
+        for storage in &mut self.strips {
+            for buffer in [&mut storage.mask, &mut storage.temp] {
+                if buffer.len() < bytes {
+                    buffer.resize(bytes, 0);
+                }
+            }
+            if storage.distance.len() < words {
+                storage.distance.resize(words, 0);
+            }
+        }
+    }
+
+    /// Threads of the pixel stages ([`Self::set_threads`]).
+    pub fn threads(&self) -> usize {
+        self.strips.len().max(1)
     }
 
     /// Builds the 2 MiB green lookup table for `thresholds`, so
@@ -114,6 +206,9 @@ impl ObstacleRunner {
         stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
+        if !self.strips.is_empty() {
+            self.ensure_strips(config);
+        }
         // The camera's ray table, built on its first frame: the line-width
         // map's refined cells on the horizon then undistort nothing.
         let model = geometry.model();
@@ -126,12 +221,40 @@ impl ObstacleRunner {
         buffers.hs_table = self.hs.map(HsTable::view);
         buffers.rays = Some(rays.view());
         buffers.field_colour = Some(&mut self.field_colour);
-        detect_observed(
+        if self.strips.is_empty() {
+            detect_observed(
+                frame,
+                geometry,
+                config,
+                &mut self.grid,
+                buffers,
+                &mut out,
+                stage_done,
+            )?;
+            return Ok(out);
+        }
+        let mut scratch: Vec<StripScratch<'_>> = self
+            .strips
+            .iter_mut()
+            .map(|s| StripScratch {
+                mask: &mut s.mask,
+                temp: &mut s.temp,
+                distance: &mut s.distance,
+                counts: &mut s.counts,
+                row: &mut s.row,
+            })
+            .collect();
+        let strips = Strips {
+            scratch: &mut scratch,
+            runner: &mut ScopedThreads,
+        };
+        detect_in_strips(
             frame,
             geometry,
             config,
             &mut self.grid,
             buffers,
+            strips,
             &mut out,
             stage_done,
         )?;

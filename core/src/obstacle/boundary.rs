@@ -29,19 +29,26 @@ pub(crate) type LaneEvents = heapless::Vec<(u32, u16), SCAN_LANE_EVENTS>;
 /// at a time: a row whose labels all equal the row below's, the common case
 /// inside clusters and on the field, costs one comparison. Each lane notes
 /// the clusters it meets, bottom to top; the points are then made lane by
-/// lane, so the order is the column-by-column order. A group with a column that meets more than [`SCAN_LANE_EVENTS`]
-/// clusters, the last columns that make no whole group, and every column
-/// when `column_step` > 1 are scanned a column at a time (`seen` marks the
-/// clusters a column has met).
+/// lane, so the order is the column-by-column order. A group with a column
+/// that meets more than [`SCAN_LANE_EVENTS`] clusters, the last columns that
+/// make no whole group, and every column when `column_step` > 1 are scanned
+/// a column at a time (`seen` marks the clusters a column has met).
+///
+/// With `saturation`, the distance image saturates there (the strip
+/// engine): returns whether a cluster's lowest pixel had the saturated
+/// distance, so that its foot walk, which needs the true one, can run again.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
     labels: &Image<CL, u16>,
     rows: core::ops::Range<u32>,
     distance: &Image<CD, u16>,
+    saturation: Option<u16>,
     geometry: &CameraGeometry,
     config: &ObstacleConfig,
     seen: &mut [u16],
     out: &mut Obstacles<N, K>,
-) where
+) -> bool
+where
     CL: AsRef<[u16]>,
     CD: AsRef<[u16]>,
 {
@@ -57,6 +64,8 @@ pub(crate) fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
         geometry,
         max_range_m: config.max_range_m,
         height,
+        saturation,
+        saturated: core::cell::Cell::new(false),
     };
     // Groups read adjacent columns: with a column step, one column at a time.
     let whole_groups = if step == 1 {
@@ -85,6 +94,7 @@ pub(crate) fn scan_boundaries<CL, CD, const N: usize, const K: usize>(
     for column in whole_groups * SCAN_LANES as u32..scanned {
         scan_column(data, stride, rows.clone(), column * step, seen, &foot, out);
     }
+    foot.saturated.get()
 }
 
 /// The clusters each column of a group meets, bottom to top, as `(row,
@@ -153,6 +163,10 @@ struct FootWalk<'a, CD> {
     geometry: &'a CameraGeometry,
     max_range_m: f32,
     height: u32,
+    /// Where the distance image saturates, if it does.
+    saturation: Option<u16>,
+    /// Whether a walk started at the saturated distance.
+    saturated: core::cell::Cell<bool>,
 }
 
 impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
@@ -168,7 +182,11 @@ impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
         let distance_at = |x: u32, y: u32| self.distance.get(x, y).copied().unwrap_or(0);
         // The survivor lies about its distance to the nearest green inside
         // the object; walk down (at most twice that, plus 2 px) to green.
-        let walk_limit = 2 * (distance_at(x, y) / UNITS_PER_PX) as u32 + 2;
+        let start = distance_at(x, y);
+        if self.saturation == Some(start) {
+            self.saturated.set(true);
+        }
+        let walk_limit = 2 * (start / UNITS_PER_PX) as u32 + 2;
         let mut foot = y as f32;
         for step in 1..=walk_limit {
             let below = y + step;

@@ -67,6 +67,7 @@ use field_colour::{FieldColour, FieldColourTracker, GreenSource};
 use hsv::{GreenLut, GreenMaskError, GreenThresholds, HsTable, GREEN};
 use morphology::{Element, MorphologyError, MorphologyScratch};
 use objects::{ObstacleObject, MAX_OBJECTS};
+use strips::{StripRunner, StripScratch, StripTask};
 use survivors::{fill_zero, fold_or, SurvivorTest};
 
 use crate::coords::{Ground, Pixel, Point2};
@@ -295,6 +296,8 @@ pub enum Buffer {
     WorkspaceBytes,
     /// The workspace's 16-bit storage ([`workspace_words`]).
     WorkspaceWords,
+    /// A strip's mask windows ([`strips::strip_scratch_bytes`]).
+    StripMask,
 }
 
 impl Buffer {
@@ -310,6 +313,7 @@ impl Buffer {
             Self::Seen => "seen",
             Self::WorkspaceBytes => "workspace bytes",
             Self::WorkspaceWords => "workspace words",
+            Self::StripMask => "strip mask",
         }
     }
 }
@@ -351,6 +355,8 @@ pub enum ObstacleError {
     Morphology(MorphologyError),
     /// The distance transform refused its buffers.
     Distance(DistanceError),
+    /// A strip of the strip engine refused its buffers.
+    Strip(strips::StripError),
 }
 
 impl core::fmt::Display for ObstacleError {
@@ -378,6 +384,7 @@ impl core::fmt::Display for ObstacleError {
             Self::GreenMask(error) => write!(f, "green filter: {error}"),
             Self::Morphology(error) => write!(f, "opening: {error}"),
             Self::Distance(error) => write!(f, "distance transform: {error}"),
+            Self::Strip(error) => write!(f, "strip: {error}"),
         }
     }
 }
@@ -484,7 +491,7 @@ pub fn detect<CF, const NODES: usize, const N: usize, const K: usize>(
     out: &mut Obstacles<N, K>,
 ) -> Result<(), ObstacleError>
 where
-    CF: AsRef<[u8]>,
+    CF: AsRef<[u8]> + Sync,
 {
     detect_observed(frame, geometry, config, grid, buffers, out, |_| {})
 }
@@ -500,10 +507,75 @@ pub fn detect_observed<CF, const NODES: usize, const N: usize, const K: usize>(
     grid: &mut ScaleGrid<NODES>,
     buffers: Buffers<'_>,
     out: &mut Obstacles<N, K>,
+    stage_done: impl FnMut(Stage),
+) -> Result<(), ObstacleError>
+where
+    CF: AsRef<[u8]> + Sync,
+{
+    detect_with(
+        frame, geometry, config, grid, buffers, None, out, stage_done,
+    )
+}
+
+/// The strip engine's part of [`detect_in_strips`]: one scratch per strip
+/// (sized by [`strips::strip_scratch_bytes`] and
+/// [`strips::strip_scratch_words`] for the strip height
+/// `(height − band start) / strips`, at most the frame's height), and the
+/// runner that runs the strips, one after the other or on threads.
+pub struct Strips<'a, 's> {
+    /// One scratch per strip.
+    pub scratch: &'a mut [StripScratch<'s>],
+    /// Runs the strips.
+    pub runner: &'a mut dyn StripRunner,
+}
+
+/// [`detect_observed`] with the green filter, the opening and the distance
+/// transform run in strips of rows ([`strips`]), which the runner may run at
+/// the same time; the distance is saturated at [`strips::STRIP_BOUND`].
+/// The result is [`detect`]'s: a frame whose line removal or boundary scan
+/// would see the saturation (a line wider than the bound allows, or a
+/// cluster's lowest pixel that far from green) runs again as [`detect`]
+/// does. The three pixel stages are reported together, after the last
+/// strip; the distance image in `buffers` is the saturated one.
+#[allow(clippy::too_many_arguments)]
+pub fn detect_in_strips<CF, const NODES: usize, const N: usize, const K: usize>(
+    frame: &Image<CF, u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    grid: &mut ScaleGrid<NODES>,
+    buffers: Buffers<'_>,
+    strips: Strips<'_, '_>,
+    out: &mut Obstacles<N, K>,
+    stage_done: impl FnMut(Stage),
+) -> Result<(), ObstacleError>
+where
+    CF: AsRef<[u8]> + Sync,
+{
+    detect_with(
+        frame,
+        geometry,
+        config,
+        grid,
+        buffers,
+        Some(strips),
+        out,
+        stage_done,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn detect_with<CF, const NODES: usize, const N: usize, const K: usize>(
+    frame: &Image<CF, u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    grid: &mut ScaleGrid<NODES>,
+    buffers: Buffers<'_>,
+    mut strips: Option<Strips<'_, '_>>,
+    out: &mut Obstacles<N, K>,
     mut stage_done: impl FnMut(Stage),
 ) -> Result<(), ObstacleError>
 where
-    CF: AsRef<[u8]>,
+    CF: AsRef<[u8]> + Sync,
 {
     *out = Obstacles::default();
     if !config.is_valid() {
@@ -553,7 +625,8 @@ where
     stage_done(Stage::ScaleGrid);
     // The band of rows the pixel stages process (see `Band`): a guess from
     // the first ground row, proved by the line removal, else the whole frame.
-    let mut band = Band::below(grid.first_ground_row(), height, config);
+    let first_band = Band::below(grid.first_ground_row(), height, config);
+    let mut band = first_band;
     // The green filter's thresholds: configured, or estimated below the
     // horizon.
     let green = match config.green_mode {
@@ -573,88 +646,309 @@ where
     };
     out.green = green;
     let test = SurvivorTest::new(config);
-    loop {
-        let buffers = PixelBuffers {
-            mask: &mut mask[..pixels],
-            temp: &mut temp[..pixels],
-            distance: &mut distance[..pixels],
-            counts: &mut *counts,
-            row: &mut *row,
-            green_lut: green_lut.as_ref(),
-            hs_table: hs_table.as_ref(),
-        };
-        pixel_stages(frame, config, &green, band, buffers, &mut stage_done)?;
-        // 4. Line removal: the survivor test against the line-width map span
-        // by span, into the label buffer (survivors 1, the rest 0). Plain
-        // spans are never stored: the test needs only two distance
-        // thresholds per span.
-        let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
-        let mut proved = true;
-        // A cell with no distance above 0 (all green, most of the field)
-        // has no survivors whatever L: it is written without its L.
-        let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
-                               columns: core::ops::Range<u32>,
-                               rows: core::ops::Range<u32>| {
-            let columns = columns.start as usize..columns.end as usize;
-            let green = |y: u32| {
-                distance
-                    .row(y)
-                    .get(columns.clone())
-                    .is_some_and(|row| fold_or(row) == 0)
-            };
-            if !rows.clone().all(green) {
-                return false;
-            }
-            for y in rows {
-                if let Some(row) = labels.row_mut(y).get_mut(columns.clone()) {
-                    fill_zero(row);
+    // Each pass runs the pixel stages and the line removal; a pass in
+    // strips that the saturation could have changed runs again serially.
+    'passes: loop {
+        loop {
+            match strips.as_mut() {
+                Some(strips) => {
+                    let tables = (green_lut.as_ref(), hs_table.as_ref());
+                    strip_pixel_stages(
+                        frame,
+                        config,
+                        &green,
+                        tables,
+                        band,
+                        &mut mask[..pixels],
+                        &mut distance[..pixels],
+                        strips,
+                    )?;
+                    stage_done(Stage::GreenFilter);
+                    stage_done(Stage::Opening);
+                    stage_done(Stage::DistanceTransform);
+                }
+                None => {
+                    let buffers = PixelBuffers {
+                        mask: &mut mask[..pixels],
+                        temp: &mut temp[..pixels],
+                        distance: &mut distance[..pixels],
+                        counts: &mut *counts,
+                        row: &mut *row,
+                        green_lut: green_lut.as_ref(),
+                        hs_table: hs_table.as_ref(),
+                    };
+                    pixel_stages(frame, config, &green, band, buffers, &mut stage_done)?;
                 }
             }
-            true
-        };
-        grid.visit_line_width(
-            &mut labels,
-            rays.as_ref(),
-            take_green_cell,
-            |span, y, x_start, line| {
-                let x_start = x_start as usize;
-                let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
-                    span.fill(0);
-                    return;
+            // In strips, every dead threshold must lie below the saturation.
+            let saturation = strips.as_ref().map(|_| strips::STRIP_BOUND as u32);
+            // 4. Line removal: the survivor test against the line-width map span
+            // by span, into the label buffer (survivors 1, the rest 0). Plain
+            // spans are never stored: the test needs only two distance
+            // thresholds per span.
+            let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
+            let mut proved = true;
+            // A cell with no distance above 0 (all green, most of the field)
+            // has no survivors whatever L: it is written without its L.
+            let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
+                                   columns: core::ops::Range<u32>,
+                                   rows: core::ops::Range<u32>| {
+                let columns = columns.start as usize..columns.end as usize;
+                let green = |y: u32| {
+                    distance
+                        .row(y)
+                        .get(columns.clone())
+                        .is_some_and(|row| fold_or(row) == 0)
                 };
-                proved &= band.decides(y, test.apply(span, distances, line));
-            },
+                if !rows.clone().all(green) {
+                    return false;
+                }
+                for y in rows {
+                    if let Some(row) = labels.row_mut(y).get_mut(columns.clone()) {
+                        fill_zero(row);
+                    }
+                }
+                true
+            };
+            grid.visit_line_width(
+                &mut labels,
+                rays.as_ref(),
+                take_green_cell,
+                |span, y, x_start, line| {
+                    let x_start = x_start as usize;
+                    let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
+                        span.fill(0);
+                        return;
+                    };
+                    let largest_dead = test.apply(span, distances, line);
+                    proved &= band.decides(y, largest_dead)
+                        & saturation.is_none_or(|bound| largest_dead.is_none_or(|d| d < bound));
+                },
+            )?;
+            stage_done(Stage::LineRemoval);
+            if proved || (band == Band::WHOLE_FRAME && strips.is_none()) {
+                break;
+            }
+            if strips.is_some() {
+                log::debug!("obstacles: a line too wide for the strips; again serially");
+                strips = None;
+                band = first_band;
+                continue;
+            }
+            log::debug!(
+                "obstacles: a line too wide for the band from row {}; again on the whole frame",
+                band.distance_start
+            );
+            band = Band::WHOLE_FRAME;
+        }
+        out.band_start_row = band.distance_start;
+        let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
+        let labelling = label_clusters(&mut labels, parents).map_err(
+            |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
         )?;
-        stage_done(Stage::LineRemoval);
-        if proved || band == Band::WHOLE_FRAME {
+        out.clusters = labelling.clusters;
+        stage_done(Stage::Clusters);
+        // 5 + 6. Boundary scan, foot compensation, projection, range filter.
+        let saturated = scan_boundaries(
+            &labels,
+            labelling.rows,
+            &distance,
+            strips.as_ref().map(|_| strips::STRIP_BOUND),
+            geometry,
+            config,
+            seen,
+            out,
+        );
+        if saturated {
+            // A cluster's lowest pixel as far from green as the saturation:
+            // its foot walk needs the true distance.
+            log::debug!("obstacles: a foot beyond the strips' saturation; again serially");
+            strips = None;
+            band = first_band;
+            *out = Obstacles::default();
+            out.green = green;
+            continue 'passes;
+        }
+        objects::find_objects(config, seen, out);
+        stage_done(Stage::BoundaryScan);
+        return Ok(());
+    }
+}
+
+/// Stage 1 on some rows of the frame. The lookup table serves the
+/// thresholds it was built for; estimated ones that differ take the
+/// hue–saturation table, else the direct conversion (all three give the
+/// same mask).
+fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
+    frame: &Image<CF, u8>,
+    config: &ObstacleConfig,
+    green: &FieldColour,
+    green_lut: Option<&GreenLut<&[u32]>>,
+    hs_table: Option<&HsTable<&[u16]>>,
+    mask: &mut Image<CM, u8>,
+) -> Result<(), ObstacleError> {
+    let thresholds = green.thresholds;
+    match (green_lut, hs_table) {
+        (Some(lut), _) if *lut.thresholds() == thresholds => {
+            hsv::green_mask_lut(frame, lut, config.channel_order, mask)
+        }
+        (Some(_), _) if green.source == GreenSource::Fixed => {
+            return Err(ObstacleError::LutMismatch)
+        }
+        (_, Some(table)) => {
+            hsv::green_mask_hs(frame, table, &thresholds, config.channel_order, mask)
+        }
+        _ => hsv::green_mask(frame, &thresholds, config.channel_order, mask),
+    }
+    .map_err(ObstacleError::GreenMask)
+}
+
+/// The green filter's tables: the lookup table and the hue–saturation table.
+type GreenTables<'t> = (Option<&'t GreenLut<&'t [u32]>>, Option<&'t HsTable<&'t [u16]>>);
+
+/// Stages 1 to 3 of one strip ([`strips`]): the green filter and the
+/// opening over the strip's rows and the reach of its guards, the distance
+/// transform saturated at [`strips::STRIP_BOUND`] over its distance rows and
+/// their guard, clipped where the band's whole-frame stages start, so that
+/// its rows equal those of [`pixel_stages`] (the distance saturated).
+fn strip_stages<CF: AsRef<[u8]>>(
+    frame: &Image<CF, u8>,
+    config: &ObstacleConfig,
+    green: &FieldColour,
+    tables: GreenTables<'_>,
+    band: Band,
+    task: &mut StripTask<'_, '_>,
+) -> Result<(), ObstacleError> {
+    let (width, height) = (frame.width(), frame.height());
+    let image = |e: ImageError| ObstacleError::Image(e);
+    let guard = strips::guard_rows(strips::STRIP_BOUND);
+    let reach = 2 * config.opening_radius;
+    let rows = task.rows.clone();
+    let distance_rows = task.distance_rows.clone();
+    // Distance window: the distance rows and their guard, from the band's
+    // distance start. Opened rows: those and the strip's own rows. Mask
+    // rows: those and the opening's reach, from the band's mask start.
+    let (window_start, window_end) = if distance_rows.is_empty() {
+        (rows.start, rows.start)
+    } else {
+        (
+            distance_rows
+                .start
+                .saturating_sub(guard)
+                .max(band.distance_start),
+            distance_rows.end.saturating_add(guard).min(height),
+        )
+    };
+    let opened_start = rows.start.min(window_start);
+    let opened_end = rows.end.max(window_end);
+    let mask_start = opened_start.saturating_sub(reach).max(band.mask_start);
+    let mask_end = opened_end.saturating_add(reach).min(height);
+    let mask_rows = mask_end - mask_start;
+    let needed = width as usize * mask_rows as usize;
+    let StripScratch {
+        mask,
+        temp,
+        distance,
+        counts,
+        row,
+    } = &mut *task.scratch;
+    let (Some(mask), Some(temp)) = (mask.get_mut(..needed), temp.get_mut(..needed)) else {
+        return Err(ObstacleError::BuffersTooSmall {
+            buffer: Buffer::StripMask,
+            needed,
+        });
+    };
+    let source = frame
+        .row_range(mask_start..mask_end)
+        .ok_or(ObstacleError::FrameMismatch { width, height })?;
+    let mut window = Image::new(&mut *mask, width, mask_rows).map_err(image)?;
+    green_filter(&source, config, green, tables.0, tables.1, &mut window)?;
+    if config.opening_radius > 0 {
+        let mut temp = Image::new(temp, width, mask_rows).map_err(image)?;
+        let scratch = MorphologyScratch {
+            counts,
+            row,
+        };
+        morphology::open(
+            &mut window,
+            &mut temp,
+            config.opening_element,
+            config.opening_radius,
+            GREEN,
+            scratch,
+        )
+        .map_err(ObstacleError::Morphology)?;
+    }
+    let row_bytes = width as usize;
+    for (y, out) in rows.clone().zip(task.mask.chunks_exact_mut(row_bytes)) {
+        out.copy_from_slice(window.row(y - mask_start));
+    }
+    if distance_rows.is_empty() {
+        return Ok(());
+    }
+    let opened = window
+        .row_range(window_start - mask_start..window_end - mask_start)
+        .ok_or(ObstacleError::FrameMismatch { width, height })?;
+    let local = distance_rows.start - window_start..distance_rows.end - window_start;
+    let mut out = Image::new(&mut *task.distance, width, local.end - local.start).map_err(image)?;
+    strips::bounded_distance(&opened, local, strips::STRIP_BOUND, distance, &mut out)
+        .map_err(ObstacleError::Strip)
+}
+
+/// Stages 1 to 3 over the band in strips ([`strip_stages`]), run by the
+/// caller's [`StripRunner`]: the band's rows split into one strip per
+/// scratch (at most [`strips::MAX_STRIPS`]).
+#[allow(clippy::too_many_arguments)]
+fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
+    frame: &Image<CF, u8>,
+    config: &ObstacleConfig,
+    green: &FieldColour,
+    tables: GreenTables<'_>,
+    band: Band,
+    mask: &mut [u8],
+    distance: &mut [u16],
+    strips: &mut Strips<'_, '_>,
+) -> Result<(), ObstacleError> {
+    let (width, height) = (frame.width(), frame.height());
+    let row_len = width as usize;
+    let pixels = mask.len().min(distance.len());
+    let row_start = |y: u32| (y as usize * row_len).min(pixels);
+    let (mask_above, mut mask_rest) = mask.split_at_mut(row_start(band.mask_start));
+    mask_above.fill(hsv::NOT_GREEN);
+    let (distance_above, mut distance_rest) = distance.split_at_mut(row_start(band.distance_start));
+    distance_above.fill(u16::MAX);
+    if band.mask_start >= height {
+        return Ok(());
+    }
+    let count = strips.scratch.len().clamp(1, strips::MAX_STRIPS) as u32;
+    let per_strip = (height - band.mask_start).div_ceil(count);
+    let mut tasks: heapless::Vec<StripTask<'_, '_>, { strips::MAX_STRIPS }> = heapless::Vec::new();
+    for (k, scratch) in (0..count).zip(strips.scratch.iter_mut()) {
+        let start = band.mask_start + k * per_strip;
+        if start >= height {
             break;
         }
-        log::debug!(
-            "obstacles: a line too wide for the band from row {}; again on the whole frame",
-            band.distance_start
-        );
-        band = Band::WHOLE_FRAME;
+        let end = (start + per_strip).min(height);
+        let distance_start = start.max(band.distance_start).min(end);
+        let mask_len = ((end - start) as usize * row_len).min(mask_rest.len());
+        let (mask, rest) = core::mem::take(&mut mask_rest).split_at_mut(mask_len);
+        mask_rest = rest;
+        let distance_len = ((end - distance_start) as usize * row_len).min(distance_rest.len());
+        let (distance, rest) = core::mem::take(&mut distance_rest).split_at_mut(distance_len);
+        distance_rest = rest;
+        let task = StripTask {
+            rows: start..end,
+            distance_rows: distance_start..end,
+            mask,
+            distance,
+            scratch,
+        };
+        if tasks.push(task).is_err() {
+            break;
+        }
     }
-    out.band_start_row = band.distance_start;
-    let distance = Image::new(&distance[..pixels], width, height).map_err(image)?;
-    let labelling = label_clusters(&mut labels, parents).map_err(
-        |ClusterError::TooManyLabels { capacity }| ObstacleError::TooManyClusters { capacity },
-    )?;
-    out.clusters = labelling.clusters;
-    stage_done(Stage::Clusters);
-    // 5 + 6. Boundary scan, foot compensation, projection, range filter.
-    scan_boundaries(
-        &labels,
-        labelling.rows,
-        &distance,
-        geometry,
-        config,
-        seen,
-        out,
-    );
-    objects::find_objects(config, seen, out);
-    stage_done(Stage::BoundaryScan);
-    Ok(())
+    let job = |task: &mut StripTask<'_, '_>| strip_stages(frame, config, green, tables, band, task);
+    strips.runner.run(&mut tasks, &job)
 }
 
 /// The buffers of the pixel stages, each `width · height` (the morphology
@@ -707,23 +1001,7 @@ fn pixel_stages<CF: AsRef<[u8]>>(
     let rows = frame.height();
     let mut mask = Image::new(mask, width, rows).map_err(image)?;
     // 1. Green filter.
-    // The lookup table serves the thresholds it was built for; estimated
-    // ones that differ take the hue–saturation table, else the direct
-    // conversion (all three give the same mask).
-    let thresholds = green.thresholds;
-    match (green_lut, hs_table) {
-        (Some(lut), _) if *lut.thresholds() == thresholds => {
-            hsv::green_mask_lut(&frame, lut, config.channel_order, &mut mask)
-        }
-        (Some(_), _) if green.source == GreenSource::Fixed => {
-            return Err(ObstacleError::LutMismatch)
-        }
-        (_, Some(table)) => {
-            hsv::green_mask_hs(&frame, table, &thresholds, config.channel_order, &mut mask)
-        }
-        _ => hsv::green_mask(&frame, &thresholds, config.channel_order, &mut mask),
-    }
-    .map_err(ObstacleError::GreenMask)?;
+    green_filter(&frame, config, green, green_lut, hs_table, &mut mask)?;
     stage_done(Stage::GreenFilter);
     // 2. Opening.
     if config.opening_radius > 0 {

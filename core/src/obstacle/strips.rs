@@ -147,6 +147,97 @@ where
     Ok(())
 }
 
+/// Strips [`super::detect_in_strips`] splits the band into at most.
+pub const MAX_STRIPS: usize = 16;
+
+/// The bound of the strip engine's distances, 1/5 px (64 px): above the
+/// dead threshold of lines up to about 85 px wide. A frame with a wider line
+/// (the line removal checks every span) runs again on the whole frame.
+pub const STRIP_BOUND: u16 = 64 * UNITS_PER_PX;
+
+/// One strip's scratch for [`super::detect_in_strips`]: windows of the green
+/// mask, the opening's second mask and the distance, and the opening's row
+/// buffers; sized by [`strip_scratch_bytes`] and [`strip_scratch_words`].
+pub struct StripScratch<'a> {
+    /// Green mask window, opened in place.
+    pub mask: &'a mut [u8],
+    /// The opening's second mask.
+    pub temp: &'a mut [u8],
+    /// Distance window.
+    pub distance: &'a mut [u16],
+    /// Morphology column counts, `width`.
+    pub counts: &'a mut [u16],
+    /// Morphology row copy, `width`.
+    pub row: &'a mut [u8],
+}
+
+/// Rows of mask a strip of `strip_rows` output rows reads: the distance
+/// guard on both sides, and the opening's reach (2 × radius) beyond it.
+pub const fn strip_window_rows(strip_rows: u32, opening_radius: u32) -> u32 {
+    let reach = guard_rows(STRIP_BOUND).saturating_add(opening_radius.saturating_mul(2));
+    strip_rows.saturating_add(reach.saturating_mul(2))
+}
+
+/// Bytes of each of [`StripScratch::mask`] and [`StripScratch::temp`] for
+/// strips of at most `strip_rows` rows (saturating).
+pub const fn strip_scratch_bytes(width: u32, strip_rows: u32, opening_radius: u32) -> usize {
+    (width as usize).saturating_mul(strip_window_rows(strip_rows, opening_radius) as usize)
+}
+
+/// Elements of [`StripScratch::distance`] for strips of at most `strip_rows`
+/// rows (saturating).
+pub const fn strip_scratch_words(width: u32, strip_rows: u32) -> usize {
+    window_len(width, strip_rows, STRIP_BOUND)
+}
+
+/// One strip of the pixel stages: its rows of the opened mask and of the
+/// distance, and its scratch.
+pub struct StripTask<'t, 's> {
+    /// Rows of the opened mask this strip writes.
+    pub(crate) rows: Range<u32>,
+    /// Rows of the distance it writes (those of `rows` the distance covers).
+    pub(crate) distance_rows: Range<u32>,
+    pub(crate) mask: &'t mut [u8],
+    pub(crate) distance: &'t mut [u16],
+    pub(crate) scratch: &'t mut StripScratch<'s>,
+}
+
+impl StripTask<'_, '_> {
+    /// Rows of the opened mask this strip writes.
+    pub fn rows(&self) -> Range<u32> {
+        self.rows.clone()
+    }
+}
+
+/// The job [`StripRunner::run`] calls for every strip.
+pub type StripJob<'j> =
+    dyn Fn(&mut StripTask<'_, '_>) -> Result<(), super::ObstacleError> + Sync + 'j;
+
+/// Runs the strips of the pixel stages, one after the other or at the same
+/// time: the strips' outputs and scratch are disjoint, so any order and any
+/// number of threads give the same result.
+pub trait StripRunner {
+    /// Calls `job` once for each task; the first error is returned.
+    fn run(
+        &mut self,
+        tasks: &mut [StripTask<'_, '_>],
+        job: &StripJob<'_>,
+    ) -> Result<(), super::ObstacleError>;
+}
+
+/// Runs the strips one after the other.
+pub struct Sequential;
+
+impl StripRunner for Sequential {
+    fn run(
+        &mut self,
+        tasks: &mut [StripTask<'_, '_>],
+        job: &StripJob<'_>,
+    ) -> Result<(), super::ObstacleError> {
+        tasks.iter_mut().try_for_each(job)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     extern crate std;

@@ -555,3 +555,109 @@ fn default_lut() -> &'static GreenLut<Vec<u32>> {
         GreenLut::build(&GreenThresholds::default(), vec![0u32; hsv::LUT_WORDS]).unwrap()
     })
 }
+
+/// The detector in `strips` strips (one after the other): labels, opened
+/// mask, points, clusters and objects, as [`band_survivors`] reads them.
+#[allow(clippy::type_complexity)]
+fn detect_both_ways(
+    frame: &Image<&[u8], u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    strips: usize,
+) -> Result<[(Vec<u16>, Vec<u8>, Obstacles<256, 8>); 2], ObstacleError> {
+    let (width, height) = (64u32, 96u32);
+    let mut results = Vec::new();
+    for in_strips in [false, true] {
+        let mut workspace = ObstacleWorkspace::<
+            [u8; workspace_bytes(64, 96)],
+            [u16; workspace_words(64, 96, 1024)],
+        >::new();
+        let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+        let mut out = Obstacles::<256, 8>::default();
+        let strip_rows = height.div_ceil(strips as u32);
+        let bytes = strips::strip_scratch_bytes(width, strip_rows, config.opening_radius);
+        let words = strips::strip_scratch_words(width, strip_rows);
+        let mut storage: Vec<(Vec<u8>, Vec<u8>, Vec<u16>, Vec<u16>, Vec<u8>)> = (0..strips)
+            .map(|_| {
+                (
+                    vec![0; bytes],
+                    vec![0; bytes],
+                    vec![0; words],
+                    vec![0; width as usize],
+                    vec![0; width as usize],
+                )
+            })
+            .collect();
+        let mut scratch: Vec<StripScratch<'_>> = storage
+            .iter_mut()
+            .map(|(mask, temp, distance, counts, row)| StripScratch {
+                mask,
+                temp,
+                distance,
+                counts,
+                row,
+            })
+            .collect();
+        let buffers = workspace.buffers(width, height)?;
+        if in_strips {
+            let mut runner = strips::Sequential;
+            let strips = Strips {
+                scratch: &mut scratch,
+                runner: &mut runner,
+            };
+            detect_in_strips(
+                frame,
+                geometry,
+                config,
+                &mut grid,
+                buffers,
+                strips,
+                &mut out,
+                |_| {},
+            )?;
+        } else {
+            detect(frame, geometry, config, &mut grid, buffers, &mut out)?;
+        }
+        results.push((workspace.labels().to_vec(), workspace.mask().to_vec(), out));
+    }
+    let serial = results.remove(0);
+    Ok([serial, results.remove(0)])
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+    /// In any number of strips the detector finds what it finds in one
+    /// pass: the same survivors and cluster labels, the same opened mask,
+    /// the same points in the same order, clusters and objects.
+    #[test]
+    fn strips_give_the_serial_result(
+        blocks in proptest::collection::vec(proptest::num::u8::ANY, 96),
+        height in 0.05f32..1.5,
+        pitch in -0.9f32..0.9,
+        roll in -0.3f32..0.3,
+        wide in proptest::bool::ANY,
+        line_width_m in 0.01f32..1.0,
+        opening_radius in 0u32..3,
+        strips in 1usize..7,
+    ) {
+        let geometry = CameraGeometry::new(
+            camera(64, 96, wide),
+            CameraPose::from_height_and_angles(height, 0.0, pitch, roll).unwrap(),
+        );
+        let frame = block_frame(&blocks);
+        let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
+        let config = ObstacleConfig {
+            line_width_m,
+            opening_radius,
+            ..ObstacleConfig::default()
+        };
+        if let Ok([serial, in_strips]) = detect_both_ways(&frame, &geometry, &config, strips) {
+            proptest::prop_assert!(serial.0 == in_strips.0, "labels");
+            proptest::prop_assert!(serial.1 == in_strips.1, "opened mask");
+            proptest::prop_assert_eq!(&serial.2.points, &in_strips.2.points);
+            proptest::prop_assert_eq!(serial.2.clusters, in_strips.2.clusters);
+            proptest::prop_assert_eq!(&serial.2.objects, &in_strips.2.objects);
+            proptest::prop_assert_eq!(serial.2.band_start_row, in_strips.2.band_start_row);
+        }
+    }
+}

@@ -133,7 +133,7 @@ where
     }
 
     /// Runs [`detect`] on this workspace's buffers.
-    pub fn detect<CF: AsRef<[u8]>, const NODES: usize, const N: usize, const K: usize>(
+    pub fn detect<CF: AsRef<[u8]> + Sync, const NODES: usize, const N: usize, const K: usize>(
         &mut self,
         grid: &mut ScaleGrid<NODES>,
         frame: &Image<CF, u8>,

@@ -129,6 +129,9 @@ pub struct RunOptions {
     pub overlay_every: u32,
     /// Stop after this many frames (0: when the source ends).
     pub max_frames: u64,
+    /// Threads of the obstacle detector's pixel stages
+    /// ([`ObstacleRunner::set_threads`]).
+    pub threads: usize,
 }
 
 /// Counts and latencies of a run.
@@ -290,6 +293,7 @@ pub fn run(
             Some(index) => &mut runners[index],
             None => {
                 let mut runner = ObstacleRunner::new(intrinsics.width, intrinsics.height);
+                runner.set_threads(options.threads);
                 runner.use_tables(&options.obstacles);
                 runners.push(runner);
                 runners.last_mut().expect("just pushed")
