@@ -140,6 +140,15 @@ fn no_message_repeats_a_clause() {
             "--containment",
             "-0.5",
         ]),
+        error_of(&[
+            "eval",
+            "--predictions",
+            "/nope.json",
+            "--dataset",
+            "/nope",
+            "--height-scale",
+            "-1",
+        ]),
     ];
     for message in &cases {
         let clauses: Vec<&str> = message.split(": ").collect();
@@ -154,6 +163,7 @@ fn no_message_repeats_a_clause() {
     assert!(cases[9].contains("line-width-m"), "{}", cases[9]);
     assert!(cases[2].contains("above the field"), "{}", cases[2]);
     assert!(cases[15].contains("--containment"), "{}", cases[15]);
+    assert!(cases[16].contains("--height-scale"), "{}", cases[16]);
     // A YAML error names where it is.
     assert!(cases[6].contains("line 1"), "{}", cases[6]);
 }

@@ -24,6 +24,7 @@ fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
         threads: 2,
         progress: false,
         s_channel: false,
+        distractors: 2,
     }
 }
 
@@ -299,4 +300,57 @@ fn label_files_parse() {
             assert_eq!(meta["camera"]["image_width"], 320);
         }
     }
+}
+
+#[test]
+fn without_distractors_the_scenes_are_the_same_less_the_distractor_balls() {
+    let (with, without) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let mut opts = options(with.path(), 77);
+    opts.count = 12;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    opts.out = without.path().to_owned();
+    opts.distractors = 0;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    let objects =
+        |dir: &std::path::Path, name: &str| -> (Vec<(String, [f64; 3])>, serde_json::Value) {
+            let text = std::fs::read_to_string(dir.join("meta/val").join(name)).unwrap();
+            let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let list = json["objects"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| {
+                    let p = &o["position_field_m"];
+                    let at = |i: usize| p[i].as_f64().unwrap();
+                    (
+                        o["kind"].as_str().unwrap().to_owned(),
+                        [at(0), at(1), at(2)],
+                    )
+                })
+                .collect();
+            (list, json["distractors_max"].clone())
+        };
+    let mut names: Vec<_> = std::fs::read_dir(with.path().join("meta/val"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json"))
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 12);
+    let mut removed = 0;
+    for name in &names {
+        let (with_list, with_max) = objects(with.path(), name);
+        let (without_list, without_max) = objects(without.path(), name);
+        assert_eq!((with_max, without_max), (2.into(), 0.into()));
+        let kept: Vec<_> = with_list
+            .iter()
+            .filter(|(kind, _)| kind != "distractor ball")
+            .cloned()
+            .collect();
+        removed += with_list.len() - kept.len();
+        assert_eq!(kept, without_list, "{name}");
+    }
+    assert!(removed > 0, "no frame had a distractor to remove");
+    let yaml = std::fs::read_to_string(without.path().join("dataset.yaml")).unwrap();
+    assert!(yaml.contains("distractors_max: 0"), "{yaml}");
 }

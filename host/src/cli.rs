@@ -98,6 +98,27 @@ struct EvalArgs {
     /// 0.8 scores the NMS of `detect` and `run`.
     #[arg(long, default_value_t = 1.0)]
     containment: f32,
+    /// Pose error: added to every frame's pitch before S is built, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    pitch_error_deg: f32,
+    /// Pose error: added to every frame's roll, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    roll_error_deg: f32,
+    /// Pose error: multiplies every frame's camera height.
+    #[arg(long, default_value_t = 1.0)]
+    height_scale: f32,
+    /// Pose error: seed of per-frame Gaussian noise (with the sigmas below).
+    #[arg(long)]
+    pose_noise_seed: Option<u64>,
+    /// Standard deviation of the per-frame pitch noise, degrees.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    pitch_sigma_deg: f32,
+    /// Standard deviation of the per-frame roll noise, degrees.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    roll_sigma_deg: f32,
+    /// Standard deviation of the per-frame height noise, metres.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    height_sigma_m: f32,
     /// Write the detections in COCO results format.
     #[arg(long)]
     predictions_out: Option<PathBuf>,
@@ -215,6 +236,11 @@ struct SynthArgs {
     /// network input of the frame's size (`images/SPLIT/NAME.s.npy`, float32).
     #[arg(long)]
     s_channel: bool,
+    /// Unlabelled distractor balls a frame holds at most, 0 to 2 (other
+    /// sizes than the ball's; 0 for the paper's setting of one ball). The
+    /// other objects of each frame are the same for any value.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(0..=2))]
+    distractors: u32,
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -791,6 +817,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         threads: threads.max(1),
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         s_channel: args.s_channel,
+        distractors: args.distractors,
     };
     run_synth(&options, out)?;
     Ok(())
@@ -881,6 +908,24 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     use crate::eval::{load_ground_truth, metrics, predict, score, CocoResult, EvalOptions};
     ensure_containment(args.containment)?;
 
+    let pose_error = crate::eval::pose_error::PoseError {
+        pitch_deg: args.pitch_error_deg,
+        roll_deg: args.roll_error_deg,
+        height_scale: args.height_scale,
+        noise: args
+            .pose_noise_seed
+            .map(|seed| crate::eval::pose_error::PoseNoise {
+                seed,
+                pitch_sigma_deg: args.pitch_sigma_deg,
+                roll_sigma_deg: args.roll_sigma_deg,
+                height_sigma_m: args.height_sigma_m,
+            }),
+    };
+    pose_error.check()?;
+    anyhow::ensure!(
+        pose_error.is_none() || args.model.is_some(),
+        "pose errors change the detector's input: give --model, not --predictions"
+    );
     let (dataset, results) = match (&args.model, &args.predictions) {
         (Some(model), _) => predict(&EvalOptions {
             model: model.clone(),
@@ -889,6 +934,19 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             confidence: args.confidence,
             containment: args.containment,
             threads: args.threads,
+            pose_error: crate::eval::pose_error::PoseError {
+                pitch_deg: args.pitch_error_deg,
+                roll_deg: args.roll_error_deg,
+                height_scale: args.height_scale,
+                noise: args
+                    .pose_noise_seed
+                    .map(|seed| crate::eval::pose_error::PoseNoise {
+                        seed,
+                        pitch_sigma_deg: args.pitch_sigma_deg,
+                        roll_sigma_deg: args.roll_sigma_deg,
+                        height_sigma_m: args.height_sigma_m,
+                    }),
+            },
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         })?,
         (None, Some(path)) => {

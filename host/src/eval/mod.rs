@@ -11,6 +11,7 @@
 
 pub mod metrics;
 pub mod plot;
+pub mod pose_error;
 
 use std::path::{Path, PathBuf};
 
@@ -210,6 +211,8 @@ pub struct EvalOptions {
     pub threads: Option<usize>,
     /// Show a progress bar.
     pub progress: bool,
+    /// Errors added to every frame's pose before S is built.
+    pub pose_error: pose_error::PoseError,
 }
 
 /// Reads `DIR/coco_SPLIT.json`.
@@ -257,12 +260,17 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
         indicatif::ProgressBar::hidden()
     };
     let mut results = Vec::new();
-    for image in &dataset.images {
+    options.pose_error.check()?;
+    for (index, image) in dataset.images.iter().enumerate() {
         let path = options.dataset.join(&image.file_name);
         let frame = load_rgb(&path)?;
         let sidecar = sidecar_of(&options.dataset, &image.file_name);
         let camera = load_camera(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
         let pose = load_pose(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
+        let pose = options
+            .pose_error
+            .apply(&pose, index)
+            .with_context(|| format!("{}: the pose with the given error", sidecar.display()))?;
         let (detections, _) = detector
             .detect(
                 &frame.view(),

@@ -68,6 +68,9 @@ pub struct SynthOptions {
     pub progress: bool,
     /// Also write each frame's S channel (`images/SPLIT/NAME.s.npy`).
     pub s_channel: bool,
+    /// Distractor balls a frame keeps at most (0 to
+    /// [`scene::MAX_DISTRACTORS`]); the other objects do not depend on it.
+    pub distractors: u32,
 }
 
 #[derive(Serialize)]
@@ -122,6 +125,9 @@ struct FrameJson {
     objects: Vec<ObjectJson>,
     obstacle_footprints: Vec<FootprintJson>,
     label_image: String,
+    /// Distractor balls the frame could hold at most (sampled frames only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    distractors_max: Option<u32>,
 }
 
 /// One rendered frame with its annotations.
@@ -136,6 +142,8 @@ pub struct SynthFrame {
     pub scene: Scene,
     /// Where the robot stands: field x, y, heading.
     pub robot: (f32, f32, f32),
+    /// For a sampled frame, the distractor balls it could hold at most.
+    pub distractors_max: Option<u32>,
 }
 
 fn field_to_robot(robot: (f32, f32, f32), point: Vec3) -> Vec3 {
@@ -158,6 +166,7 @@ pub fn render_scene(
         rendered,
         scene,
         robot,
+        distractors_max: None,
     }
 }
 
@@ -194,6 +203,7 @@ pub fn synth_frame(
     seed: u64,
     index: u32,
     threads: usize,
+    distractors: u32,
 ) -> anyhow::Result<SynthFrame> {
     let mut rng = Rng::new(seed).derive(index as u64);
     let (hx, hy) = (scene::FIELD_LENGTH_M / 2.0, scene::FIELD_WIDTH_M / 2.0);
@@ -220,7 +230,7 @@ pub fn synth_frame(
                 Mat3::from_rotation_z(robot.2) * g.coords + Vec3::new(robot.0, robot.1, 0.0);
             (field.x, field.y)
         });
-    let scene = sample_scene(&mut rng, look_at);
+    let scene = sample_scene(&mut rng, look_at, distractors);
     let rendered = render(
         &scene,
         &geometry,
@@ -235,6 +245,7 @@ pub fn synth_frame(
         rendered,
         scene,
         robot,
+        distractors_max: Some(distractors),
     })
 }
 
@@ -313,6 +324,7 @@ impl SynthFrame {
                 .map(|(k, o)| footprint(self.robot, o, fractions[k], boxes[k]))
                 .collect(),
             label_image,
+            distractors_max: self.distractors_max,
         }
     }
 }
@@ -424,7 +436,14 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
     let mut render_seconds = 0.0;
     for index in 0..options.count {
         let render_start = std::time::Instant::now();
-        let frame = synth_frame(&camera, &table, options.seed, index, options.threads)?;
+        let frame = synth_frame(
+            &camera,
+            &table,
+            options.seed,
+            index,
+            options.threads,
+            options.distractors,
+        )?;
         render_seconds += render_start.elapsed().as_secs_f64();
         let r = &frame.rendered;
         save_rgb(
@@ -501,8 +520,10 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
     std::fs::write(
         options.out.join("dataset.yaml"),
         format!(
-            "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n",
-            names.join("\n")
+            "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n\
+             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n",
+            names.join("\n"),
+            options.distractors
         ),
     )?;
     let fps = options.count as f64 / render_seconds.max(1e-9);

@@ -511,10 +511,18 @@ impl Look {
     }
 }
 
+/// Distractor balls a frame may hold at most: unlabelled balls of other
+/// sizes (4–8 cm or 15–30 cm radius), some with the ball's pattern.
+pub const MAX_DISTRACTORS: u32 = 2;
+
 /// Samples the objects and the look of a frame. `look_at` is the field point
 /// at the image centre, if the camera sees the ground there, so that most
-/// objects land in view.
-pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
+/// objects land in view. Each frame draws 0 to [`MAX_DISTRACTORS`]
+/// distractor balls and keeps at most `distractors` of them: the draws are
+/// made either way, so every other object and the look are the same for
+/// any `distractors` (a set without distractors is the same scenes without
+/// them).
+pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32) -> Scene {
     let mut objects = goals();
     if rng.chance(0.85) {
         let (x, y) = place(rng, look_at);
@@ -533,7 +541,7 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
             true,
         ));
     }
-    for _ in 0..rng.below(3) {
+    for k in 0..rng.below(MAX_DISTRACTORS + 1) {
         let (x, y) = place(rng, look_at);
         // Sizes away from the real ball's, some with the same pattern: size is
         // the cue that tells them apart.
@@ -555,13 +563,15 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>) -> Scene {
             },
             material,
         };
-        objects.push(Object::new(
-            None,
-            Semantic::OtherObstacle,
-            "distractor ball",
-            vec![part],
-            true,
-        ));
+        if k < distractors {
+            objects.push(Object::new(
+                None,
+                Semantic::OtherObstacle,
+                "distractor ball",
+                vec![part],
+                true,
+            ));
+        }
     }
     let palette = [
         colour(25, 25, 28),
