@@ -804,7 +804,10 @@ fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
 }
 
 /// The green filter's tables: the lookup table and the hue–saturation table.
-type GreenTables<'t> = (Option<&'t GreenLut<&'t [u32]>>, Option<&'t HsTable<&'t [u16]>>);
+type GreenTables<'t> = (
+    Option<&'t GreenLut<&'t [u32]>>,
+    Option<&'t HsTable<&'t [u16]>>,
+);
 
 /// Stages 1 to 3 of one strip ([`strips`]): the green filter and the
 /// opening over the strip's rows and the reach of its guards, the distance
@@ -865,10 +868,7 @@ fn strip_stages<CF: AsRef<[u8]>>(
     green_filter(&source, config, green, tables.0, tables.1, &mut window)?;
     if config.opening_radius > 0 {
         let mut temp = Image::new(temp, width, mask_rows).map_err(image)?;
-        let scratch = MorphologyScratch {
-            counts,
-            row,
-        };
+        let scratch = MorphologyScratch { counts, row };
         morphology::open(
             &mut window,
             &mut temp,
