@@ -74,6 +74,8 @@ enum Command {
     /// each frame's ground they call green.
     #[command(allow_negative_numbers = true)]
     Calibrate(CalibrateArgs),
+    /// A team's own labelled frames: check them, write their S planes.
+    Dataset(crate::dataset::DatasetArgs),
 }
 
 #[derive(Debug, Args)]
@@ -395,6 +397,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Run(args) => run_pipeline(&args, out),
         Command::Eval(args) => run_eval(&args, out),
         Command::Calibrate(args) => run_calibrate(&args, out),
+        Command::Dataset(args) => crate::dataset::run(&args, out),
     }
 }
 

@@ -27,6 +27,7 @@ pub mod camera_info;
 pub mod canvas;
 pub mod capture;
 pub mod cli;
+pub mod dataset;
 pub mod detector;
 pub mod eval;
 pub mod image_file;

@@ -1,0 +1,406 @@
+//! A team's own labelled frames as training data: `pitchvision dataset
+//! check DIR` and `pitchvision dataset s-planes DIR`.
+//!
+//! A dataset is a folder of PNG or JPEG frames, each with YOLO labels
+//! (`NAME.txt`: `class cx cy w h`, normalised) and a sidecar (`NAME.json`)
+//! holding the camera in `camera_info` form (a `camera` member) and the pose
+//! (a `pose` member in `POSE.json` form, either the angles or the 4×4
+//! `camera_to_ground`), the sidecar `pitchvision synth` writes. Two layouts
+//! are read: flat (the three files side by side) and the `synth` layout
+//! (`images/SPLIT/NAME.png`, `labels/SPLIT/NAME.txt`, `meta/SPLIT/NAME.json`).
+//!
+//! `s-planes` writes each frame's S plane (`NAME.s.npy` beside the image,
+//! S / 512 at the network's input size, letterboxed as at inference) through
+//! the detector's own [`SChannelBuilder`], the path `synth --s-channel` and
+//! the detector take: S comes from each frame's pose, never from resizing a
+//! map. A frame without a pose can train an RGB model, but has no S: it is
+//! an error naming the frame, unless `--skip-missing-pose` leaves it out.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use pitchvision_core::tensor::Letterbox;
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
+
+use crate::camera_info::load_camera;
+use crate::detector::SChannelBuilder;
+use crate::pose_file::load_pose;
+
+/// `pitchvision dataset`.
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    #[command(subcommand)]
+    command: DatasetCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum DatasetCommand {
+    /// Report frames without labels or pose, boxes outside the image,
+    /// classes outside the model's list and the camera sizes; fails when
+    /// anything is wrong.
+    Check(CheckArgs),
+    /// Write every frame's S plane (NAME.s.npy) at the network's input size.
+    SPlanes(SPlanesArgs),
+}
+
+#[derive(Debug, Args)]
+struct CheckArgs {
+    /// The dataset folder.
+    dir: PathBuf,
+    /// The model's classes, in label order.
+    #[arg(long, value_delimiter = ',', default_value = "ball,goalpost,robot")]
+    classes: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+struct SPlanesArgs {
+    /// The dataset folder.
+    dir: PathBuf,
+    /// Network input size, WxH.
+    #[arg(long, default_value = "416x320", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Leave out frames without a pose instead of failing on the first.
+    #[arg(long)]
+    skip_missing_pose: bool,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once('x')
+        .ok_or_else(|| format!("size must be WxH, not {text:?}"))?;
+    let parse = |v: &str| match v.parse::<u32>() {
+        Ok(n) if n > 0 => Ok(n),
+        _ => Err(format!(
+            "size must be WxH with positive numbers, not {text:?}"
+        )),
+    };
+    Ok((parse(w)?, parse(h)?))
+}
+
+/// Runs `pitchvision dataset`.
+pub fn run(args: &DatasetArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    match &args.command {
+        DatasetCommand::Check(args) => check_command(args, out),
+        DatasetCommand::SPlanes(args) => s_planes_command(args, out),
+    }
+}
+
+/// One frame of a dataset and where its files are.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Entry {
+    /// The image.
+    pub image: PathBuf,
+    /// Its YOLO labels.
+    pub labels: PathBuf,
+    /// Its sidecar.
+    pub sidecar: PathBuf,
+}
+
+/// The frames of `dir`, in name order: every PNG or JPEG below it except
+/// `*.labels.png` (per-pixel classes), with the label and sidecar paths of
+/// its layout.
+pub fn entries(dir: &Path) -> anyhow::Result<Vec<Entry>> {
+    let mut images = Vec::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(folder) = stack.pop() {
+        let listing = std::fs::read_dir(&folder)
+            .with_context(|| format!("cannot read {}", folder.display()))?;
+        for item in listing {
+            let path = item
+                .with_context(|| format!("cannot read {}", folder.display()))?
+                .path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            let lower = name.to_ascii_lowercase();
+            let image = [".png", ".jpg", ".jpeg"].iter().any(|e| lower.ends_with(e));
+            if image && !lower.ends_with(".labels.png") {
+                images.push(path);
+            }
+        }
+    }
+    images.sort();
+    Ok(images
+        .into_iter()
+        .map(|image| {
+            let (labels, sidecar) = companions(dir, &image);
+            Entry {
+                image,
+                labels,
+                sidecar,
+            }
+        })
+        .collect())
+}
+
+/// The label and sidecar paths of an image: `labels/…` and `meta/…` for an
+/// image under `DIR/images/`, else beside it.
+fn companions(dir: &Path, image: &Path) -> (PathBuf, PathBuf) {
+    if let Ok(relative) = image.strip_prefix(dir.join("images")) {
+        let beside =
+            |root: &str, extension: &str| dir.join(root).join(relative).with_extension(extension);
+        return (beside("labels", "txt"), beside("meta", "json"));
+    }
+    (image.with_extension("txt"), image.with_extension("json"))
+}
+
+/// What `check` found.
+#[derive(Debug, Default)]
+pub struct CheckReport {
+    /// Frames read.
+    pub frames: usize,
+    /// Boxes read.
+    pub boxes: usize,
+    /// Frames per camera size `(width, height)`.
+    pub sizes: BTreeMap<(u32, u32), usize>,
+    /// One line per problem, naming the file.
+    pub problems: Vec<String>,
+    /// Frames without a label file.
+    pub missing_labels: usize,
+    /// Frames without a usable pose.
+    pub missing_pose: usize,
+}
+
+/// Checks every frame of `dir` against the class list.
+pub fn check(dir: &Path, classes: &[String]) -> anyhow::Result<CheckReport> {
+    let mut report = CheckReport::default();
+    for entry in entries(dir)? {
+        report.frames += 1;
+        let name = entry.image.display().to_string();
+        let (width, height) = match image::image_dimensions(&entry.image) {
+            Ok(size) => size,
+            Err(error) => {
+                report
+                    .problems
+                    .push(format!("{name}: unreadable image: {error}"));
+                continue;
+            }
+        };
+        *report.sizes.entry((width, height)).or_default() += 1;
+        match load_camera(&entry.sidecar) {
+            Ok(camera) => {
+                let i = camera.intrinsics();
+                if (i.width, i.height) != (width, height) {
+                    report.problems.push(format!(
+                        "{name}: the image is {width}×{height}, its camera {}×{}",
+                        i.width, i.height
+                    ));
+                }
+            }
+            Err(error) => report.problems.push(format!(
+                "{name}: no camera ({}): {:#}",
+                entry.sidecar.display(),
+                anyhow::Error::from(error)
+            )),
+        }
+        if let Err(error) = load_pose(&entry.sidecar) {
+            report.missing_pose += 1;
+            report.problems.push(format!(
+                "{name}: no pose ({}): {:#}",
+                entry.sidecar.display(),
+                anyhow::Error::from(error)
+            ));
+        }
+        let text = match std::fs::read_to_string(&entry.labels) {
+            Ok(text) => text,
+            Err(_) => {
+                report.missing_labels += 1;
+                report
+                    .problems
+                    .push(format!("{name}: no labels ({})", entry.labels.display()));
+                continue;
+            }
+        };
+        for (number, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            report.boxes += 1;
+            let at = format!("{}:{}", entry.labels.display(), number + 1);
+            if let Some(problem) = check_label(line, classes) {
+                report.problems.push(format!("{at}: {problem}"));
+            }
+        }
+    }
+    Ok(report)
+}
+
+/// What is wrong with one YOLO label line, if anything. A box may touch the
+/// image edge; it may not reach past it by more than half a pixel of a
+/// 4000-pixel image.
+fn check_label(line: &str, classes: &[String]) -> Option<String> {
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    if fields.len() != 5 {
+        return Some(format!(
+            "{} fields, expected `class cx cy w h`",
+            fields.len()
+        ));
+    }
+    let Ok(class) = fields[0].parse::<usize>() else {
+        return Some(format!("class {:?} is not a number", fields[0]));
+    };
+    let numbers: Result<Vec<f64>, _> = fields[1..].iter().map(|f| f.parse::<f64>()).collect();
+    let Ok(numbers) = numbers else {
+        return Some("a coordinate is not a number".into());
+    };
+    if class >= classes.len() {
+        return Some(format!(
+            "class {class} is not in the model's list ({} classes: {})",
+            classes.len(),
+            classes.join(", ")
+        ));
+    }
+    let [cx, cy, w, h] = [numbers[0], numbers[1], numbers[2], numbers[3]];
+    if !(w > 0.0 && h > 0.0) {
+        return Some(format!("box of size {w} × {h}"));
+    }
+    let slack = 1.25e-4;
+    let outside = cx - w / 2.0 < -slack
+        || cy - h / 2.0 < -slack
+        || cx + w / 2.0 > 1.0 + slack
+        || cy + h / 2.0 > 1.0 + slack;
+    if outside || ![cx, cy, w, h].iter().all(|v| v.is_finite()) {
+        return Some(format!(
+            "box ({cx}, {cy}, {w}, {h}) reaches outside the image ({} class)",
+            classes[class]
+        ));
+    }
+    None
+}
+
+fn check_command(args: &CheckArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let report = check(&args.dir, &args.classes)?;
+    writeln!(
+        out,
+        "{}: {} frames, {} boxes",
+        args.dir.display(),
+        report.frames,
+        report.boxes
+    )?;
+    for ((width, height), count) in &report.sizes {
+        writeln!(out, "  camera {width}×{height}: {count} frames")?;
+    }
+    writeln!(
+        out,
+        "  without labels: {}, without a pose: {} (RGB only)",
+        report.missing_labels, report.missing_pose
+    )?;
+    for problem in &report.problems {
+        writeln!(out, "  {problem}")?;
+    }
+    anyhow::ensure!(report.frames > 0, "{}: no frames", args.dir.display());
+    anyhow::ensure!(
+        report.problems.is_empty(),
+        "{} problems in {}",
+        report.problems.len(),
+        args.dir.display()
+    );
+    Ok(())
+}
+
+/// The S plane of one frame at the network input size, letterboxed.
+pub fn s_plane(
+    builder: &mut SChannelBuilder,
+    camera: CameraModel,
+    pose: CameraPose,
+    size: (u32, u32),
+) -> anyhow::Result<Vec<f32>> {
+    let i = camera.intrinsics();
+    let letterbox = Letterbox::new(i.width, i.height, size.0, size.1)?;
+    let mut plane = vec![0.0; (size.0 * size.1) as usize];
+    builder.fill(&CameraGeometry::new(camera, pose), &letterbox, &mut plane)?;
+    Ok(plane)
+}
+
+fn s_planes_command(args: &SPlanesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let mut builder = SChannelBuilder::default();
+    let (mut written, mut skipped) = (0, 0);
+    for entry in entries(&args.dir)? {
+        let name = entry.image.display().to_string();
+        let camera = load_camera(&entry.sidecar)
+            .with_context(|| format!("{name}: camera ({})", entry.sidecar.display()))?;
+        let pose = match load_pose(&entry.sidecar) {
+            Ok(pose) => pose,
+            Err(_) if args.skip_missing_pose => {
+                skipped += 1;
+                continue;
+            }
+            Err(error) => {
+                return Err(anyhow::Error::from(error).context(format!(
+                    "{name}: no pose in {}, so no S (--skip-missing-pose leaves such frames out)",
+                    entry.sidecar.display()
+                )))
+            }
+        };
+        let plane = s_plane(&mut builder, camera, pose, args.size)
+            .with_context(|| format!("{name}: S plane"))?;
+        let path = s_plane_path(&entry.image);
+        crate::npy::write_f32(&path, args.size.0 as usize, args.size.1 as usize, &plane)?;
+        written += 1;
+    }
+    writeln!(
+        out,
+        "{}: {written} S planes at {}×{} (NAME.s.npy), {skipped} frames without a pose left out",
+        args.dir.display(),
+        args.size.0,
+        args.size.1
+    )?;
+    Ok(())
+}
+
+/// `NAME.png` → `NAME.s.npy`.
+pub fn s_plane_path(image: &Path) -> PathBuf {
+    image.with_extension("s.npy")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn label_lines_are_checked() {
+        let classes: Vec<String> = ["ball", "goalpost", "robot"].map(String::from).to_vec();
+        assert_eq!(check_label("0 0.5 0.5 0.1 0.1", &classes), None);
+        assert_eq!(check_label("2 0.05 0.95 0.1 0.1", &classes), None);
+        assert!(check_label("3 0.5 0.5 0.1 0.1", &classes)
+            .unwrap()
+            .contains("class 3"));
+        assert!(check_label("0 0.97 0.5 0.1 0.1", &classes)
+            .unwrap()
+            .contains("outside"));
+        assert!(check_label("0 0.5 0.5 0.1", &classes)
+            .unwrap()
+            .contains("4 fields"));
+        assert!(check_label("0 0.5 0.5 0 0.1", &classes)
+            .unwrap()
+            .contains("size"));
+        assert!(check_label("x 0.5 0.5 0.1 0.1", &classes)
+            .unwrap()
+            .contains("not a number"));
+    }
+
+    #[test]
+    fn both_layouts_find_their_files() {
+        let dir = Path::new("/d");
+        assert_eq!(
+            companions(dir, Path::new("/d/images/test/a.png")),
+            (
+                PathBuf::from("/d/labels/test/a.txt"),
+                PathBuf::from("/d/meta/test/a.json")
+            )
+        );
+        assert_eq!(
+            companions(dir, Path::new("/d/x/a.jpg")),
+            (PathBuf::from("/d/x/a.txt"), PathBuf::from("/d/x/a.json"))
+        );
+        assert_eq!(
+            s_plane_path(Path::new("/d/a.png")),
+            PathBuf::from("/d/a.s.npy")
+        );
+    }
+}

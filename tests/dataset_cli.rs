@@ -1,0 +1,129 @@
+//! `pitchvision dataset check` and `dataset s-planes` on a small dataset
+//! made as a team would make one: two fixture frames of two cameras with
+//! their YOLO labels, and sidecars rewritten by hand with the camera in
+//! `camera_info` form and the pose as a 4×4 `camera_to_ground` matrix. The S
+//! planes, letterboxed to 416×320, are held to the core's exact S at each
+//! network pixel's camera pixel; a frame without a pose and bad labels are
+//! reported by name.
+
+use std::path::Path;
+
+use pitchvision_core::tensor::{Letterbox, S_CHANNEL_PX_PER_M};
+use pitchvision_core::{CameraGeometry, Point2};
+use pitchvision_host::camera_info::{load_camera, CameraInfo};
+use pitchvision_host::cli::run_with_args;
+use pitchvision_host::detector::{S_CHANNEL_FLOOR_PX_PER_M, S_CHANNEL_TOLERANCE};
+use pitchvision_host::pose_file::load_pose;
+use pitchvision_testkit::{fixture, read_npy_f32};
+
+const FRAMES: [&str; 2] = ["ball_near_1440x1088", "robots_near_640x480"];
+
+/// Copies a fixture frame and its labels into `dir`, with a sidecar of the
+/// camera and a 4×4 pose (`pose: false` leaves the pose out).
+fn add_frame(dir: &Path, name: &str, as_name: &str, pose: bool) {
+    let from = fixture(&format!("frames/{name}.json"));
+    std::fs::copy(
+        fixture(&format!("frames/{name}.png")),
+        dir.join(format!("{as_name}.png")),
+    )
+    .unwrap();
+    std::fs::copy(
+        fixture(&format!("frames/{name}.txt")),
+        dir.join(format!("{as_name}.txt")),
+    )
+    .unwrap();
+    let camera = CameraInfo::from_model(&load_camera(&from).unwrap(), "team");
+    let mut sidecar = serde_json::json!({ "camera": camera });
+    if pose {
+        let matrix = load_pose(&from).unwrap().to_row_major();
+        sidecar["pose"] = serde_json::json!({ "camera_to_ground": matrix });
+    }
+    std::fs::write(dir.join(format!("{as_name}.json")), sidecar.to_string()).unwrap();
+}
+
+fn dataset(args: &[&str]) -> anyhow::Result<String> {
+    let mut out = Vec::new();
+    let mut full = vec!["pitchvision", "dataset"];
+    full.extend_from_slice(args);
+    run_with_args(full, &mut out)?;
+    Ok(String::from_utf8(out).unwrap())
+}
+
+#[test]
+fn a_team_dataset_is_checked_and_gets_the_detectors_s_planes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for name in FRAMES {
+        add_frame(d, name, name, true);
+    }
+    let path = d.display().to_string();
+    let report = dataset(&["check", &path]).unwrap();
+    assert!(report.contains("2 frames"), "{report}");
+    assert!(report.contains("camera 640×480: 1 frames"), "{report}");
+    assert!(report.contains("camera 1440×1088: 1 frames"), "{report}");
+
+    let written = dataset(&["s-planes", &path, "--size", "416x320"]).unwrap();
+    assert!(written.contains("2 S planes"), "{written}");
+    let mut errors = Vec::new();
+    for name in FRAMES {
+        let sidecar = d.join(format!("{name}.json"));
+        let geometry =
+            CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+        let i = geometry.model().intrinsics();
+        let letterbox = Letterbox::new(i.width, i.height, 416, 320).unwrap();
+        let (rows, columns, values) = read_npy_f32(&d.join(format!("{name}.s.npy")));
+        assert_eq!((rows, columns), (320, 416));
+        for y in (letterbox.pad_y..letterbox.pad_y + letterbox.inner_height).step_by(3) {
+            for x in (letterbox.pad_x..letterbox.pad_x + letterbox.inner_width).step_by(3) {
+                let (cx, cy) = letterbox.to_camera(x as f32, y as f32);
+                let Ok(exact) = geometry.local_scale(Point2::new(cx, cy)) else {
+                    continue;
+                };
+                // S in network pixels per metre.
+                let exact = exact.scale_px_per_m * letterbox.scale;
+                if !(exact.is_finite() && exact < 20_000.0) {
+                    continue;
+                }
+                let value = values[y as usize * 416 + x as usize] * S_CHANNEL_PX_PER_M;
+                let bound = S_CHANNEL_TOLERANCE * exact + S_CHANNEL_FLOOR_PX_PER_M;
+                errors.push((value - exact).abs() / bound);
+            }
+        }
+    }
+    assert!(errors.len() > 5_000, "{} pixels checked", errors.len());
+    errors.sort_by(f32::total_cmp);
+    let (p99, max) = (errors[errors.len() * 99 / 100], *errors.last().unwrap());
+    assert!(
+        p99 < 1.0 && max < 2.0,
+        "p99 {p99}, max {max} (of 3 % + 0.25 px/m)"
+    );
+
+    // A frame without a pose, a class the model lacks, a box off the image.
+    add_frame(d, FRAMES[1], "no_pose", false);
+    std::fs::write(
+        d.join("robots_near_640x480.txt"),
+        "5 0.5 0.5 0.1 0.1\n0 0.98 0.5 0.1 0.1\n",
+    )
+    .unwrap();
+    let error = format!("{:#}", dataset(&["check", &path]).unwrap_err());
+    assert!(error.contains("3 problems"), "{error}");
+    let mut out = Vec::new();
+    let _ = run_with_args(["pitchvision", "dataset", "check", &path], &mut out);
+    let report = String::from_utf8(out).unwrap();
+    assert!(report.contains("no_pose.png: no pose"), "{report}");
+    assert!(
+        report.contains("robots_near_640x480.txt:1: class 5"),
+        "{report}"
+    );
+    assert!(
+        report.contains("robots_near_640x480.txt:2: box"),
+        "{report}"
+    );
+    let error = format!("{:#}", dataset(&["s-planes", &path]).unwrap_err());
+    assert!(error.contains("no_pose.png: no pose"), "{error}");
+    let written = dataset(&["s-planes", &path, "--skip-missing-pose"]).unwrap();
+    assert!(
+        written.contains("2 S planes") && written.contains("1 frames without a pose"),
+        "{written}"
+    );
+}
