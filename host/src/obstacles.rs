@@ -61,6 +61,20 @@ pub struct ObstacleRunner {
     field_colour: FieldColourTracker,
     /// One scratch per strip when the pixel stages run on several threads.
     strips: Vec<StripStorage>,
+    /// A green table being built for estimated thresholds.
+    building: Option<TableBuild>,
+    /// The estimated thresholds of the last frames, and for how many frames
+    /// in a row they held.
+    steady: Option<(GreenThresholds, u32)>,
+}
+
+/// Frames the estimated thresholds must hold before a green table is built
+/// for them (`[green] mode = "auto"`).
+pub const STABLE_FRAMES: u32 = 8;
+
+/// A green table being built on its own thread.
+struct TableBuild {
+    result: std::sync::mpsc::Receiver<Option<GreenLut<Vec<u32>>>>,
 }
 
 /// The buffers of one strip ([`StripScratch`]).
@@ -118,6 +132,60 @@ impl ObstacleRunner {
             rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
             strips: Vec::new(),
+            building: None,
+            steady: None,
+        }
+    }
+
+    /// The thresholds the green table was built for, if there is one.
+    pub fn lookup_table_thresholds(&self) -> Option<GreenThresholds> {
+        self.lut.as_ref().map(|lut| *lut.thresholds())
+    }
+
+    /// Takes a green table finished on its own thread.
+    fn adopt_built_table(&mut self) {
+        use std::sync::mpsc::TryRecvError;
+        let Some(build) = &self.building else {
+            return;
+        };
+        match build.result.try_recv() {
+            Ok(lut) => {
+                if let Some(lut) = lut {
+                    self.lut = Some(lut);
+                }
+                self.building = None;
+            }
+            Err(TryRecvError::Disconnected) => self.building = None,
+            Err(TryRecvError::Empty) => {}
+        }
+    }
+
+    /// In `[green] mode = "auto"`: once the estimated thresholds have held
+    /// for [`STABLE_FRAMES`] frames, builds a green table for them from the
+    /// hue–saturation table on a thread of its own (about 17 M lookups), so
+    /// that a steady venue costs the lookup of `fixed` mode. Every path
+    /// gives the same mask, so when the table arrives changes no result.
+    fn follow_thresholds(&mut self, config: &ObstacleConfig, used: &GreenThresholds) {
+        let Some(hs) = self.hs else {
+            return;
+        };
+        if config.green_mode != GreenMode::Auto || self.lookup_table_thresholds() == Some(*used) {
+            self.steady = None;
+            return;
+        }
+        let held = match self.steady {
+            Some((thresholds, frames)) if thresholds == *used => frames.saturating_add(1),
+            _ => 1,
+        };
+        self.steady = Some((*used, held));
+        if held >= STABLE_FRAMES && self.building.is_none() {
+            let (send, result) = std::sync::mpsc::channel();
+            let thresholds = *used;
+            std::thread::spawn(move || {
+                // The runner may be gone by then; nothing to tell.
+                let _ = send.send(GreenLut::build_from(hs, &thresholds, vec![0u32; LUT_WORDS]));
+            });
+            self.building = Some(TableBuild { result });
         }
     }
 
@@ -205,6 +273,19 @@ impl ObstacleRunner {
         config: &ObstacleConfig,
         stage_done: impl FnMut(Stage),
     ) -> Result<HostObstacles, ObstacleError> {
+        self.adopt_built_table();
+        let out = self.run_detector(frame, geometry, config, stage_done)?;
+        self.follow_thresholds(config, &out.green.thresholds);
+        Ok(out)
+    }
+
+    fn run_detector(
+        &mut self,
+        frame: &Image<&[u8], u8>,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+        stage_done: impl FnMut(Stage),
+    ) -> Result<HostObstacles, ObstacleError> {
         let mut out = HostObstacles::default();
         if !self.strips.is_empty() {
             self.ensure_strips(config);
@@ -270,5 +351,52 @@ impl ObstacleRunner {
     /// distance, labels).
     pub fn workspace(&self) -> &HostWorkspace {
         &self.workspace
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera_info::load_camera;
+    use crate::image_file::load_rgb;
+    use crate::pose_file::load_pose;
+
+    #[test]
+    fn a_steady_estimate_gets_its_green_table_and_no_result_changes() {
+        let fixtures = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/frames");
+        let sidecar = fixtures.join("robots_near_640x480.json");
+        let geometry =
+            CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+        let rgb = load_rgb(&fixtures.join("robots_near_640x480.png")).unwrap();
+        let config = ObstacleConfig {
+            green_mode: GreenMode::Auto,
+            ..ObstacleConfig::default()
+        };
+        let mut runner = ObstacleRunner::new(640, 480);
+        runner.use_tables(&config);
+        assert_eq!(runner.lookup_table_thresholds(), Some(config.thresholds));
+        let first = runner.detect(&rgb.view(), &geometry, &config).unwrap();
+        let estimated = first.green.thresholds;
+        assert_ne!(estimated, config.thresholds);
+        let started = std::time::Instant::now();
+        let mut frames = 1;
+        while runner.lookup_table_thresholds() != Some(estimated) {
+            assert!(
+                started.elapsed() < std::time::Duration::from_secs(60),
+                "no table after {frames} frames"
+            );
+            let found = runner.detect(&rgb.view(), &geometry, &config).unwrap();
+            assert_eq!(found.points, first.points);
+            assert_eq!(found.green.thresholds, estimated);
+            frames += 1;
+            if frames > STABLE_FRAMES {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+        }
+        assert!(frames > STABLE_FRAMES);
+        // Through the new table: the same result.
+        let found = runner.detect(&rgb.view(), &geometry, &config).unwrap();
+        assert_eq!(found.points, first.points);
+        assert_eq!(found.objects, first.objects);
     }
 }
