@@ -493,8 +493,9 @@ fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "--dump-stages runs on one thread (its distance.npy holds whole distances)"
     );
     anyhow::ensure!(args.threads >= 1, "--threads must be at least 1");
+    // One frame: converting its pixels costs less than building a table of
+    // every colour (the same mask either way).
     let mut runner = ObstacleRunner::new(frame.width(), frame.height());
-    runner.use_tables(&config);
     runner.set_threads(args.threads);
     let found = runner
         .detect(&frame.view(), &geometry, &config)
