@@ -938,19 +938,7 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             confidence: args.confidence,
             containment: args.containment,
             threads: args.threads,
-            pose_error: crate::eval::pose_error::PoseError {
-                pitch_deg: args.pitch_error_deg,
-                roll_deg: args.roll_error_deg,
-                height_scale: args.height_scale,
-                noise: args
-                    .pose_noise_seed
-                    .map(|seed| crate::eval::pose_error::PoseNoise {
-                        seed,
-                        pitch_sigma_deg: args.pitch_sigma_deg,
-                        roll_sigma_deg: args.roll_sigma_deg,
-                        height_sigma_m: args.height_sigma_m,
-                    }),
-            },
+            pose_error,
             progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         })?,
         (None, Some(path)) => {
