@@ -43,6 +43,7 @@ pub mod field_colour;
 pub mod hsv;
 pub mod morphology;
 pub mod objects;
+pub mod streaming;
 pub mod strips;
 pub mod survivors;
 #[cfg(test)]
