@@ -91,6 +91,8 @@ fn a_frame_end_to_end() {
         };
         let mut detector =
             Detector::load(&fixture(&format!("models/{name}.onnx")), config).unwrap();
+        // The test models do not say how their data was rendered.
+        assert_eq!(detector.contract().distractors_max, None);
         let (detections, times) = detector
             .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
             .unwrap();

@@ -25,6 +25,8 @@ fn both_models_find_the_balls_and_robots_of_the_fixture_frames() {
         };
         let mut detector =
             Detector::load(&fixture(&format!("models/{model}.onnx")), config).unwrap();
+        // Trained on frames with up to two unlabelled distractor balls.
+        assert_eq!(detector.contract().distractors_max, Some(2));
         let mut found = 0;
         for frame_name in [
             "ball_near_640x480",

@@ -72,7 +72,18 @@ def evaluate_loss(model, frames, anchors, batch):
     return {k: v / max(count, 1) for k, v in totals.items()}
 
 
-def export(model, channels, anchors, height, width, path):
+def distractors_max(data):
+    """`pitchvision: distractors_max` of the dataset's dataset.yaml, or
+    "unknown" (a set rendered before the renderer recorded it, or not by it)."""
+    path = pathlib.Path(data) / "dataset.yaml"
+    if path.exists():
+        for line in path.read_text().splitlines():
+            if line.strip().startswith("distractors_max:"):
+                return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def export(model, channels, anchors, height, width, path, data="."):
     import onnx
 
     model.eval()
@@ -90,6 +101,8 @@ def export(model, channels, anchors, height, width, path):
         "pitchvision.input": "rgb01-letterbox",
         "pitchvision.s_channel": S_CHANNEL_VERSION if channels == 4 else "none",
         "pitchvision.output": "yolo_heads",
+        # How many unlabelled distractor balls a training frame held at most.
+        "pitchvision.distractors_max": distractors_max(data),
     }
     onnx.helper.set_model_props(m, props)
     onnx.checker.check_model(m)
@@ -191,7 +204,7 @@ def main():
     (out / "summary.json").write_text(json.dumps(summary) + "\n")
     print(json.dumps(summary), flush=True)
     if args.export:
-        export(model, args.channels, anchors, height, width, args.export)
+        export(model, args.channels, anchors, height, width, args.export, args.data)
         print(f"exported {args.export}", flush=True)
 
 

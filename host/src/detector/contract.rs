@@ -87,6 +87,10 @@ pub struct ModelContract {
     pub classes: Vec<String>,
     /// The outputs.
     pub layout: OutputLayout,
+    /// Unlabelled distractor balls a training frame held at most
+    /// (`pitchvision.distractors_max`, optional; `None` when the model does
+    /// not say).
+    pub distractors_max: Option<u32>,
 }
 
 fn shape_text(shape: &[i64]) -> String {
@@ -268,12 +272,23 @@ impl ModelContract {
                 ))
             }
         };
+        let distractors_max = match metadata.get("pitchvision.distractors_max") {
+            None => None,
+            Some(value) if value == "unknown" => None,
+            Some(value) => Some(value.parse::<u32>().map_err(|_| {
+                bad(
+                    "pitchvision.distractors_max",
+                    format!("{value:?} is not a count"),
+                )
+            })?),
+        };
         Ok(Self {
             channels,
             width,
             height,
             classes,
             layout,
+            distractors_max,
         })
     }
 }
