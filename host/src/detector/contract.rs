@@ -12,7 +12,9 @@
 //!   (comma-separated names), `pitchvision.anchors` (per head `w,h,w,h,w,h`,
 //!   heads separated by `;`, in output order), `pitchvision.strides`,
 //!   `pitchvision.input` = `rgb01-letterbox`, `pitchvision.s_channel` (the
-//!   core's [`S_CHANNEL_VERSION`] for 4 channels, `none` for 3).
+//!   core's [`S_CHANNEL_VERSION`] for 4 channels, `none` for 3); optional:
+//!   `pitchvision.distractors_max` (a count, or `unknown`: how many
+//!   unlabelled distractor balls a training frame held at most).
 
 use std::collections::HashMap;
 
