@@ -1,5 +1,5 @@
 //! The obstacle detector on the host: heap-allocated buffers of the frame's
-//! size around the core's [`detect`], reused frame after frame, with the
+//! size around the core's [`detect`](pitchvision_core::obstacle::detect), reused frame after frame, with the
 //! green lookup tables, the camera's ray table and the field colour tracked
 //! from frame to frame.
 

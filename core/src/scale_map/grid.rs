@@ -473,7 +473,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
 
     /// The first map row that may see the ground: the top row of the first
     /// row of cells with a cell that is not all sky. Every row above it is
-    /// sky in the maps (and [`LineWidthRow::Sky`] to
+    /// sky in the maps (and [`LineWidthRow::Sky`](super::LineWidthRow::Sky) to
     /// [`ScaleGrid::visit_line_width`]); `None` before the first
     /// [`ScaleGrid::compute`] or when no cell sees the ground.
     pub fn first_ground_row(&self) -> Option<u32> {

@@ -7,7 +7,7 @@
 //! | `aravis:CAMERA_ID`    | GigE Vision / USB3 Vision        | `aravis`      |
 //!
 //! Live backends convert what the camera sends with the core's
-//! [`pitchvision_core::raw`] conversions (MJPEG is decoded here, in
+//! [`pitchvision_core::pixel_format`] conversions (MJPEG is decoded here, in
 //! [`mjpeg`]) and run behind [`LiveSource`] (latest-frame policy,
 //! reconnection). Their settings come from the `[capture]` table of the
 //! `--config` file ([`CaptureSettings`]).

@@ -43,7 +43,7 @@ pub const S_CHANNEL_FLOOR_PX_PER_M: f32 = 0.25;
 /// [`s_channel`]. Training data takes its S from here too
 /// (`pitchvision synth --s-channel`), so both sides share one code path.
 ///
-/// It keeps the map's [`RayTable`] (8 bytes a network pixel, built on the
+/// It keeps the map's [`RayTable`](pitchvision_core::scale_map::RayTable) (8 bytes a network pixel, built on the
 /// first frame of a camera and letterbox, about 133 000 undistortions at
 /// 416×320), so the grid's refined cells on the horizon cost no
 /// undistortion.

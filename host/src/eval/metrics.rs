@@ -17,7 +17,7 @@
 //!
 //! Boxes are `[x0, y0, x1, y1]` in pixels, IoU without the "+1" of old VOC
 //! code (as pycocotools computes it), by the detector's
-//! [`box_iou`](crate::detector::decode::box_iou).
+//! [`box_iou`].
 
 use crate::detector::decode::box_iou;
 
