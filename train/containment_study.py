@@ -19,6 +19,8 @@ import tempfile
 from collections import defaultdict
 from pathlib import Path
 
+from paired_bootstrap import iou
+
 MODELS = {
     "RGB": "fixtures/models/yolov3_tiny_rgb.onnx",
     "RGB-S": "fixtures/models/yolov3_tiny_rgbs.onnx",
@@ -34,12 +36,6 @@ def intersection(a, b):
     w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
     h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
     return max(0.0, w) * max(0.0, h)
-
-
-def iou(a, b):
-    i = intersection(a, b)
-    u = area(a) + area(b) - i
-    return i / u if u > 0 else 0.0
 
 
 def operating_point(predictions, truth):

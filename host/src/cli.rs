@@ -245,7 +245,8 @@ struct SynthArgs {
     distractors: u32,
 }
 
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
+/// A `WxH` size argument, 16 to 8192 pixels each way.
+pub(crate) fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text
         .split_once(['x', 'X', '×'])
         .ok_or_else(|| format!("size must be WxH, not {text:?}"))?;

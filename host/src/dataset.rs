@@ -26,6 +26,7 @@ use pitchvision_core::tensor::Letterbox;
 use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
 
 use crate::camera_info::load_camera;
+use crate::cli::parse_size;
 use crate::detector::SChannelBuilder;
 use crate::pose_file::load_pose;
 
@@ -65,19 +66,6 @@ struct SPlanesArgs {
     /// Leave out frames without a pose instead of failing on the first.
     #[arg(long)]
     skip_missing_pose: bool,
-}
-
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text
-        .split_once('x')
-        .ok_or_else(|| format!("size must be WxH, not {text:?}"))?;
-    let parse = |v: &str| match v.parse::<u32>() {
-        Ok(n) if n > 0 => Ok(n),
-        _ => Err(format!(
-            "size must be WxH with positive numbers, not {text:?}"
-        )),
-    };
-    Ok((parse(w)?, parse(h)?))
 }
 
 /// Runs `pitchvision dataset`.
@@ -140,7 +128,7 @@ pub fn entries(dir: &Path) -> anyhow::Result<Vec<Entry>> {
 
 /// The label and sidecar paths of an image: `labels/…` and `meta/…` for an
 /// image under `DIR/images/`, else beside it.
-fn companions(dir: &Path, image: &Path) -> (PathBuf, PathBuf) {
+pub(crate) fn companions(dir: &Path, image: &Path) -> (PathBuf, PathBuf) {
     if let Ok(relative) = image.strip_prefix(dir.join("images")) {
         let beside =
             |root: &str, extension: &str| dir.join(root).join(relative).with_extension(extension);

@@ -31,7 +31,8 @@ impl core::fmt::Display for ClusterError {
 
 impl core::error::Error for ClusterError {}
 
-fn find(parents: &[u16], mut label: u16) -> u16 {
+/// The root of `label` in the union-find table `parents`.
+pub(crate) fn find(parents: &[u16], mut label: u16) -> u16 {
     while let Some(&parent) = parents.get(label as usize) {
         if parent == label {
             break;
@@ -41,7 +42,8 @@ fn find(parents: &[u16], mut label: u16) -> u16 {
     label
 }
 
-fn union(parents: &mut [u16], a: u16, b: u16) -> u16 {
+/// Joins the sets of `a` and `b`; the smaller root becomes the root.
+pub(crate) fn union(parents: &mut [u16], a: u16, b: u16) -> u16 {
     let (ra, rb) = (find(parents, a), find(parents, b));
     let (low, high) = if ra < rb { (ra, rb) } else { (rb, ra) };
     if let Some(slot) = parents.get_mut(high as usize) {

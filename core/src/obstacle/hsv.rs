@@ -322,10 +322,14 @@ impl RangeTest {
     /// Whether a colour with table entry `h << 8 | s` and value `v` passes.
     #[inline(always)]
     fn passes(&self, entry: u16, v: u8) -> bool {
+        self.passes_hue_saturation(entry) & self.passes_value(v)
+    }
+
+    /// Whether the hue and saturation of table entry `h << 8 | s` pass.
+    #[inline(always)]
+    fn passes_hue_saturation(&self, entry: u16) -> bool {
         let (h, s) = ((entry >> 8) as u8, entry as u8);
-        (h.wrapping_sub(self.h_min) <= self.h_span)
-            & (s.wrapping_sub(self.s_min) <= self.s_span)
-            & self.passes_value(v)
+        (h.wrapping_sub(self.h_min) <= self.h_span) & (s.wrapping_sub(self.s_min) <= self.s_span)
     }
 
     /// Whether value `v` passes (and the thresholds hold any colour).
@@ -360,7 +364,7 @@ where
     // value table folds in whether the thresholds hold any colour.
     let mut pairs = [NOT_GREEN; 1 << 16];
     for (entry, pass) in pairs.iter_mut().enumerate() {
-        *pass = 0u8.wrapping_sub(test.passes(entry as u16, test.v_min) as u8);
+        *pass = 0u8.wrapping_sub(test.passes_hue_saturation(entry as u16) as u8);
     }
     let mut values = [NOT_GREEN; 256];
     for (v, pass) in values.iter_mut().enumerate() {

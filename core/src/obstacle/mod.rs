@@ -358,6 +358,8 @@ pub enum ObstacleError {
     Distance(DistanceError),
     /// A strip of the strip engine refused its buffers.
     Strip(strips::StripError),
+    /// [`detect_in_strips`] was given no strip scratch.
+    NoStrips,
 }
 
 impl core::fmt::Display for ObstacleError {
@@ -386,6 +388,7 @@ impl core::fmt::Display for ObstacleError {
             Self::Morphology(error) => write!(f, "opening: {error}"),
             Self::Distance(error) => write!(f, "distance transform: {error}"),
             Self::Strip(error) => write!(f, "strip: {error}"),
+            Self::NoStrips => write!(f, "the strip engine needs at least one strip's scratch"),
         }
     }
 }
@@ -921,7 +924,11 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
     if band.mask_start >= height {
         return Ok(());
     }
-    let count = strips.scratch.len().clamp(1, strips::MAX_STRIPS) as u32;
+    // Every band row must belong to a strip: no scratch, no strips.
+    if strips.scratch.is_empty() {
+        return Err(ObstacleError::NoStrips);
+    }
+    let count = strips.scratch.len().min(strips::MAX_STRIPS) as u32;
     let per_strip = (height - band.mask_start).div_ceil(count);
     let mut tasks: heapless::Vec<StripTask<'_, '_>, { strips::MAX_STRIPS }> = heapless::Vec::new();
     for (k, scratch) in (0..count).zip(strips.scratch.iter_mut()) {
@@ -944,9 +951,8 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
             distance,
             scratch,
         };
-        if tasks.push(task).is_err() {
-            break;
-        }
+        // At most `MAX_STRIPS` tasks (`count`): never full.
+        let _ = tasks.push(task);
     }
     let job = |task: &mut StripTask<'_, '_>| strip_stages(frame, config, green, tables, band, task);
     strips.runner.run(&mut tasks, &job)

@@ -18,7 +18,7 @@
 //! [`MAX_COLUMN_ENDS`] run ends (a column's ends of one cluster are merged
 //! as they arrive).
 
-use super::clusters::ClusterError;
+use super::clusters::{find, union, ClusterError};
 
 /// Run ends one column holds at most (clusters it meets, after merging).
 pub const MAX_COLUMN_ENDS: usize = 16;
@@ -60,16 +60,6 @@ impl core::fmt::Display for StreamError {
 }
 
 impl core::error::Error for StreamError {}
-
-fn find(parents: &[u16], mut label: u16) -> u16 {
-    while let Some(&parent) = parents.get(label as usize) {
-        if parent == label {
-            break;
-        }
-        label = parent;
-    }
-    label
-}
 
 /// Notes that a run of `label` ends at `row` of `column`; an earlier end of
 /// the same cluster (as joined so far) gives way to it.
@@ -152,26 +142,13 @@ impl<'a> RowLabeller<'a> {
             // The run start..x touches the row above from start − 1 to x.
             let touched = start.saturating_sub(1)..(x + 1).min(width);
             let mut label = 0u16;
-            for &above in &self.above[touched] {
-                if above == 0 {
-                    continue;
+            for &above in self.above.get(touched).unwrap_or_default() {
+                if above != 0 {
+                    label = match label {
+                        0 => find(self.parents, above),
+                        current => union(self.parents, current, above),
+                    };
                 }
-                let root = find(self.parents, above);
-                label = match label {
-                    0 => root,
-                    current => {
-                        let current = find(self.parents, current);
-                        let (low, high) = if root < current {
-                            (root, current)
-                        } else {
-                            (current, root)
-                        };
-                        if let Some(slot) = self.parents.get_mut(high as usize) {
-                            *slot = low;
-                        }
-                        low
-                    }
-                };
             }
             if label == 0 {
                 if self.next as usize >= capacity {
@@ -180,7 +157,9 @@ impl<'a> RowLabeller<'a> {
                     }));
                 }
                 label = self.next;
-                self.parents[label as usize] = label;
+                if let Some(slot) = self.parents.get_mut(label as usize) {
+                    *slot = label;
+                }
                 self.next += 1;
             }
             out[start..x].fill(label);

@@ -661,3 +661,36 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn strips_without_scratch_are_refused() {
+    let geometry = CameraGeometry::new(
+        camera(64, 96, false),
+        CameraPose::from_height_and_angles(0.5, 0.0, 0.6, 0.0).unwrap(),
+    );
+    let frame = block_frame(&[0; 96]);
+    let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
+    let mut workspace = ObstacleWorkspace::<
+        [u8; workspace_bytes(64, 96)],
+        [u16; workspace_words(64, 96, 1024)],
+    >::new();
+    let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+    let mut out = Obstacles::<64, 8>::default();
+    let buffers = workspace.buffers(64, 96).unwrap();
+    let strips = Strips {
+        scratch: &mut [],
+        runner: &mut strips::Sequential,
+    };
+    let config = ObstacleConfig::default();
+    let result = detect_in_strips(
+        &frame,
+        &geometry,
+        &config,
+        &mut grid,
+        buffers,
+        strips,
+        &mut out,
+        |_| {},
+    );
+    assert_eq!(result, Err(ObstacleError::NoStrips));
+}

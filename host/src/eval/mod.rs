@@ -264,7 +264,7 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
     for (index, image) in dataset.images.iter().enumerate() {
         let path = options.dataset.join(&image.file_name);
         let frame = load_rgb(&path)?;
-        let sidecar = sidecar_of(&options.dataset, &image.file_name);
+        let (_, sidecar) = crate::dataset::companions(&options.dataset, &path);
         let camera = load_camera(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
         let pose = load_pose(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
         let pose = options
@@ -297,21 +297,6 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
     Ok((dataset, results))
 }
 
-/// `images/SPLIT/NAME.png` → `meta/SPLIT/NAME.json`.
-fn sidecar_of(dataset: &Path, file_name: &str) -> PathBuf {
-    let relative = Path::new(file_name);
-    let split = relative
-        .parent()
-        .and_then(|p| p.file_name())
-        .unwrap_or_default();
-    let stem = relative.file_stem().unwrap_or_default();
-    dataset
-        .join("meta")
-        .join(split)
-        .join(stem)
-        .with_extension("json")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -319,7 +304,11 @@ mod tests {
     #[test]
     fn sidecars_sit_under_meta() {
         assert_eq!(
-            sidecar_of(Path::new("/d"), "images/test/00000001_000002.png"),
+            crate::dataset::companions(
+                Path::new("/d"),
+                Path::new("/d/images/test/00000001_000002.png")
+            )
+            .1,
             PathBuf::from("/d/meta/test/00000001_000002.json")
         );
     }
