@@ -104,7 +104,16 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         rays: Option<&RayTable<&[Vec2]>>,
     ) -> Result<(), ScaleMapError> {
         self.check_size(out)?;
-        let (scale, line_width) = out.maps();
+        self.check_maps(out.maps(), rays)
+    }
+
+    /// The maps an output holds, `(S, L)`, against those the grid was
+    /// refined for, and the ray table's camera and map.
+    fn check_maps(
+        &self,
+        (scale, line_width): (bool, bool),
+        rays: Option<&RayTable<&[Vec2]>>,
+    ) -> Result<(), ScaleMapError> {
         let maps = self.config.maps;
         if (scale && !maps.scale()) || (line_width && !maps.line_width()) {
             return Err(ScaleMapError::NotRefinedFor);
@@ -145,10 +154,55 @@ impl<const NODES: usize> ScaleGrid<NODES> {
         &self,
         out: &mut Image<C, u16>,
         rays: Option<&RayTable<&[Vec2]>>,
-        mut take_cell: impl FnMut(&mut Image<C, u16>, Range<u32>, Range<u32>) -> bool,
-        mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
+        take_cell: impl FnMut(&mut Image<C, u16>, Range<u32>, Range<u32>) -> bool,
+        visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
     ) -> Result<(), ScaleMapError> {
         self.check_fill(&*out, rays)?;
+        self.visit_rows(0..self.height, out, rays, take_cell, visit);
+        Ok(())
+    }
+
+    /// [`Self::visit_line_width`] for the map's rows `rows` only, held in
+    /// `out` (row 0 of `out` is map row `rows.start`): the streaming
+    /// detector's strips. `take_cell` and `visit` see map rows, clipped to
+    /// `rows`; spans are those of `out`. A refined cell that reaches past
+    /// `rows` is expanded whole and kept only within them, so the values are
+    /// the whole map's.
+    pub fn visit_line_width_rows<C: AsRef<[u16]> + AsMut<[u16]>>(
+        &self,
+        rows: Range<u32>,
+        out: &mut Image<C, u16>,
+        rays: Option<&RayTable<&[Vec2]>>,
+        take_cell: impl FnMut(&mut Image<C, u16>, Range<u32>, Range<u32>) -> bool,
+        visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
+    ) -> Result<(), ScaleMapError> {
+        if self.geometry.is_none() {
+            return Err(ScaleMapError::NotComputed);
+        }
+        let rows_fit = rows.start < rows.end
+            && rows.end <= self.height
+            && out.width() == self.width
+            && out.height() == rows.end - rows.start
+            && out.channels() == 1;
+        if !rows_fit {
+            return Err(ScaleMapError::SizeMismatch {
+                width: self.width,
+                height: rows.end.saturating_sub(rows.start),
+            });
+        }
+        self.check_maps(out.maps(), rays)?;
+        self.visit_rows(rows, out, rays, take_cell, visit);
+        Ok(())
+    }
+
+    fn visit_rows<C: AsRef<[u16]> + AsMut<[u16]>>(
+        &self,
+        rows: Range<u32>,
+        out: &mut Image<C, u16>,
+        rays: Option<&RayTable<&[Vec2]>>,
+        mut take_cell: impl FnMut(&mut Image<C, u16>, Range<u32>, Range<u32>) -> bool,
+        mut visit: impl FnMut(&mut [u16], u32, u32, LineWidthRow),
+    ) {
         let cell_rows = self.rows.saturating_sub(1).max(1);
         let cell_columns = self.columns.saturating_sub(1).max(1);
         for row in 0..cell_rows {
@@ -168,27 +222,38 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 } else {
                     cell.y1
                 };
-                if take_cell(out, cell.x0..x_end, cell.y0..y_end) {
+                let owned = cell.y0.max(rows.start)..y_end.min(rows.end);
+                if owned.is_empty() {
+                    break;
+                }
+                if take_cell(out, cell.x0..x_end, owned.clone()) {
                     continue;
                 }
                 let kind = self.nodes[(row * self.columns + column) as usize].cell;
                 if kind == CellKind::Refined {
-                    self.expand_refined(out, &cell, rays);
+                    let mut window = RowWindow {
+                        image: &mut *out,
+                        first: rows.start,
+                        element: core::marker::PhantomData,
+                    };
+                    self.expand_refined(&mut window, &cell, rays);
                 }
                 let linear = LinearCell::<LineWidthFormat>::new(&cell);
-                for y in cell.y0..y_end {
+                for y in owned {
                     let line = match kind {
                         CellKind::Sky => LineWidthRow::Sky,
                         CellKind::Refined => LineWidthRow::Stored,
                         CellKind::Plain => LineWidthRow::Linear(linear.row(y - cell.y0)),
                     };
-                    if let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..x_end as usize) {
+                    let span = out
+                        .row_mut(y - rows.start)
+                        .get_mut(cell.x0 as usize..x_end as usize);
+                    if let Some(span) = span {
                         visit(span, y, cell.x0, line);
                     }
                 }
             }
         }
-        Ok(())
     }
 
     fn expand_exact(&self, sink: &mut impl Sink) {
@@ -384,28 +449,88 @@ impl<C: AsRef<[T]> + AsMut<[T]>, T: MapElement> Sink for Image<C, T> {
     }
 
     fn bilinear(&mut self, cell: &Cell) {
-        fill_bilinear::<T::Format, C>(self, cell);
+        fill_bilinear::<T::Format, C>(self, 0, cell);
     }
 
     fn sky(&mut self, cell: &Cell) {
-        for y in cell.y0..=cell.y1 {
-            if let Some(span) = self.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) {
-                span.fill(T::Format::NO_GROUND);
-            }
-        }
+        fill_sky(self, 0, cell);
     }
 
     fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
-        let value = if sample.sees_ground() {
-            T::Format::from_raw(
-                (to_fixed::<T::Format>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS,
-            )
-        } else {
-            T::Format::NO_GROUND
-        };
-        if let Some(pixel) = self.row_mut(y).get_mut(x as usize) {
-            *pixel = value;
+        write_pixel(self, 0, x, y, sample);
+    }
+}
+
+/// Some rows of a map: `image`'s row 0 is map row `first`; what the
+/// expansion writes elsewhere is dropped.
+struct RowWindow<'a, C, T> {
+    image: &'a mut Image<C, T>,
+    first: u32,
+    element: core::marker::PhantomData<T>,
+}
+
+impl<C: AsRef<[T]> + AsMut<[T]>, T: MapElement> Sink for RowWindow<'_, C, T> {
+    fn maps(&self) -> (bool, bool) {
+        T::MAPS
+    }
+
+    fn fits(&self, width: u32, _height: u32) -> bool {
+        self.image.width() == width && self.image.channels() == 1
+    }
+
+    fn bilinear(&mut self, cell: &Cell) {
+        fill_bilinear::<T::Format, C>(self.image, self.first, cell);
+    }
+
+    fn sky(&mut self, cell: &Cell) {
+        fill_sky(self.image, self.first, cell);
+    }
+
+    fn pixel(&mut self, x: u32, y: u32, sample: &Sample) {
+        write_pixel(self.image, self.first, x, y, sample);
+    }
+}
+
+/// The map rows of `cell` that `out` holds, its row 0 being map row `first`.
+fn rows_held<C: AsRef<[T]>, T>(
+    out: &Image<C, T>,
+    first: u32,
+    cell: &Cell,
+) -> core::ops::RangeInclusive<u32> {
+    let last = first.saturating_add(out.height() - 1);
+    cell.y0.max(first)..=cell.y1.min(last)
+}
+
+fn fill_sky<C: AsRef<[T]> + AsMut<[T]>, T: MapElement>(
+    out: &mut Image<C, T>,
+    first: u32,
+    cell: &Cell,
+) {
+    for y in rows_held(out, first, cell) {
+        let row = out.row_mut(y - first);
+        if let Some(span) = row.get_mut(cell.x0 as usize..=cell.x1 as usize) {
+            span.fill(T::Format::NO_GROUND);
         }
+    }
+}
+
+fn write_pixel<C: AsRef<[T]> + AsMut<[T]>, T: MapElement>(
+    out: &mut Image<C, T>,
+    first: u32,
+    x: u32,
+    y: u32,
+    sample: &Sample,
+) {
+    if y < first || y - first >= out.height() {
+        return;
+    }
+    let value = if sample.sees_ground() {
+        T::Format::from_raw((to_fixed::<T::Format>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
+    } else {
+        T::Format::NO_GROUND
+    };
+    if let Some(pixel) = out.row_mut(y - first).get_mut(x as usize) {
+        *pixel = value;
     }
 }
 
@@ -549,15 +674,20 @@ fn divide(numerator: i64, divisor: i64) -> i64 {
 }
 
 /// Bilinear expansion of a cell whose corners all see the ground, in integer
-/// arithmetic: per row one division for the step, per pixel an add and a shift.
+/// arithmetic: per row one division for the step, per pixel an add and a shift;
+/// into the rows `out` holds, its row 0 being map row `first`.
 fn fill_bilinear<F: MapFormat, C: AsRef<[F::Value]> + AsMut<[F::Value]>>(
     out: &mut Image<C, F::Value>,
+    first: u32,
     cell: &Cell,
 ) {
     let linear = LinearCell::<F>::new(cell);
-    for (k, y) in (cell.y0..=cell.y1).enumerate() {
-        let LinearRow { start, step } = linear.row(k as u32);
-        let Some(span) = out.row_mut(y).get_mut(cell.x0 as usize..=cell.x1 as usize) else {
+    for y in rows_held(out, first, cell) {
+        let LinearRow { start, step } = linear.row(y - cell.y0);
+        let Some(span) = out
+            .row_mut(y - first)
+            .get_mut(cell.x0 as usize..=cell.x1 as usize)
+        else {
             continue;
         };
         let mut accumulator = start;

@@ -613,3 +613,76 @@ fn any_pose_fills_without_panicking() {
         Ok(true)
     });
 }
+
+#[test]
+fn visiting_rows_gives_the_whole_maps_rows() {
+    // Windows of 1 to 45 rows, not aligned with the cells: each window's
+    // values (spans written as the whole visit writes them) equal the
+    // filled map's rows; every pixel of the window visited once; windows
+    // that do not fit the map are refused.
+    let cases = [
+        (small_wide_camera(), pose(0.5, 4.0, 3.0), 640, 480),
+        (fisheye(), pose(0.5, 20.0, 5.0), 333, 250),
+    ];
+    for (camera, camera_pose, width, height) in cases {
+        let geometry = CameraGeometry::new(camera, camera_pose);
+        let mut grid = Grid::new();
+        grid.compute(
+            &geometry,
+            width,
+            height,
+            MapTransform::IDENTITY,
+            ScaleGridConfig::default(),
+        )
+        .unwrap();
+        let mut filled = vec![0u16; (width * height) as usize];
+        grid.fill(
+            &mut Image::new(&mut filled[..], width, height).unwrap(),
+            Evaluation::Interpolated,
+        )
+        .unwrap();
+        for window_rows in [1, 7, 32, 45] {
+            let mut start = 0;
+            while start < height {
+                let end = (start + window_rows).min(height);
+                let mut window = vec![7u16; (width * (end - start)) as usize];
+                let mut seen = vec![0u8; window.len()];
+                let mut image = Image::new(&mut window[..], width, end - start).unwrap();
+                grid.visit_line_width_rows(
+                    start..end,
+                    &mut image,
+                    None,
+                    |_, _, _| false,
+                    |span, y, x_start, line| {
+                        assert!((start..end).contains(&y));
+                        for (j, value) in span.iter_mut().enumerate() {
+                            *value = match line {
+                                LineWidthRow::Sky => NO_GROUND_LINE_WIDTH,
+                                LineWidthRow::Stored => *value,
+                                LineWidthRow::Linear(row) => row.value(j as u32),
+                            };
+                            seen[((y - start) * width + x_start) as usize + j] += 1;
+                        }
+                    },
+                )
+                .unwrap();
+                assert!(seen.iter().all(|&n| n == 1));
+                let rows = &filled[(start * width) as usize..(end * width) as usize];
+                assert!(window == rows, "rows {start}..{end} of {width}x{height}");
+                start = end;
+            }
+        }
+        let mut short = vec![0u16; width as usize];
+        let mut image = Image::new(&mut short[..], width, 1).unwrap();
+        for rows in [0..2, height..height + 1, 3..3] {
+            let result = grid.visit_line_width_rows(
+                rows,
+                &mut image,
+                None,
+                |_, _, _| false,
+                |_, _, _, _| {},
+            );
+            assert!(matches!(result, Err(ScaleMapError::SizeMismatch { .. })));
+        }
+    }
+}
