@@ -180,49 +180,76 @@ impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
         out: &mut Obstacles<N, K>,
     ) {
         let distance_at = |x: u32, y: u32| self.distance.get(x, y).copied().unwrap_or(0);
-        // The survivor lies about its distance to the nearest green inside
-        // the object; walk down (at most twice that, plus 2 px) to green.
         let start = distance_at(x, y);
         if self.saturation == Some(start) {
             self.saturated.set(true);
         }
-        let walk_limit = 2 * (start / UNITS_PER_PX) as u32 + 2;
-        let mut foot = y as f32;
-        for step in 1..=walk_limit {
-            let below = y + step;
-            if below >= self.height {
-                break;
-            }
-            if distance_at(x, below) == 0 {
-                // The boundary lies between the last non-green pixel and the green one.
-                foot = below as f32 - 0.5;
-                break;
-            }
-            foot = below as f32;
+        let foot = walk_down(y, start, self.height, |below| distance_at(x, below) == 0);
+        add_foot(self.geometry, self.max_range_m, x, foot, label, out);
+    }
+}
+
+/// The foot walk from a cluster's lowest pixel in a column, row `y`, whose
+/// distance to green is `start` (1/5 px): the survivor lies about that far
+/// inside the object, so the walk goes down (at most twice that, plus
+/// 2 px) through non-green pixels to the first green one (`is_green(row)`)
+/// and returns the foot row: half a pixel above the green one, the last row
+/// walked, or `y` in the frame's last row.
+pub(crate) fn walk_down(
+    y: u32,
+    start: u16,
+    height: u32,
+    mut is_green: impl FnMut(u32) -> bool,
+) -> f32 {
+    let walk_limit = 2 * (start / UNITS_PER_PX) as u32 + 2;
+    let mut foot = y as f32;
+    for step in 1..=walk_limit {
+        let below = y + step;
+        if below >= height {
+            break;
         }
-        let pixel = Point2::new(x as f32, foot);
-        let Ok(ground) = self.geometry.pixel_to_ground(pixel) else {
-            return;
-        };
-        let ground = Point2::<Ground>::new(ground.x(), ground.y());
-        let Polar {
-            distance_m,
-            bearing_rad,
-        } = ground.polar();
-        if distance_m > self.max_range_m {
-            return;
+        if is_green(below) {
+            // The boundary lies between the last non-green pixel and the green one.
+            foot = below as f32 - 0.5;
+            break;
         }
-        out.free_space.add(bearing_rad, distance_m);
-        let point = ObstaclePoint {
-            pixel,
-            ground,
-            distance_m,
-            bearing_rad,
-            cluster: label,
-            shadow: false,
-        };
-        if out.points.push(point).is_err() {
-            out.dropped_points += 1;
-        }
+        foot = below as f32;
+    }
+    foot
+}
+
+/// Projects the foot `(x, foot)` of cluster `label` to the ground and adds
+/// it to `out` if it lies within `max_range_m` (above the horizon: dropped).
+pub(crate) fn add_foot<const N: usize, const K: usize>(
+    geometry: &CameraGeometry,
+    max_range_m: f32,
+    x: u32,
+    foot: f32,
+    label: u16,
+    out: &mut Obstacles<N, K>,
+) {
+    let pixel = Point2::new(x as f32, foot);
+    let Ok(ground) = geometry.pixel_to_ground(pixel) else {
+        return;
+    };
+    let ground = Point2::<Ground>::new(ground.x(), ground.y());
+    let Polar {
+        distance_m,
+        bearing_rad,
+    } = ground.polar();
+    if distance_m > max_range_m {
+        return;
+    }
+    out.free_space.add(bearing_rad, distance_m);
+    let point = ObstaclePoint {
+        pixel,
+        ground,
+        distance_m,
+        bearing_rad,
+        cluster: label,
+        shadow: false,
+    };
+    if out.points.push(point).is_err() {
+        out.dropped_points += 1;
     }
 }

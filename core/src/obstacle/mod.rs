@@ -43,6 +43,7 @@ pub mod field_colour;
 pub mod hsv;
 pub mod morphology;
 pub mod objects;
+pub mod stream;
 pub mod streaming;
 pub mod strips;
 pub mod survivors;
@@ -299,6 +300,12 @@ pub enum Buffer {
     WorkspaceWords,
     /// A strip's mask windows ([`strips::strip_scratch_bytes`]).
     StripMask,
+    /// The streaming detector's byte windows ([`stream::StreamLayout::bytes`]).
+    StreamBytes,
+    /// Its 16-bit windows, rows and tables ([`stream::StreamLayout::words`]).
+    StreamWords,
+    /// Its run ends, one entry per column.
+    ColumnEnds,
 }
 
 impl Buffer {
@@ -315,6 +322,9 @@ impl Buffer {
             Self::WorkspaceBytes => "workspace bytes",
             Self::WorkspaceWords => "workspace words",
             Self::StripMask => "strip mask",
+            Self::StreamBytes => "stream bytes",
+            Self::StreamWords => "stream words",
+            Self::ColumnEnds => "column ends",
         }
     }
 }
@@ -360,6 +370,8 @@ pub enum ObstacleError {
     Strip(strips::StripError),
     /// [`detect_in_strips`] was given no strip scratch.
     NoStrips,
+    /// The streaming detector refused a row ([`stream`]).
+    Stream(streaming::StreamError),
 }
 
 impl core::fmt::Display for ObstacleError {
@@ -389,6 +401,7 @@ impl core::fmt::Display for ObstacleError {
             Self::Distance(error) => write!(f, "distance transform: {error}"),
             Self::Strip(error) => write!(f, "strip: {error}"),
             Self::NoStrips => write!(f, "the strip engine needs at least one strip's scratch"),
+            Self::Stream(error) => write!(f, "streaming: {error}"),
         }
     }
 }

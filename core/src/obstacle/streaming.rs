@@ -14,6 +14,11 @@
 //! the whole-frame scan gives them (`(row, cluster)` of each cluster's lowest
 //! pixel). A property test holds both to the whole-frame labelling and scan.
 //!
+//! Each run end carries a tag the caller computes when the end is recorded
+//! ([`RowLabeller::push_with`]), while the rows below it are still at hand:
+//! the streaming detector ([`super::stream`]) tags an end with its foot
+//! walk.
+//!
 //! Memory: the union-find table, one row of labels, and per column at most
 //! [`MAX_COLUMN_ENDS`] run ends (a column's ends of one cluster are merged
 //! as they arrive).
@@ -23,8 +28,31 @@ use super::clusters::{find, union, ClusterError};
 /// Run ends one column holds at most (clusters it meets, after merging).
 pub const MAX_COLUMN_ENDS: usize = 16;
 
-/// One column's run ends: `(provisional label, row)`.
-pub type ColumnEnds = heapless::Vec<(u16, u16), MAX_COLUMN_ENDS>;
+/// Where a run of a cluster ends in a column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunEnd {
+    /// Provisional label of the run.
+    pub label: u16,
+    /// The run's last row.
+    pub row: u16,
+    /// The caller's tag ([`RowLabeller::push_with`]).
+    pub tag: u16,
+}
+
+/// One column's run ends.
+pub type ColumnEnds = heapless::Vec<RunEnd, MAX_COLUMN_ENDS>;
+
+/// One event of [`RowLabeller::events`]: a cluster's lowest pixel in a
+/// column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnEvent {
+    /// The pixel's row.
+    pub row: u32,
+    /// The cluster, numbered as [`super::clusters::label_clusters`] does.
+    pub cluster: u16,
+    /// The tag of its run end (0 for a run that ends in the last row).
+    pub tag: u16,
+}
 
 /// Why a row was refused.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,6 +69,16 @@ pub enum StreamError {
     Width,
     /// More rows than a `u16` counts.
     TooManyRows,
+    /// The streaming detector's distance reached its bound at a cluster's
+    /// lowest pixel above the last row (a line wider than the bound allows).
+    Saturated {
+        /// The pixel's column.
+        column: u32,
+        /// Its row.
+        row: u32,
+    },
+    /// The streaming detector takes fixed thresholds only.
+    FixedGreenOnly,
 }
 
 impl core::fmt::Display for StreamError {
@@ -55,6 +93,14 @@ impl core::fmt::Display for StreamError {
             }
             Self::Width => write!(f, "rows and buffers must have the labeller's width"),
             Self::TooManyRows => write!(f, "more than 65 535 rows"),
+            Self::Saturated { column, row } => write!(
+                f,
+                "the distance at ({column}, {row}) reached the streaming bound: raise it"
+            ),
+            Self::FixedGreenOnly => write!(
+                f,
+                "the streaming detector needs [green] mode = \"fixed\" (auto needs the whole frame)"
+            ),
         }
     }
 }
@@ -67,21 +113,19 @@ fn record_end(
     parents: &[u16],
     ends: &mut ColumnEnds,
     column: usize,
-    label: u16,
-    row: u16,
+    end: RunEnd,
 ) -> Result<(), StreamError> {
-    let root = find(parents, label);
-    if let Some(end) = ends
+    let root = find(parents, end.label);
+    if let Some(earlier) = ends
         .iter_mut()
-        .find(|(other, _)| find(parents, *other) == root)
+        .find(|earlier| find(parents, earlier.label) == root)
     {
-        *end = (label, row);
+        *earlier = end;
         return Ok(());
     }
-    ends.push((label, row))
-        .map_err(|_| StreamError::TooManyEnds {
-            column: column as u32,
-        })
+    ends.push(end).map_err(|_| StreamError::TooManyEnds {
+        column: column as u32,
+    })
 }
 
 /// Labels a frame row by row; see the module documentation.
@@ -120,8 +164,19 @@ impl<'a> RowLabeller<'a> {
     }
 
     /// Labels the next row: `survivors` non-zero where a pixel survives;
-    /// its provisional labels go to `out`.
+    /// its provisional labels go to `out`. Run ends are tagged 0.
     pub fn push(&mut self, survivors: &[u16], out: &mut [u16]) -> Result<(), StreamError> {
+        self.push_with(survivors, out, |_, _| Ok(0))
+    }
+
+    /// [`Self::push`], tagging each run end of the row above that this row
+    /// closes with `tag(column, row)` (the end's pixel).
+    pub fn push_with(
+        &mut self,
+        survivors: &[u16],
+        out: &mut [u16],
+        mut tag: impl FnMut(u32, u32) -> Result<u16, StreamError>,
+    ) -> Result<(), StreamError> {
         let width = self.above.len();
         if survivors.len() != width || out.len() < width {
             return Err(StreamError::Width);
@@ -169,7 +224,14 @@ impl<'a> RowLabeller<'a> {
             let pairs = self.above.iter().zip(out.iter()).zip(self.ends.iter_mut());
             for (column, ((&above, &now), ends)) in pairs.enumerate() {
                 if above != 0 && now == 0 {
-                    record_end(self.parents, ends, column, above, y - 1)?;
+                    let row = y - 1;
+                    let tag = tag(column as u32, row as u32)?;
+                    let end = RunEnd {
+                        label: above,
+                        row,
+                        tag,
+                    };
+                    record_end(self.parents, ends, column, end)?;
                 }
             }
         }
@@ -179,13 +241,13 @@ impl<'a> RowLabeller<'a> {
     }
 
     /// Ends the frame after the last row: the number of clusters, and in
-    /// `events` for each column `(row, cluster)` of each cluster's lowest
-    /// pixel, bottom to top (clusters numbered as `label_clusters` does).
+    /// `events` for each column the lowest pixel of each cluster it meets,
+    /// bottom to top (clusters numbered as `label_clusters` does).
     /// `numbers` is scratch as long as the union-find table.
     pub fn events(
         self,
         numbers: &mut [u16],
-        mut events: impl FnMut(u32, &mut dyn Iterator<Item = (u32, u16)>),
+        mut events: impl FnMut(u32, &mut dyn Iterator<Item = ColumnEvent>),
     ) -> Result<u16, StreamError> {
         // The last row's runs end at the frame's bottom.
         if self.row > 0 {
@@ -193,7 +255,12 @@ impl<'a> RowLabeller<'a> {
             let pairs = self.above.iter().zip(self.ends.iter_mut());
             for (column, (&label, ends)) in pairs.enumerate() {
                 if label != 0 {
-                    record_end(self.parents, ends, column, label, last)?;
+                    let end = RunEnd {
+                        label,
+                        row: last,
+                        tag: 0,
+                    };
+                    record_end(self.parents, ends, column, end)?;
                 }
             }
         }
@@ -215,18 +282,23 @@ impl<'a> RowLabeller<'a> {
         };
         for (column, ends) in self.ends.iter().take(self.above.len()).enumerate() {
             // Lowest end per cluster, bottom to top.
-            let mut lowest: heapless::Vec<(u32, u16), MAX_COLUMN_ENDS> = heapless::Vec::new();
-            for &(label, row) in ends {
-                let cluster = number(label);
-                match lowest.iter_mut().find(|(_, c)| *c == cluster) {
-                    Some(entry) => entry.0 = entry.0.max(row as u32),
+            let mut lowest: heapless::Vec<ColumnEvent, MAX_COLUMN_ENDS> = heapless::Vec::new();
+            for end in ends {
+                let event = ColumnEvent {
+                    row: end.row as u32,
+                    cluster: number(end.label),
+                    tag: end.tag,
+                };
+                match lowest.iter_mut().find(|e| e.cluster == event.cluster) {
+                    Some(entry) if entry.row < event.row => *entry = event,
+                    Some(_) => {}
                     None => {
                         // As many as `ends` holds: never full.
-                        let _ = lowest.push((row as u32, cluster));
+                        let _ = lowest.push(event);
                     }
                 }
             }
-            lowest.sort_unstable_by_key(|&(row, _)| core::cmp::Reverse(row));
+            lowest.sort_unstable_by_key(|event| core::cmp::Reverse(event.row));
             events(column as u32, &mut lowest.iter().copied());
         }
         Ok(clusters)
@@ -304,7 +376,7 @@ mod tests {
             let mut numbers = vec![0u16; 2048];
             let mut events = vec![Vec::new(); width];
             let clusters = match labeller.events(&mut numbers, |column, found| {
-                events[column as usize] = found.collect();
+                events[column as usize] = found.map(|e| (e.row, e.cluster)).collect();
             }) {
                 Ok(clusters) => clusters,
                 // A column with more clusters than it holds: refused, not wrong.
@@ -338,7 +410,10 @@ mod tests {
         let mut events = Vec::new();
         let clusters = labeller
             .events(&mut [0u16; 8], |column, found| {
-                events.push((column, found.collect::<Vec<_>>()));
+                events.push((
+                    column,
+                    found.map(|e| (e.row, e.cluster)).collect::<Vec<_>>(),
+                ));
             })
             .unwrap();
         assert_eq!(clusters, 1);

@@ -694,3 +694,192 @@ fn strips_without_scratch_are_refused() {
     );
     assert_eq!(result, Err(ObstacleError::NoStrips));
 }
+
+/// The streaming detector on `frame` delivered row by row.
+fn detect_row_by_row(
+    frame: &Image<&[u8], u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    layout: &stream::StreamLayout,
+) -> Result<Obstacles<256, 8>, stream::StreamedError<stream::PastLastRow>> {
+    let width = frame.width();
+    let mut bytes = vec![0u8; layout.bytes(width, config.opening_radius)];
+    let mut words = vec![0u16; layout.words(width, 1024)];
+    let mut ends = vec![streaming::ColumnEnds::new(); width as usize];
+    let buffers = stream::StreamBuffers::split(
+        layout,
+        width,
+        config.opening_radius,
+        &mut bytes,
+        &mut words,
+        &mut ends,
+    )?;
+    let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+    let mut out = Obstacles::<256, 8>::default();
+    let mut rows = stream::ImageRows::new(frame);
+    stream::detect_streamed(
+        &mut rows, geometry, config, layout, &mut grid, buffers, None, &mut out,
+    )?;
+    Ok(out)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(160))]
+    /// Row by row, with any strip height and bound, the detector finds what
+    /// it finds on the whole frame: the same points in the same order,
+    /// clusters and objects; or it refuses a line too wide for the bound.
+    #[test]
+    fn rows_give_the_whole_frames_result(
+        blocks in proptest::collection::vec(proptest::num::u8::ANY, 96),
+        height in 0.05f32..1.5,
+        pitch in -0.9f32..0.9,
+        roll in -0.3f32..0.3,
+        wide in proptest::bool::ANY,
+        line_width_m in 0.01f32..0.3,
+        opening_radius in 0u32..3,
+        strip_rows in 1u32..40,
+        bound in 30u16..400,
+        column_step in 1u32..3,
+    ) {
+        let geometry = CameraGeometry::new(
+            camera(64, 96, wide),
+            CameraPose::from_height_and_angles(height, 0.0, pitch, roll).unwrap(),
+        );
+        let frame = block_frame(&blocks);
+        let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
+        let config = ObstacleConfig {
+            line_width_m,
+            opening_radius,
+            column_step,
+            ..ObstacleConfig::default()
+        };
+        let layout = stream::StreamLayout { strip_rows, bound };
+        let Ok([whole, _]) = detect_both_ways(&frame, &geometry, &config, 1) else {
+            return Ok(());
+        };
+        match detect_row_by_row(&frame, &geometry, &config, &layout) {
+            Ok(streamed) => {
+                proptest::prop_assert_eq!(&streamed.points, &whole.2.points);
+                proptest::prop_assert_eq!(streamed.clusters, whole.2.clusters);
+                proptest::prop_assert_eq!(&streamed.objects, &whole.2.objects);
+                proptest::prop_assert_eq!(streamed.dropped_points, whole.2.dropped_points);
+            }
+            Err(stream::StreamedError::Detector(ObstacleError::Stream(
+                streaming::StreamError::Saturated { .. },
+            ))) => {}
+            Err(error) => proptest::prop_assert!(false, "{error}"),
+        }
+    }
+}
+
+/// A source that fails after some rows.
+struct FailingRows<'a> {
+    rows: stream::ImageRows<'a, &'a [u8]>,
+    left: u32,
+}
+
+impl stream::LineSource for FailingRows<'_> {
+    type Error = &'static str;
+
+    fn next_row(&mut self) -> Result<&[u8], &'static str> {
+        if self.left == 0 {
+            return Err("cable pulled");
+        }
+        self.left -= 1;
+        self.rows.next_row().map_err(|_| "past the end")
+    }
+}
+
+#[test]
+fn streaming_refuses_what_it_cannot_do_exactly() {
+    let geometry = CameraGeometry::new(
+        camera(64, 96, false),
+        CameraPose::from_height_and_angles(0.5, 0.0, 0.6, 0.0).unwrap(),
+    );
+    let pixels = block_frame(&[0; 96]);
+    let frame = Image::with_layout(&pixels[..], 64, 96, 3, 192).unwrap();
+    let layout = stream::StreamLayout {
+        strip_rows: 8,
+        bound: 60,
+    };
+    let config = ObstacleConfig::default();
+    let detector = |e: ObstacleError| Err(stream::StreamedError::Detector(e));
+    // Auto field colour needs the whole frame first.
+    let auto = ObstacleConfig {
+        green_mode: GreenMode::Auto,
+        ..config
+    };
+    assert_eq!(
+        detect_row_by_row(&frame, &geometry, &auto, &layout).map(|_| ()),
+        detector(ObstacleError::Stream(
+            streaming::StreamError::FixedGreenOnly
+        ))
+    );
+    // A bound below the widest line's dead threshold (green and white
+    // blocks: spans with distances to decide).
+    let wide_lines = ObstacleConfig {
+        line_width_m: 0.4,
+        ..config
+    };
+    let checkered = block_frame(&(0..96).map(|i| (i % 2) as u8).collect::<Vec<_>>());
+    let checkered = Image::with_layout(&checkered[..], 64, 96, 3, 192).unwrap();
+    assert!(matches!(
+        detect_row_by_row(&checkered, &geometry, &wide_lines, &layout),
+        Err(stream::StreamedError::Detector(ObstacleError::Stream(
+            streaming::StreamError::Saturated { .. }
+        )))
+    ));
+    // Short buffers are named.
+    let mut bytes = vec![0u8; layout.bytes(64, 1) - 1];
+    let (mut words, mut ends) = (vec![0u16; 1 << 16], vec![streaming::ColumnEnds::new(); 64]);
+    assert_eq!(
+        stream::StreamBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).err(),
+        Some(ObstacleError::BuffersTooSmall {
+            buffer: Buffer::StreamBytes,
+            needed: layout.bytes(64, 1)
+        })
+    );
+    // A source that fails, and rows of another width.
+    let mut bytes = vec![0u8; layout.bytes(64, 1)];
+    let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
+    let mut out = Obstacles::<64, 8>::default();
+    let buffers =
+        stream::StreamBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).unwrap();
+    let mut failing = FailingRows {
+        rows: stream::ImageRows::new(&frame),
+        left: 50,
+    };
+    let result = stream::detect_streamed(
+        &mut failing,
+        &geometry,
+        &config,
+        &layout,
+        &mut grid,
+        buffers,
+        None,
+        &mut out,
+    );
+    assert_eq!(result, Err(stream::StreamedError::Source("cable pulled")));
+    let narrow = Image::with_layout(&pixels[..], 32, 96, 3, 192).unwrap();
+    let buffers =
+        stream::StreamBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).unwrap();
+    let result = stream::detect_streamed(
+        &mut stream::ImageRows::new(&narrow),
+        &geometry,
+        &config,
+        &layout,
+        &mut grid,
+        buffers,
+        None,
+        &mut out,
+    );
+    assert_eq!(
+        result,
+        Err(stream::StreamedError::Detector(
+            ObstacleError::FrameMismatch {
+                width: 64,
+                height: 96
+            }
+        ))
+    );
+}

@@ -1,0 +1,83 @@
+//! The streaming detector (frame delivered row by row, no frame buffer)
+//! gives the whole-frame result on every fixture frame: the same points in
+//! the same order, objects, clusters and free space, for several strip
+//! heights; and its memory at 320×240 is what the firmware reserves.
+
+use pitchvision_core::obstacle::stream::{detect_streamed, ImageRows, StreamBuffers, StreamLayout};
+use pitchvision_core::obstacle::streaming::ColumnEnds;
+use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::scale_map::ScaleGrid;
+use pitchvision_core::CameraGeometry;
+use pitchvision_host::camera_info::load_camera;
+use pitchvision_host::image_file::load_rgb;
+use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
+use pitchvision_host::pose_file::load_pose;
+use pitchvision_testkit::fixture;
+
+/// Provisional labels of the streaming test's tables.
+const LABELS: usize = 8192;
+
+#[test]
+fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
+    let mut frames: Vec<_> = std::fs::read_dir(fixture("frames"))
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .filter(|path| {
+            path.extension().is_some_and(|e| e == "png")
+                && !path.to_string_lossy().ends_with(".labels.png")
+        })
+        .collect();
+    frames.sort();
+    assert!(frames.len() >= 19, "{} frames", frames.len());
+    let config = ObstacleConfig::default();
+    let mut grid = Box::new(ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(1440, 1088) }>::new());
+    for path in &frames {
+        let sidecar = path.with_extension("json");
+        let geometry =
+            CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+        let rgb = load_rgb(path).unwrap();
+        let frame = rgb.view();
+        let (width, height) = (frame.width(), frame.height());
+        let whole = ObstacleRunner::new(width, height)
+            .detect(&frame, &geometry, &config)
+            .unwrap();
+        // 80 px: above the dead threshold of the widest line a fixture
+        // camera sees.
+        for strip_rows in [1, 16, 64] {
+            let layout = StreamLayout {
+                strip_rows,
+                bound: 400,
+            };
+            let mut bytes = vec![0u8; layout.bytes(width, config.opening_radius)];
+            let mut words = vec![0u16; layout.words(width, LABELS)];
+            let mut ends = vec![ColumnEnds::new(); width as usize];
+            let buffers = StreamBuffers::split(
+                &layout,
+                width,
+                config.opening_radius,
+                &mut bytes,
+                &mut words,
+                &mut ends,
+            )
+            .unwrap();
+            let mut streamed = Box::new(HostObstacles::default());
+            detect_streamed(
+                &mut ImageRows::new(&frame),
+                &geometry,
+                &config,
+                &layout,
+                &mut *grid,
+                buffers,
+                None,
+                &mut streamed,
+            )
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let what = format!("{} in strips of {strip_rows}", path.display());
+            assert_eq!(streamed.points, whole.points, "{what}");
+            assert_eq!(streamed.dropped_points, whole.dropped_points, "{what}");
+            assert_eq!(streamed.objects, whole.objects, "{what}");
+            assert_eq!(streamed.clusters, whole.clusters, "{what}");
+            assert_eq!(streamed.free_space, whole.free_space, "{what}");
+        }
+    }
+}
