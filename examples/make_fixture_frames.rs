@@ -1,6 +1,7 @@
 //! Renders the fixture frames of `fixtures/frames/` with `pitchvision synth`'s
 //! renderer: hand-placed scenes for the cases the tests must cover, at
-//! 1440×1088 (the Blackfly) and 640×480, each with its sidecar (camera, pose,
+//! 1440×1088 (the Blackfly) and 640×480 (one also at 320×240, the
+//! co-processor's frame), each with its sidecar (camera, pose,
 //! objects, footprints), per-pixel labels and YOLO labels. Run on purpose and
 //! read the diff: `cargo run --release --example make_fixture_frames`, then
 //! `REGENERATE=1 cargo test --test obstacles_cli` for the golden outputs.
@@ -25,6 +26,10 @@ struct Scenario {
     /// Also at 1440×1088 (all are at 640×480).
     full_size: bool,
 }
+
+/// Scenarios also rendered at 320×240: the co-processor firmware's frame
+/// in flash.
+const CO_PROCESSOR: &[&str] = &["robots_near"];
 
 const BLACK: [u8; 3] = [25, 25, 30];
 const WHITE: [u8; 3] = [220, 220, 225];
@@ -189,6 +194,7 @@ fn main() -> anyhow::Result<()> {
     for (suffix, camera_file) in [
         ("640x480", "wide_640x480.yaml"),
         ("1440x1088", "blackfly_wide.yaml"),
+        ("320x240", "wide_320x240.yaml"),
     ] {
         let model = camera(camera_file);
         let setup = RenderSetup::new(
@@ -198,6 +204,9 @@ fn main() -> anyhow::Result<()> {
         );
         for scenario in scenarios() {
             if suffix == "1440x1088" && !scenario.full_size {
+                continue;
+            }
+            if suffix == "320x240" && !CO_PROCESSOR.contains(&scenario.name) {
                 continue;
             }
             let mut rng = Rng::new(2026);
