@@ -1,36 +1,44 @@
-//! The obstacle pipeline on the co-processor: a 320×240 RGB frame buffer (the
-//! camera's DMA target on a real board) and the detector's workspace, both in
-//! static RAM, no heap. The pose would arrive from the main computer each
-//! frame; here it is fixed, and the results are handed to `black_box` so that
-//! the linker keeps the whole pipeline.
+//! The obstacle pipeline on the co-processor, no heap, every buffer static.
+//!
+//! By default the streaming pipeline ([`pitchvision_core::obstacle::stream`]):
+//! the camera interface delivers the frame row by row into two row buffers
+//! ([`camera::FlashCamera`], DCMI-style: one row is read while the next is
+//! filled), and the detector keeps only windows of rows, the labelling's
+//! carried state and the output; no frame buffer. The memory map is the
+//! 128 KiB DTCM of an STM32H7 (`memory-dtcm.x`), so the link fails if the
+//! buffers do not fit. With the `whole-frame` feature, the whole-frame
+//! pipeline with its frame buffer and stage images, in 1 MiB of SRAM
+//! (`memory-axi.x`), for comparison.
+//!
+//! The frame is the `robots_near_320x240` fixture, decoded into flash at
+//! build time, with its pose (0.55 m, pitched 30° down); the pose would
+//! arrive from the main computer each frame. The results go to `black_box`
+//! so that the linker keeps the whole pipeline.
 #![no_std]
 #![no_main]
+
+mod camera;
 
 use core::hint::black_box;
 use core::panic::PanicInfo;
 
 use cortex_m_rt::entry;
-use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig, Obstacles, Workspace320x240};
-use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, Distortion, Image, Intrinsics};
+use pitchvision_core::obstacle::{Grid320x240, Obstacles};
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, Distortion, Intrinsics};
 use static_cell::ConstStaticCell;
 
 const WIDTH: u32 = 320;
 const HEIGHT: u32 = 240;
 
-const FRAME_BYTES: usize = (WIDTH * HEIGHT * 3) as usize;
+/// Points and bearing bins of the result.
+type Result320x240 = Obstacles<256, 36>;
 
-// Const-initialised cells: the buffers are zeroed .bss, never built on the stack.
-static FRAME: ConstStaticCell<[u8; FRAME_BYTES]> = ConstStaticCell::new([0; FRAME_BYTES]);
-static WORKSPACE: ConstStaticCell<Workspace320x240> = ConstStaticCell::new(Workspace320x240::new());
-static OBSTACLES: ConstStaticCell<Obstacles<256, 36>> = ConstStaticCell::new(Obstacles::new());
+static OBSTACLES: ConstStaticCell<Result320x240> = ConstStaticCell::new(Obstacles::new());
 static GRID: ConstStaticCell<Grid320x240> = ConstStaticCell::new(Grid320x240::new());
 
-#[entry]
-fn main() -> ! {
-    let frame = FRAME.take();
-    let workspace = WORKSPACE.take();
-    let obstacles = OBSTACLES.take();
-    let grid = GRID.take();
+/// The camera of `fixtures/cameras/wide_320x240.yaml`, at the fixture
+/// frame's pose.
+fn geometry(pitch_rad: f32) -> Option<CameraGeometry> {
     let intrinsics = Intrinsics {
         fx: 155.5,
         fy: 155.5,
@@ -46,27 +54,127 @@ fn main() -> ! {
         p2: -3e-4,
         k3: -0.004,
     };
-    let config = ObstacleConfig::default();
-    loop {
-        let (Ok(camera), Ok(pose)) = (
-            CameraModel::new(intrinsics, lens),
-            CameraPose::from_height_and_angles(0.55, 0.0, black_box(0.6), 0.0),
-        ) else {
-            continue;
+    let camera = CameraModel::new(intrinsics, lens).ok()?;
+    let pose = CameraPose::from_height_and_angles(0.55, 0.0, pitch_rad, 0.0).ok()?;
+    Some(CameraGeometry::new(camera, pose))
+}
+
+/// The frame's pitch, 30° down.
+const PITCH_RAD: f32 = 30.0 * core::f32::consts::PI / 180.0;
+
+#[cfg(not(feature = "whole-frame"))]
+mod pipeline {
+    use pitchvision_core::obstacle::stream::{detect_streamed, StreamBuffers, StreamLayout};
+    use pitchvision_core::obstacle::streaming::ColumnEnds;
+    use pitchvision_core::obstacle::ObstacleConfig;
+    use static_cell::ConstStaticCell;
+
+    use super::camera::{FlashCamera, RowBuffers};
+    use super::{Grid320x240, Result320x240, WIDTH};
+
+    /// Strips of 8 rows; the distance saturates at 16 px (80 in 1/5 px),
+    /// above the dead threshold of any field line this camera sees from
+    /// 0.4 m or higher (at most about 19 px wide).
+    const LAYOUT: StreamLayout = StreamLayout {
+        strip_rows: 8,
+        bound: 80,
+    };
+    /// Provisional cluster labels.
+    const LABELS: usize = 2048;
+    const OPENING_RADIUS: u32 = 1;
+    const BYTES: usize = LAYOUT.bytes(WIDTH, OPENING_RADIUS);
+    const WORDS: usize = LAYOUT.words(WIDTH, LABELS);
+
+    static STREAM_BYTES: ConstStaticCell<[u8; BYTES]> = ConstStaticCell::new([0; BYTES]);
+    static STREAM_WORDS: ConstStaticCell<[u16; WORDS]> = ConstStaticCell::new([0; WORDS]);
+    static ENDS: ConstStaticCell<[ColumnEnds; WIDTH as usize]> =
+        ConstStaticCell::new([const { ColumnEnds::new() }; WIDTH as usize]);
+    static ROWS: ConstStaticCell<RowBuffers> = ConstStaticCell::new(RowBuffers::new());
+
+    pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {
+        let bytes = STREAM_BYTES.take();
+        let words = STREAM_WORDS.take();
+        let ends = ENDS.take();
+        let mut camera = FlashCamera::new(ROWS.take());
+        let config = ObstacleConfig {
+            opening_radius: OPENING_RADIUS,
+            ..ObstacleConfig::default()
         };
-        let geometry = CameraGeometry::new(camera, pose);
-        let Ok(image) = Image::with_layout(&frame[..], WIDTH, HEIGHT, 3, (WIDTH * 3) as usize)
-        else {
-            continue;
-        };
-        let result = workspace.detect(grid, &image, &geometry, &config, obstacles);
-        black_box((
-            &result,
-            obstacles.points.len(),
-            obstacles.free_space.nearest_m[0],
-        ));
-        black_box(&mut frame[..]);
+        loop {
+            let Some(geometry) = super::geometry(core::hint::black_box(super::PITCH_RAD)) else {
+                continue;
+            };
+            let buffers = StreamBuffers::split(&LAYOUT, WIDTH, OPENING_RADIUS, bytes, words, ends);
+            let result = buffers.map_err(Into::into).and_then(|buffers| {
+                camera.start_frame();
+                detect_streamed(
+                    &mut camera,
+                    &geometry,
+                    &config,
+                    &LAYOUT,
+                    grid,
+                    buffers,
+                    None,
+                    out,
+                )
+            });
+            super::report(&result, out);
+        }
     }
+}
+
+#[cfg(feature = "whole-frame")]
+mod pipeline {
+    use pitchvision_core::obstacle::{ObstacleConfig, Workspace320x240};
+    use pitchvision_core::Image;
+    use static_cell::ConstStaticCell;
+
+    use super::camera::FRAME;
+    use super::{Grid320x240, Result320x240, HEIGHT, WIDTH};
+
+    const FRAME_BYTES: usize = (WIDTH * HEIGHT * 3) as usize;
+
+    // Const-initialised cells: the buffers are zeroed .bss, never built on
+    // the stack.
+    static FRAME_BUFFER: ConstStaticCell<[u8; FRAME_BYTES]> =
+        ConstStaticCell::new([0; FRAME_BYTES]);
+    static WORKSPACE: ConstStaticCell<Workspace320x240> =
+        ConstStaticCell::new(Workspace320x240::new());
+
+    pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {
+        let frame = FRAME_BUFFER.take();
+        let workspace = WORKSPACE.take();
+        let config = ObstacleConfig::default();
+        loop {
+            let Some(geometry) = super::geometry(core::hint::black_box(super::PITCH_RAD)) else {
+                continue;
+            };
+            // The camera's DMA would fill the frame buffer.
+            frame.copy_from_slice(FRAME);
+            let Ok(image) = Image::with_layout(&frame[..], WIDTH, HEIGHT, 3, (WIDTH * 3) as usize)
+            else {
+                continue;
+            };
+            let result = workspace.detect(grid, &image, &geometry, &config, out);
+            super::report(&result, out);
+        }
+    }
+}
+
+/// Hands the result to `black_box` (a board would send it to the main
+/// computer).
+fn report<E>(result: &Result<(), E>, out: &Result320x240) {
+    black_box((
+        result.is_ok(),
+        out.points.len(),
+        out.clusters,
+        out.free_space.nearest_m[0],
+    ));
+}
+
+#[entry]
+fn main() -> ! {
+    pipeline::run(GRID.take(), OBSTACLES.take())
 }
 
 #[panic_handler]

@@ -1,6 +1,0 @@
-/* STM32H7B3-class Cortex-M7: 2 MiB flash, 1 MiB contiguous AXI SRAM. */
-MEMORY
-{
-  FLASH : ORIGIN = 0x08000000, LENGTH = 2048K
-  RAM   : ORIGIN = 0x24000000, LENGTH = 1024K
-}
