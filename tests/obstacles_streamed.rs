@@ -1,11 +1,15 @@
 //! The streaming detector (frame delivered row by row, no frame buffer)
 //! gives the whole-frame result on every fixture frame: the same points in
 //! the same order, objects, clusters and free space, for several strip
-//! heights; and its memory at 320×240 is what the firmware reserves.
+//! heights; and with the firmware's buffers (320×240) on the frame it
+//! streams.
 
-use pitchvision_core::obstacle::stream::{detect_streamed, ImageRows, StreamBuffers, StreamLayout};
+use pitchvision_core::obstacle::stream::{
+    detect_streamed, ImageRows, StreamBuffers, StreamLayout, BYTES_320X240, COLUMN_ENDS_320X240,
+    LAYOUT_320X240, WORDS_320X240,
+};
 use pitchvision_core::obstacle::streaming::ColumnEnds;
-use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig, Obstacles};
 use pitchvision_core::scale_map::ScaleGrid;
 use pitchvision_core::CameraGeometry;
 use pitchvision_host::camera_info::load_camera;
@@ -50,7 +54,7 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
             };
             let mut bytes = vec![0u8; layout.bytes(width, config.opening_radius)];
             let mut words = vec![0u16; layout.words(width, LABELS)];
-            let mut ends = vec![ColumnEnds::new(); width as usize];
+            let mut ends: Vec<ColumnEnds> = vec![ColumnEnds::new(); width as usize];
             let buffers = StreamBuffers::split(
                 &layout,
                 width,
@@ -80,4 +84,49 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
             assert_eq!(streamed.free_space, whole.free_space, "{what}");
         }
     }
+}
+
+#[test]
+fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
+    // The firmware's static buffers, layout and output, on the frame it
+    // streams from flash.
+    let path = fixture("frames/robots_near_320x240.png");
+    let sidecar = path.with_extension("json");
+    let geometry =
+        CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+    let rgb = load_rgb(&path).unwrap();
+    let frame = rgb.view();
+    let config = ObstacleConfig::default();
+    let whole = ObstacleRunner::new(320, 240)
+        .detect(&frame, &geometry, &config)
+        .unwrap();
+    let mut bytes = vec![0u8; BYTES_320X240];
+    let mut words = vec![0u16; WORDS_320X240];
+    let mut ends = vec![ColumnEnds::<COLUMN_ENDS_320X240>::new(); 320];
+    let buffers = StreamBuffers::split(
+        &LAYOUT_320X240,
+        320,
+        config.opening_radius,
+        &mut bytes,
+        &mut words,
+        &mut ends,
+    )
+    .unwrap();
+    let mut grid = Box::new(Grid320x240::new());
+    let mut streamed = Obstacles::<256, 36>::new();
+    detect_streamed(
+        &mut ImageRows::new(&frame),
+        &geometry,
+        &config,
+        &LAYOUT_320X240,
+        &mut *grid,
+        buffers,
+        None,
+        &mut streamed,
+    )
+    .unwrap();
+    assert!(whole.points.len() > 40, "{} points", whole.points.len());
+    assert_eq!(&streamed.points[..], &whole.points[..]);
+    assert_eq!(&streamed.objects[..], &whole.objects[..]);
+    assert_eq!(streamed.clusters, whole.clusters);
 }

@@ -64,7 +64,10 @@ const PITCH_RAD: f32 = 30.0 * core::f32::consts::PI / 180.0;
 
 #[cfg(not(feature = "whole-frame"))]
 mod pipeline {
-    use pitchvision_core::obstacle::stream::{detect_streamed, StreamBuffers, StreamLayout};
+    use pitchvision_core::obstacle::stream::{
+        detect_streamed, StreamBuffers, StreamLayout, BYTES_320X240, COLUMN_ENDS_320X240,
+        LAYOUT_320X240, WORDS_320X240,
+    };
     use pitchvision_core::obstacle::streaming::ColumnEnds;
     use pitchvision_core::obstacle::ObstacleConfig;
     use static_cell::ConstStaticCell;
@@ -72,22 +75,14 @@ mod pipeline {
     use super::camera::{FlashCamera, RowBuffers};
     use super::{Grid320x240, Result320x240, WIDTH};
 
-    /// Strips of 8 rows; the distance saturates at 16 px (80 in 1/5 px),
-    /// above the dead threshold of any field line this camera sees from
-    /// 0.4 m or higher (at most about 19 px wide).
-    const LAYOUT: StreamLayout = StreamLayout {
-        strip_rows: 8,
-        bound: 80,
-    };
-    /// Provisional cluster labels.
-    const LABELS: usize = 2048;
+    const LAYOUT: StreamLayout = LAYOUT_320X240;
     const OPENING_RADIUS: u32 = 1;
-    const BYTES: usize = LAYOUT.bytes(WIDTH, OPENING_RADIUS);
-    const WORDS: usize = LAYOUT.words(WIDTH, LABELS);
+    const BYTES: usize = BYTES_320X240;
+    const WORDS: usize = WORDS_320X240;
 
     static STREAM_BYTES: ConstStaticCell<[u8; BYTES]> = ConstStaticCell::new([0; BYTES]);
     static STREAM_WORDS: ConstStaticCell<[u16; WORDS]> = ConstStaticCell::new([0; WORDS]);
-    static ENDS: ConstStaticCell<[ColumnEnds; WIDTH as usize]> =
+    static ENDS: ConstStaticCell<[ColumnEnds<COLUMN_ENDS_320X240>; WIDTH as usize]> =
         ConstStaticCell::new([const { ColumnEnds::new() }; WIDTH as usize]);
     static ROWS: ConstStaticCell<RowBuffers> = ConstStaticCell::new(RowBuffers::new());
 

@@ -11,8 +11,8 @@
 //!    mask rows; the opening runs on that window (its reach, `2 · radius`
 //!    rows, overlaps the next chunk) and appends opened rows to a window of
 //!    the opened mask, which runs `2G + 2` rows ahead of the strip;
-//! 2. the strip's distance comes from the opened window
-//!    ([`super::strips::bounded_distance`]);
+//! 2. the strip's distance comes from the opened window, the strip's rows
+//!    and `G` rows on each side (exact below `B`, [`super::strips`]);
 //! 3. the survivor test runs against the line-width map of the strip's rows
 //!    ([`crate::ScaleGrid::visit_line_width_rows`]);
 //! 4. the rows go to the [`RowLabeller`]; when a run of a cluster ends, its
@@ -39,12 +39,13 @@
 //! before its first row is filtered.
 
 use super::boundary::{add_foot, walk_down};
+use super::distance::distance_transform;
 use super::distance::UNITS_PER_PX;
 use super::field_colour::FieldColour;
 use super::hsv::{GreenLut, GREEN};
 use super::morphology::{self, MorphologyScratch};
-use super::streaming::{ColumnEnds, RowLabeller, StreamError};
-use super::strips::{bounded_distance, guard_rows, window_len};
+use super::streaming::{ColumnEnds, RowLabeller, StreamError, MAX_COLUMN_ENDS};
+use super::strips::{guard_rows, window_len};
 use super::survivors::{fill_zero, fold_or, SurvivorTest};
 use super::{green_filter, objects, Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles};
 use crate::image::{Image, ImageError};
@@ -139,9 +140,8 @@ pub struct StreamLayout {
     /// guard rows, more memory.
     pub strip_rows: u32,
     /// Where the distance saturates, 1/5 px: above every dead threshold of
-    /// the frames plus 5 (a 320×240 head camera at 0.5 m sees a 5 cm line at
-    /// most about 12 px wide, dead threshold √2 · 6 + 1.5 ≈ 10 px, so
-    /// 12 px = 60 is enough there).
+    /// the frames plus 5 ([`LAYOUT_320X240`] says what that means for a
+    /// head camera).
     pub bound: u16,
 }
 
@@ -172,16 +172,39 @@ impl StreamLayout {
     /// 16-bit words of [`StreamBuffers`]' windows and rows for
     /// `width`-pixel rows and `labels` provisional labels (saturating).
     pub const fn words(&self, width: u32, labels: usize) -> usize {
-        let rows = 2 * self.strip_rows as usize + 4;
+        let rows = self.strip_rows as usize + 4;
         window_len(width, self.strip_rows, self.bound)
             .saturating_add((width as usize).saturating_mul(rows))
             .saturating_add(labels.saturating_mul(2))
     }
 }
 
+/// The co-processor's layout at 320×240: strips of 8 rows; the distance
+/// saturates at 16 px (80 in 1/5 px), above the dead threshold of any field
+/// line its camera (`fixtures/cameras/wide_320x240.yaml`) sees from 0.4 m
+/// or higher, at most about 19 px wide.
+pub const LAYOUT_320X240: StreamLayout = StreamLayout {
+    strip_rows: 8,
+    bound: 80,
+};
+
+/// Provisional cluster labels of the 320×240 buffers.
+pub const LABELS_320X240: usize = 2048;
+
+/// Clusters one column may meet in the 320×240 buffers (more is an error,
+/// [`StreamError::TooManyEnds`], not a wrong result).
+pub const COLUMN_ENDS_320X240: usize = 8;
+
+/// Bytes of the 320×240 buffers, for an opening of radius 1 (the default).
+pub const BYTES_320X240: usize = LAYOUT_320X240.bytes(320, 1);
+
+/// 16-bit words of the 320×240 buffers.
+pub const WORDS_320X240: usize = LAYOUT_320X240.words(320, LABELS_320X240);
+
 /// The streaming detector's scratch, cut from caller storage with
-/// [`StreamBuffers::split`] (a `static` on the co-processor).
-pub struct StreamBuffers<'a> {
+/// [`StreamBuffers::split`] (a `static` on the co-processor); each column
+/// holds up to `E` run ends (clusters it meets).
+pub struct StreamBuffers<'a, const E: usize = MAX_COLUMN_ENDS> {
     /// The opened mask, [`StreamLayout::opened_rows`] rows.
     pub opened: &'a mut [u8],
     /// Raw mask rows, [`StreamLayout::raw_rows`].
@@ -190,10 +213,9 @@ pub struct StreamBuffers<'a> {
     pub work: &'a mut [u8],
     /// The opening's second mask, as long.
     pub temp: &'a mut [u8],
-    /// The distance window of [`super::strips::bounded_distance`].
+    /// The distance of a strip and its guard rows
+    /// ([`super::strips::window_len`]).
     pub window: &'a mut [u16],
-    /// The strip's distances, `strip_rows` rows.
-    pub distance: &'a mut [u16],
     /// The strip's survivors, `strip_rows` rows.
     pub survivors: &'a mut [u16],
     /// The distance row above the strip.
@@ -209,12 +231,12 @@ pub struct StreamBuffers<'a> {
     /// Cluster numbers, then scan marks; as long as `parents`.
     pub numbers: &'a mut [u16],
     /// Per column, the run ends met so far.
-    pub ends: &'a mut [ColumnEnds],
+    pub ends: &'a mut [ColumnEnds<E>],
     /// Morphology row copy, one row.
     pub row: &'a mut [u8],
 }
 
-impl<'a> StreamBuffers<'a> {
+impl<'a, const E: usize> StreamBuffers<'a, E> {
     /// Cuts the buffers for `width`-pixel rows from `bytes` (at least
     /// [`StreamLayout::bytes`]), `words` (at least
     /// [`StreamLayout::words`]; the rest is the label tables, half each)
@@ -225,7 +247,7 @@ impl<'a> StreamBuffers<'a> {
         opening_radius: u32,
         bytes: &'a mut [u8],
         words: &'a mut [u16],
-        ends: &'a mut [ColumnEnds],
+        ends: &'a mut [ColumnEnds<E>],
     ) -> Result<Self, ObstacleError> {
         let row = width as usize;
         let opened_len = row.saturating_mul(layout.opened_rows() as usize);
@@ -239,7 +261,7 @@ impl<'a> StreamBuffers<'a> {
         }
         let strip = row.saturating_mul(layout.strip_rows as usize);
         let window = window_len(width, layout.strip_rows, layout.bound);
-        let fixed = window.saturating_add(strip * 2 + row * 4);
+        let fixed = window.saturating_add(strip + row * 4);
         // At least two entries per table: label 0 and one cluster.
         if words.len() < fixed.saturating_add(4) {
             return Err(ObstacleError::BuffersTooSmall {
@@ -259,7 +281,6 @@ impl<'a> StreamBuffers<'a> {
         let (temp, bytes) = bytes.split_at_mut(raw_len);
         let (row_copy, _) = bytes.split_at_mut(row);
         let (window, words) = words.split_at_mut(window);
-        let (distance, words) = words.split_at_mut(strip);
         let (survivors, words) = words.split_at_mut(strip);
         let (previous, words) = words.split_at_mut(row);
         let (labels, words) = words.split_at_mut(row);
@@ -272,7 +293,6 @@ impl<'a> StreamBuffers<'a> {
             work,
             temp,
             window,
-            distance,
             survivors,
             previous,
             labels,
@@ -287,8 +307,8 @@ impl<'a> StreamBuffers<'a> {
 }
 
 /// The opened-mask window and the raw rows that feed it.
-struct OpenedWindow<'b, 'a> {
-    buffers: &'b mut StreamBuffers<'a>,
+struct OpenedWindow<'b, 'a, const E: usize> {
+    buffers: &'b mut StreamBuffers<'a, E>,
     width: usize,
     height: u32,
     /// Rows the opened window holds: `opened_lo..opened_hi`.
@@ -301,7 +321,7 @@ struct OpenedWindow<'b, 'a> {
     raw_start: u32,
 }
 
-impl OpenedWindow<'_, '_> {
+impl<const E: usize> OpenedWindow<'_, '_, E> {
     /// Drops the opened rows above `row`.
     fn drop_above(&mut self, row: u32) {
         let row = row.clamp(self.opened_lo, self.opened_hi);
@@ -423,13 +443,19 @@ impl OpenedWindow<'_, '_> {
 /// the HSV conversion by one lookup, where memory allows; the field colour
 /// is the configured one ([`GreenMode::Fixed`]).
 #[allow(clippy::too_many_arguments)]
-pub fn detect_streamed<S: LineSource, const NODES: usize, const N: usize, const K: usize>(
+pub fn detect_streamed<
+    S: LineSource,
+    const NODES: usize,
+    const N: usize,
+    const K: usize,
+    const E: usize,
+>(
     source: &mut S,
     geometry: &CameraGeometry,
     config: &ObstacleConfig,
     layout: &StreamLayout,
     grid: &mut ScaleGrid<NODES>,
-    buffers: StreamBuffers<'_>,
+    buffers: StreamBuffers<'_, E>,
     green_lut: Option<&GreenLut<&[u32]>>,
     out: &mut Obstacles<N, K>,
 ) -> Result<(), StreamedError<S::Error>> {
@@ -467,11 +493,7 @@ pub fn detect_streamed<S: LineSource, const NODES: usize, const N: usize, const 
             buffers.window.len(),
             window_len(width, layout.strip_rows, layout.bound),
         ),
-        (
-            Buffer::StreamWords,
-            buffers.distance.len().min(buffers.survivors.len()),
-            strip_len,
-        ),
+        (Buffer::StreamWords, buffers.survivors.len(), strip_len),
         (
             Buffer::StreamWords,
             [
@@ -522,7 +544,6 @@ pub fn detect_streamed<S: LineSource, const NODES: usize, const N: usize, const 
         work,
         temp,
         window,
-        distance,
         survivors,
         previous,
         labels,
@@ -534,13 +555,12 @@ pub fn detect_streamed<S: LineSource, const NODES: usize, const N: usize, const 
         row,
     } = buffers;
     let mut labeller = RowLabeller::new(parents, above, ends)?;
-    let mut windows = StreamBuffers {
+    let mut windows = StreamBuffers::<'_, E> {
         opened,
         raw,
         work,
         temp,
         window: &mut [],
-        distance: &mut [],
         survivors: &mut [],
         previous: &mut [],
         labels: &mut [],
@@ -582,14 +602,21 @@ pub fn detect_streamed<S: LineSource, const NODES: usize, const N: usize, const 
             green_lut,
             layout.strip_rows,
         )?;
-        // The strip's distances, saturated at the bound.
-        let held = &mask.buffers.opened[..(mask.opened_hi - mask.opened_lo) as usize * row_len];
-        let held = Image::new(held, width, mask.opened_hi - mask.opened_lo).map_err(image)?;
+        // The distance of the opened rows within the guard of the strip: on
+        // the strip's rows, the whole frame's wherever it is below the bound
+        // ([`super::strips`]), and at least the bound elsewhere; so the
+        // survivor test and the foot walk's start (refused at the bound)
+        // see what they see on the whole frame.
+        let window_rows = (strip_end + guard).min(mask.opened_hi) - mask.opened_lo;
+        let held = &mask.buffers.opened[..window_rows as usize * row_len];
+        let held = Image::new(held, width, window_rows).map_err(image)?;
+        let window = window
+            .get_mut(..window_rows as usize * row_len)
+            .ok_or(StreamError::Width)?;
+        let mut distances = Image::new(window, width, window_rows).map_err(image)?;
+        distance_transform(&held, &mut distances).map_err(ObstacleError::Distance)?;
         let local = strip_start - mask.opened_lo..strip_end - mask.opened_lo;
-        let strip_distance = &mut distance[..rows as usize * row_len];
-        let mut strip_distance = Image::new(strip_distance, width, rows).map_err(image)?;
-        bounded_distance(&held, local, layout.bound, window, &mut strip_distance)
-            .map_err(ObstacleError::Strip)?;
+        let strip_distance = distances.row_range(local).ok_or(StreamError::Width)?;
         // The survivor test against L of the strip's rows.
         let strip_survivors = &mut survivors[..rows as usize * row_len];
         let mut strip_survivors = Image::new(strip_survivors, width, rows).map_err(image)?;

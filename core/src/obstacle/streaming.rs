@@ -25,7 +25,8 @@
 
 use super::clusters::{find, union, ClusterError};
 
-/// Run ends one column holds at most (clusters it meets, after merging).
+/// Run ends one column holds by default (clusters it meets, after
+/// merging); [`ColumnEnds`] takes another capacity where memory is short.
 pub const MAX_COLUMN_ENDS: usize = 16;
 
 /// Where a run of a cluster ends in a column.
@@ -39,8 +40,8 @@ pub struct RunEnd {
     pub tag: u16,
 }
 
-/// One column's run ends.
-pub type ColumnEnds = heapless::Vec<RunEnd, MAX_COLUMN_ENDS>;
+/// One column's run ends, at most `E`.
+pub type ColumnEnds<const E: usize = MAX_COLUMN_ENDS> = heapless::Vec<RunEnd, E>;
 
 /// One event of [`RowLabeller::events`]: a cluster's lowest pixel in a
 /// column.
@@ -60,10 +61,12 @@ pub struct ColumnEvent {
 pub enum StreamError {
     /// More provisional labels than the table holds.
     Labels(ClusterError),
-    /// A column met more than [`MAX_COLUMN_ENDS`] clusters.
+    /// A column met more clusters than its [`ColumnEnds`] hold.
     TooManyEnds {
         /// The column.
         column: u32,
+        /// Clusters a column holds.
+        capacity: u32,
     },
     /// A row of another width, or buffers shorter than the width.
     Width,
@@ -85,11 +88,8 @@ impl core::fmt::Display for StreamError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             Self::Labels(error) => write!(f, "labelling: {error}"),
-            Self::TooManyEnds { column } => {
-                write!(
-                    f,
-                    "column {column} meets more than {MAX_COLUMN_ENDS} clusters"
-                )
+            Self::TooManyEnds { column, capacity } => {
+                write!(f, "column {column} meets more than {capacity} clusters")
             }
             Self::Width => write!(f, "rows and buffers must have the labeller's width"),
             Self::TooManyRows => write!(f, "more than 65 535 rows"),
@@ -109,9 +109,9 @@ impl core::error::Error for StreamError {}
 
 /// Notes that a run of `label` ends at `row` of `column`; an earlier end of
 /// the same cluster (as joined so far) gives way to it.
-fn record_end(
+fn record_end<const E: usize>(
     parents: &[u16],
-    ends: &mut ColumnEnds,
+    ends: &mut ColumnEnds<E>,
     column: usize,
     end: RunEnd,
 ) -> Result<(), StreamError> {
@@ -125,26 +125,28 @@ fn record_end(
     }
     ends.push(end).map_err(|_| StreamError::TooManyEnds {
         column: column as u32,
+        capacity: E as u32,
     })
 }
 
-/// Labels a frame row by row; see the module documentation.
-pub struct RowLabeller<'a> {
+/// Labels a frame row by row, each column holding up to `E` run ends; see
+/// the module documentation.
+pub struct RowLabeller<'a, const E: usize = MAX_COLUMN_ENDS> {
     parents: &'a mut [u16],
     above: &'a mut [u16],
-    ends: &'a mut [ColumnEnds],
+    ends: &'a mut [ColumnEnds<E>],
     next: u16,
     row: u32,
 }
 
-impl<'a> RowLabeller<'a> {
+impl<'a, const E: usize> RowLabeller<'a, E> {
     /// A labeller for rows of `above.len()` pixels: `parents` is the
     /// union-find table (its length bounds the provisional labels), `above`
     /// one row of labels, `ends` one entry per column.
     pub fn new(
         parents: &'a mut [u16],
         above: &'a mut [u16],
-        ends: &'a mut [ColumnEnds],
+        ends: &'a mut [ColumnEnds<E>],
     ) -> Result<Self, StreamError> {
         if ends.len() < above.len() {
             return Err(StreamError::Width);
@@ -282,7 +284,7 @@ impl<'a> RowLabeller<'a> {
         };
         for (column, ends) in self.ends.iter().take(self.above.len()).enumerate() {
             // Lowest end per cluster, bottom to top.
-            let mut lowest: heapless::Vec<ColumnEvent, MAX_COLUMN_ENDS> = heapless::Vec::new();
+            let mut lowest: heapless::Vec<ColumnEvent, E> = heapless::Vec::new();
             for end in ends {
                 let event = ColumnEvent {
                     row: end.row as u32,
@@ -366,7 +368,7 @@ mod tests {
 
             let mut table = vec![0u16; 2048];
             let mut above = vec![0u16; width];
-            let mut ends = vec![ColumnEnds::new(); width];
+            let mut ends = vec![ColumnEnds::<MAX_COLUMN_ENDS>::new(); width];
             let mut labeller = RowLabeller::new(&mut table, &mut above, &mut ends).unwrap();
             let mut provisional = vec![0u16; width * height];
             for y in 0..height {
@@ -386,7 +388,7 @@ mod tests {
             proptest::prop_assert_eq!(clusters, labelling.clusters);
             let resolved: Vec<u16> = provisional
                 .iter()
-                .map(|&label| RowLabeller::resolve(&table, &numbers, label))
+                .map(|&label| RowLabeller::<MAX_COLUMN_ENDS>::resolve(&table, &numbers, label))
                 .collect();
             proptest::prop_assert!(resolved == whole, "labels differ");
             for (x, found) in events.iter().enumerate() {
@@ -400,8 +402,11 @@ mod tests {
         // Two arms that join in the last row: one cluster, its lowest pixel
         // in the arms' columns is in the bottom row.
         let rows: [&[u16]; 3] = [&[1, 0, 1], &[1, 0, 1], &[1, 1, 1]];
-        let (mut table, mut above, mut ends) =
-            (vec![0u16; 8], vec![0u16; 3], vec![ColumnEnds::new(); 3]);
+        let (mut table, mut above, mut ends) = (
+            vec![0u16; 8],
+            vec![0u16; 3],
+            vec![ColumnEnds::<MAX_COLUMN_ENDS>::new(); 3],
+        );
         let mut labeller = RowLabeller::new(&mut table, &mut above, &mut ends).unwrap();
         let mut out = [0u16; 3];
         for row in rows {
@@ -425,8 +430,11 @@ mod tests {
 
     #[test]
     fn bad_rows_and_full_tables_are_errors() {
-        let (mut table, mut above, mut ends) =
-            (vec![0u16; 3], vec![0u16; 4], vec![ColumnEnds::new(); 4]);
+        let (mut table, mut above, mut ends) = (
+            vec![0u16; 3],
+            vec![0u16; 4],
+            vec![ColumnEnds::<MAX_COLUMN_ENDS>::new(); 4],
+        );
         let mut labeller = RowLabeller::new(&mut table, &mut above, &mut ends).unwrap();
         let mut out = [0u16; 4];
         assert_eq!(labeller.push(&[1, 0], &mut out), Err(StreamError::Width));
@@ -438,8 +446,11 @@ mod tests {
                 .and_then(|()| labeller.push(&[1, 0, 0, 0], &mut out)),
             Err(StreamError::Labels(_))
         ));
-        let (mut table, mut above, mut ends) =
-            (vec![0u16; 3], vec![0u16; 4], vec![ColumnEnds::new(); 2]);
+        let (mut table, mut above, mut ends) = (
+            vec![0u16; 3],
+            vec![0u16; 4],
+            vec![ColumnEnds::<MAX_COLUMN_ENDS>::new(); 2],
+        );
         assert!(RowLabeller::new(&mut table, &mut above, &mut ends).is_err());
     }
 }

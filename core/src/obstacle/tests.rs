@@ -705,7 +705,7 @@ fn detect_row_by_row(
     let width = frame.width();
     let mut bytes = vec![0u8; layout.bytes(width, config.opening_radius)];
     let mut words = vec![0u16; layout.words(width, 1024)];
-    let mut ends = vec![streaming::ColumnEnds::new(); width as usize];
+    let mut ends: Vec<streaming::ColumnEnds> = vec![streaming::ColumnEnds::new(); width as usize];
     let buffers = stream::StreamBuffers::split(
         layout,
         width,
@@ -831,7 +831,8 @@ fn streaming_refuses_what_it_cannot_do_exactly() {
     ));
     // Short buffers are named.
     let mut bytes = vec![0u8; layout.bytes(64, 1) - 1];
-    let (mut words, mut ends) = (vec![0u16; 1 << 16], vec![streaming::ColumnEnds::new(); 64]);
+    let mut words = vec![0u16; 1 << 16];
+    let mut ends: Vec<streaming::ColumnEnds> = vec![streaming::ColumnEnds::new(); 64];
     assert_eq!(
         stream::StreamBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).err(),
         Some(ObstacleError::BuffersTooSmall {
