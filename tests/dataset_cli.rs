@@ -1,11 +1,12 @@
-//! `pitchvision dataset check` and `dataset s-planes` on a small dataset
-//! made as a team would make one: two fixture frames of two cameras with
-//! their YOLO labels, and sidecars rewritten by hand with the camera in
-//! `camera_info` form and the pose as a 4×4 `camera_to_ground` matrix. The S
-//! planes, letterboxed to 416×320, are held to the core's exact S at each
-//! network pixel's camera pixel; a frame without a pose and bad labels are
+//! `pitchvision dataset check`, `dataset s-planes` and `dataset inputs` on
+//! a small dataset made as a team would make one: two fixture frames of two
+//! cameras with their YOLO labels, and sidecars rewritten by hand with the
+//! camera in `camera_info` form and the pose as a 4×4 `camera_to_ground`
+//! matrix. The S planes, letterboxed to 416×320, are held to the core's
+//! exact S at each network pixel's camera pixel; the letterboxed frames to
+//! a float bilinear interpolation and their padding, the moved labels to
+//! the letterbox's arithmetic; a frame without a pose and bad labels are
 //! reported by name.
-
 use std::path::Path;
 
 use pitchvision_core::tensor::{Letterbox, S_CHANNEL_PX_PER_M};
@@ -13,6 +14,7 @@ use pitchvision_core::{CameraGeometry, Point2};
 use pitchvision_host::camera_info::{load_camera, CameraInfo};
 use pitchvision_host::cli::run_with_args;
 use pitchvision_host::detector::{S_CHANNEL_FLOOR_PX_PER_M, S_CHANNEL_TOLERANCE};
+use pitchvision_host::image_file::{load_rgb, RgbImage};
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::{fixture, read_npy_f32};
 
@@ -126,4 +128,99 @@ fn a_team_dataset_is_checked_and_gets_the_detectors_s_planes() {
         written.contains("2 S planes") && written.contains("1 frames without a pose"),
         "{written}"
     );
+}
+
+/// The value of channel `c` at network pixel `(x, y)` by bilinear
+/// interpolation in floats, straight from the letterbox's definition.
+fn bilinear(frame: &RgbImage, letterbox: &Letterbox, x: u32, y: u32, c: usize) -> f32 {
+    let (cx, cy) = letterbox.to_camera(x as f32, y as f32);
+    let (w, h) = (frame.width() as f32 - 1.0, frame.height() as f32 - 1.0);
+    let (cx, cy) = (cx.clamp(0.0, w), cy.clamp(0.0, h));
+    let (x0, y0) = (cx.floor(), cy.floor());
+    let (fx, fy) = (cx - x0, cy - y0);
+    let at = |x: f32, y: f32| frame.row(y.min(h) as u32)[3 * x.min(w) as usize + c] as f32;
+    let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx;
+    let bottom = at(x0, y0 + 1.0) * (1.0 - fx) + at(x0 + 1.0, y0 + 1.0) * fx;
+    top * (1.0 - fy) + bottom * fy
+}
+
+#[test]
+fn a_team_dataset_gets_its_network_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for name in FRAMES {
+        add_frame(d, name, name, true);
+    }
+    add_frame(d, FRAMES[1], "no_pose", false);
+    let path = d.display().to_string();
+    let written = dataset(&["inputs", &path]).unwrap();
+    assert!(
+        written.contains("3 frames") && written.contains("2 with an S plane"),
+        "{written}"
+    );
+    assert!(d.join("robots_near_640x480.s.npy").exists());
+    assert!(!d.join("no_pose.s.npy").exists());
+    // A second run reads the frames, not the inputs it wrote.
+    let again = dataset(&["inputs", &path]).unwrap();
+    assert!(again.contains("3 frames"), "{again}");
+    for name in FRAMES {
+        let frame = load_rgb(&d.join(format!("{name}.png"))).unwrap();
+        let net = load_rgb(&d.join(format!("{name}.net.png"))).unwrap();
+        assert_eq!((net.width(), net.height()), (416, 320));
+        let pixel = |x: u32, y: u32| &net.row(y)[3 * x as usize..3 * x as usize + 3];
+        let letterbox = Letterbox::new(frame.width(), frame.height(), 416, 320).unwrap();
+        // 640×480: scale 0.65, 416×312 inside, 4 rows of padding above and
+        // below; 1440×1088: scale 416/1440, 416×314 inside, 3 rows.
+        let (pad, inner) = match frame.width() {
+            640 => (4, 312),
+            _ => (3, 314),
+        };
+        assert_eq!((letterbox.pad_y, letterbox.inner_height), (pad, inner));
+        for x in 0..416 {
+            for y in (0..pad).chain(pad + inner..320) {
+                assert_eq!(pixel(x, y), [114; 3], "padding at ({x}, {y})");
+            }
+        }
+        for y in (pad..pad + inner).step_by(7) {
+            for x in (0..416).step_by(5) {
+                for c in 0..3 {
+                    let expected = bilinear(&frame, &letterbox, x, y, c);
+                    let got = pixel(x, y)[c] as f32;
+                    assert!(
+                        (got - expected).abs() <= 1.5,
+                        "{name} ({x}, {y}): {got} vs {expected}"
+                    );
+                }
+            }
+        }
+        // Labels: x unchanged (the width fills the input), y squeezed into
+        // the inner rows below the padding.
+        let original = std::fs::read_to_string(d.join(format!("{name}.txt"))).unwrap();
+        let moved = std::fs::read_to_string(d.join(format!("{name}.net.txt"))).unwrap();
+        assert_eq!(original.lines().count(), moved.lines().count());
+        assert!(moved.lines().count() > 0);
+        let numbers = |line: &str| -> Vec<f64> {
+            line.split_whitespace()
+                .map(|v| v.parse().unwrap())
+                .collect()
+        };
+        for (a, b) in original.lines().zip(moved.lines()) {
+            let (a, b) = (numbers(a), numbers(b));
+            let squeeze = inner as f64 / 320.0;
+            assert_eq!(a[0], b[0]);
+            for (got, want) in [
+                (b[1], a[1]),
+                (b[2], a[2] * squeeze + pad as f64 / 320.0),
+                (b[3], a[3]),
+                (b[4], a[4] * squeeze),
+            ] {
+                // The inner height is rounded to whole rows: within 1/2 px.
+                assert!((got - want).abs() < 0.6 / 320.0, "{got} vs {want}");
+            }
+        }
+    }
+    // A label line the model cannot take is an error naming it.
+    std::fs::write(d.join("no_pose.txt"), "7 0.5 0.5 0.1 0.1\n").unwrap();
+    let error = format!("{:#}", dataset(&["inputs", &path]).unwrap_err());
+    assert!(error.contains("no_pose.txt:1: class 7"), "{error}");
 }

@@ -1,5 +1,6 @@
 //! A team's own labelled frames as training data: `pitchvision dataset
-//! check DIR` and `pitchvision dataset s-planes DIR`.
+//! check DIR`, `pitchvision dataset s-planes DIR` and `pitchvision dataset
+//! inputs DIR`.
 //!
 //! A dataset is a folder of PNG or JPEG frames, each with YOLO labels
 //! (`NAME.txt`: `class cx cy w h`, normalised) and a sidecar (`NAME.json`)
@@ -15,6 +16,13 @@
 //! the detector take: S comes from each frame's pose, never from resizing a
 //! map. A frame without a pose can train an RGB model, but has no S: it is
 //! an error naming the frame, unless `--skip-missing-pose` leaves it out.
+//!
+//! `inputs` writes what training reads beside each frame: the S plane as
+//! `s-planes` does, the letterboxed frame (`NAME.net.png`, through the
+//! core's [`letterbox_rgb`], the pixels the detector feeds the network) and
+//! the labels in its coordinates (`NAME.net.txt`), so `train/` reads a team's
+//! frames as it reads a rendered set and computes no geometry itself. A
+//! frame without a pose gets the first two (an RGB model can train on it).
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -22,12 +30,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use pitchvision_core::tensor::Letterbox;
-use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
+use pitchvision_core::tensor::{letterbox_rgb, Letterbox, LetterboxScratch};
+use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, ChannelOrder};
 
 use crate::camera_info::load_camera;
 use crate::cli::parse_size;
 use crate::detector::SChannelBuilder;
+use crate::image_file::{load_rgb, save_rgb, RgbImage};
 use crate::pose_file::load_pose;
 
 /// `pitchvision dataset`.
@@ -45,6 +54,22 @@ enum DatasetCommand {
     Check(CheckArgs),
     /// Write every frame's S plane (NAME.s.npy) at the network's input size.
     SPlanes(SPlanesArgs),
+    /// Write every frame's network inputs for training: the letterboxed
+    /// frame (NAME.net.png), its labels (NAME.net.txt) and, with a pose, the
+    /// S plane (NAME.s.npy).
+    Inputs(InputsArgs),
+}
+
+#[derive(Debug, Args)]
+struct InputsArgs {
+    /// The dataset folder.
+    dir: PathBuf,
+    /// Network input size, WxH.
+    #[arg(long, default_value = "416x320", value_parser = parse_size)]
+    size: (u32, u32),
+    /// The model's classes, in label order.
+    #[arg(long, value_delimiter = ',', default_value = "ball,goalpost,robot")]
+    classes: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -73,6 +98,7 @@ pub fn run(args: &DatasetArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     match &args.command {
         DatasetCommand::Check(args) => check_command(args, out),
         DatasetCommand::SPlanes(args) => s_planes_command(args, out),
+        DatasetCommand::Inputs(args) => inputs_command(args, out),
     }
 }
 
@@ -88,8 +114,8 @@ pub struct Entry {
 }
 
 /// The frames of `dir`, in name order: every PNG or JPEG below it except
-/// `*.labels.png` (per-pixel classes), with the label and sidecar paths of
-/// its layout.
+/// `*.labels.png` (per-pixel classes) and `*.net.png` (network inputs),
+/// with the label and sidecar paths of its layout.
 pub fn entries(dir: &Path) -> anyhow::Result<Vec<Entry>> {
     let mut images = Vec::new();
     let mut stack = vec![dir.to_owned()];
@@ -107,7 +133,7 @@ pub fn entries(dir: &Path) -> anyhow::Result<Vec<Entry>> {
             let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
             let lower = name.to_ascii_lowercase();
             let image = [".png", ".jpg", ".jpeg"].iter().any(|e| lower.ends_with(e));
-            if image && !lower.ends_with(".labels.png") {
+            if image && !lower.ends_with(".labels.png") && !lower.ends_with(".net.png") {
                 images.push(path);
             }
         }
@@ -344,6 +370,135 @@ fn s_planes_command(args: &SPlanesArgs, out: &mut dyn Write) -> anyhow::Result<(
 /// `NAME.png` → `NAME.s.npy`.
 pub fn s_plane_path(image: &Path) -> PathBuf {
     image.with_extension("s.npy")
+}
+
+/// `NAME.png` → `NAME.net.png` (the letterboxed frame) and `NAME.net.txt`
+/// (its labels).
+pub fn input_paths(image: &Path) -> (PathBuf, PathBuf) {
+    (
+        image.with_extension("net.png"),
+        image.with_extension("net.txt"),
+    )
+}
+
+/// The frame letterboxed into the network input as the detector does it
+/// ([`letterbox_rgb`]), as 8-bit RGB: the core's resampling yields whole
+/// values before its final division by 255, so they come back exactly.
+pub fn letterboxed_rgb(frame: &RgbImage, letterbox: &Letterbox) -> anyhow::Result<Vec<u8>> {
+    let (width, height) = (letterbox.width as usize, letterbox.height as usize);
+    let mut planes = vec![0.0f32; 3 * width * height];
+    let scratch = LetterboxScratch {
+        columns: &mut vec![0; width],
+        column_weights: &mut vec![0; width],
+        rows: &mut vec![0; height],
+        row_weights: &mut vec![0; height],
+        blended: &mut vec![0; 3 * frame.width() as usize],
+    };
+    letterbox_rgb(
+        &frame.view(),
+        ChannelOrder::Rgb,
+        letterbox,
+        scratch,
+        &mut planes,
+    )?;
+    let plane = width * height;
+    Ok((0..plane)
+        .flat_map(|i| [0, 1, 2].map(|c| (planes[c * plane + i] * 255.0).round() as u8))
+        .collect())
+}
+
+/// One YOLO label line of a `camera_width × camera_height` frame, in the
+/// letterboxed input's normalised coordinates (box edges map as pixel
+/// edges: `net = camera · scale + pad`); `None` for a line that is not five
+/// numbers.
+pub fn letterboxed_label(line: &str, letterbox: &Letterbox, camera: (u32, u32)) -> Option<String> {
+    let fields: Vec<f64> = line
+        .split_whitespace()
+        .map(|f| f.parse::<f64>().ok())
+        .collect::<Option<_>>()?;
+    let [class, cx, cy, w, h] = fields[..] else {
+        return None;
+    };
+    let scale = letterbox.scale as f64;
+    let (net_w, net_h) = (letterbox.width as f64, letterbox.height as f64);
+    let x = |v: f64| (v * camera.0 as f64 * scale + letterbox.pad_x as f64) / net_w;
+    let y = |v: f64| (v * camera.1 as f64 * scale + letterbox.pad_y as f64) / net_h;
+    let (x0, x1) = (x(cx - w / 2.0), x(cx + w / 2.0));
+    let (y0, y1) = (y(cy - h / 2.0), y(cy + h / 2.0));
+    Some(format!(
+        "{} {:.6} {:.6} {:.6} {:.6}",
+        class as u32,
+        (x0 + x1) / 2.0,
+        (y0 + y1) / 2.0,
+        x1 - x0,
+        y1 - y0
+    ))
+}
+
+fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let mut builder = SChannelBuilder::default();
+    let (mut frames, mut with_s) = (0, 0);
+    for entry in entries(&args.dir)? {
+        let name = entry.image.display().to_string();
+        let frame = load_rgb(&entry.image)?;
+        let camera_size = (frame.width(), frame.height());
+        let camera = load_camera(&entry.sidecar)
+            .with_context(|| format!("{name}: camera ({})", entry.sidecar.display()))?;
+        let i = camera.intrinsics();
+        anyhow::ensure!(
+            (i.width, i.height) == camera_size,
+            "{name}: the image is {}×{}, its camera {}×{}",
+            camera_size.0,
+            camera_size.1,
+            i.width,
+            i.height
+        );
+        let letterbox = Letterbox::new(camera_size.0, camera_size.1, args.size.0, args.size.1)?;
+        let text = std::fs::read_to_string(&entry.labels)
+            .with_context(|| format!("{name}: no labels ({})", entry.labels.display()))?;
+        let mut labels = String::new();
+        for (number, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let at = format!("{}:{}", entry.labels.display(), number + 1);
+            if let Some(problem) = check_label(line, &args.classes) {
+                anyhow::bail!("{at}: {problem} (`pitchvision dataset check` lists every problem)");
+            }
+            let moved = letterboxed_label(line, &letterbox, camera_size)
+                .with_context(|| format!("{at}: not a label line"))?;
+            labels.push_str(&moved);
+            labels.push('\n');
+        }
+        let (image_path, labels_path) = input_paths(&entry.image);
+        save_rgb(
+            &image_path,
+            args.size.0,
+            args.size.1,
+            letterboxed_rgb(&frame, &letterbox)?,
+        )?;
+        std::fs::write(&labels_path, labels)
+            .with_context(|| format!("cannot write {}", labels_path.display()))?;
+        frames += 1;
+        // Without a pose the frame has no S: it trains RGB models only.
+        if let Ok(pose) = load_pose(&entry.sidecar) {
+            let plane = s_plane(&mut builder, camera, pose, args.size)
+                .with_context(|| format!("{name}: S plane"))?;
+            let path = s_plane_path(&entry.image);
+            crate::npy::write_f32(&path, args.size.0 as usize, args.size.1 as usize, &plane)?;
+            with_s += 1;
+        }
+    }
+    anyhow::ensure!(frames > 0, "{}: no frames", args.dir.display());
+    writeln!(
+        out,
+        "{}: {frames} frames at {}×{} (NAME.net.png, NAME.net.txt), {with_s} with an S plane (NAME.s.npy), {} without a pose (RGB only)",
+        args.dir.display(),
+        args.size.0,
+        args.size.1,
+        frames - with_s
+    )?;
+    Ok(())
 }
 
 #[cfg(test)]
