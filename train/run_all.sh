@@ -8,6 +8,14 @@ EPOCHS=${EPOCHS:-12}
 WIDTH=${WIDTH:-0.25}
 SEED=${SEED:-0}
 DATA=${DATA:-data/synth}
+# Team folders (after `pitchvision dataset inputs DIR`) trained beside the
+# rendered set, and each set's share of an epoch (default: by frame count).
+TEAM=${TEAM:-}
+WEIGHTS=${WEIGHTS:-}
+SETS=("$DATA")
+for dir in $TEAM; do SETS+=("$dir"); done
+MIX=()
+if [[ -n "$WEIGHTS" ]]; then MIX=(--weights $WEIGHTS); fi
 BIN=./target/release/pitchvision
 cargo build --release -q
 # Disjoint seeds per split; frames at the network size; S from the core.
@@ -19,7 +27,7 @@ for split in "train 5000 101" "val 1000 202" "test 1000 303"; do
 done
 for variant in "rgb 3" "rgbs 4"; do
   set -- $variant
-  python3 train/train.py --data "$DATA" --channels "$2" --width "$WIDTH" --epochs "$EPOCHS" \
+  python3 train/train.py --data "${SETS[@]}" "${MIX[@]}" --channels "$2" --width "$WIDTH" --epochs "$EPOCHS" \
     --seed "$SEED" --threads 1 --out "train/runs/$1-seed$SEED" \
     --export "fixtures/models/yolov3_tiny_$1.onnx" > "train/runs/$1-seed$SEED.log" 2>&1 &
 done

@@ -3,6 +3,15 @@
 to ONNX with the detector's metadata contract (host/src/detector/contract.rs).
 
     python3 train/train.py --channels 4 --out train/runs/rgbs --export fixtures/models/yolov3_tiny_rgbs.onnx
+    python3 train/train.py --channels 3 --data data/synth team/ --weights 1 3 --out train/runs/team
+
+With several --data sets (a rendered set and a team's folder after
+`pitchvision dataset inputs`), each epoch draws as many frames as they hold
+together, with replacement, each set taking its --weights share (default: in
+proportion to its frames, a plain permutation as with one set); validation
+is the val split of the first rendered set (or --val). --init starts from an
+earlier run's checkpoint (weights and anchors): pretrain on renders, then
+fine-tune on a team's frames.
 
 Both variants use identical data, schedule, anchors and seeds: the sample
 order and every augmentation parameter come from one numpy generator seeded
@@ -24,7 +33,7 @@ import torch
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from anchors import kmeans_anchors  # noqa: E402
-from data import Frames  # noqa: E402
+from data import Frames, has_split  # noqa: E402
 from loss import yolo_loss  # noqa: E402
 from model import YoloV3Tiny  # noqa: E402
 
@@ -34,7 +43,11 @@ S_CHANNEL_VERSION = "s-linear-512-v1"
 
 def parse():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", default="data/synth")
+    p.add_argument("--data", nargs="+", default=["data/synth"],
+                   help="training sets: rendered (synth layout, its train split) or a team's folder with inputs")
+    p.add_argument("--weights", nargs="+", type=float,
+                   help="share of each epoch per --data set (default: in proportion to their frames)")
+    p.add_argument("--val", help="validation set (default: the first --data with a val split)")
     p.add_argument("--channels", type=int, choices=(3, 4), required=True)
     p.add_argument("--width", type=float, default=0.5, help="channel width multiplier")
     p.add_argument("--epochs", type=int, default=10)
@@ -44,6 +57,8 @@ def parse():
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
     p.add_argument("--limit", type=int, default=0, help="use only the first N frames of each split (smoke runs)")
     p.add_argument("--iterations", type=int, default=0, help="stop after N iterations (smoke runs)")
+    p.add_argument("--init", help="start from this checkpoint (OUT/last.pt of an earlier run: its weights and "
+                   "anchors), to fine-tune a model pretrained on renders on a team's frames")
     p.add_argument("--out", required=True)
     p.add_argument("--export", help="ONNX file to write")
     return p.parse_args()
@@ -73,17 +88,30 @@ def evaluate_loss(model, frames, anchors, batch):
 
 
 def distractors_max(data):
-    """`pitchvision: distractors_max` of the dataset's dataset.yaml, or
-    "unknown" (a set rendered before the renderer recorded it, or not by it)."""
-    path = pathlib.Path(data) / "dataset.yaml"
-    if path.exists():
+    """The most unlabelled distractor balls a training frame held: the largest
+    `distractors_max` of the rendered sets' dataset.yaml, "0" for team folders
+    alone (real frames have one ball), "unknown" where a rendered set does not
+    say (rendered before the renderer recorded it, or not by it)."""
+    if data is None:
+        return "unknown"
+    values = []
+    for root in [data] if isinstance(data, (str, pathlib.Path)) else data:
+        path = pathlib.Path(root) / "dataset.yaml"
+        if not path.exists():
+            if (pathlib.Path(root) / "images").is_dir():
+                return "unknown"
+            continue
+        value = "unknown"
         for line in path.read_text().splitlines():
             if line.strip().startswith("distractors_max:"):
-                return line.split(":", 1)[1].strip()
-    return "unknown"
+                value = line.split(":", 1)[1].strip()
+        if not value.isdigit():
+            return "unknown"
+        values.append(int(value))
+    return str(max(values)) if values else "0"
 
 
-def export(model, channels, anchors, height, width, path, data="."):
+def export(model, channels, anchors, height, width, path, data=None):
     import onnx
 
     model.eval()
@@ -143,12 +171,29 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     limit = args.limit or None
     started = time.time()
-    train = Frames(args.data, "train", args.channels, limit)
-    val = Frames(args.data, "val", args.channels, limit and max(limit // 4, 2))
-    print(f"{len(train)} training and {len(val)} validation frames loaded in {time.time() - started:.0f} s", flush=True)
-    anchors = anchors_for(train, out, args.seed)
+    if args.weights is not None and len(args.weights) != len(args.data):
+        raise SystemExit(f"{len(args.weights)} --weights for {len(args.data)} --data sets")
+    if args.weights is not None and (min(args.weights) < 0 or sum(args.weights) <= 0):
+        raise SystemExit("--weights must be at least 0 and not all 0")
+    train = Frames.concat([Frames(d, "train", args.channels, limit) for d in args.data])
+    val_root = args.val or next((d for d in args.data if has_split(d, "val")), None)
+    if val_root is None:
+        raise SystemExit("no validation set: give --val (a rendered set with a val split, or a team's folder)")
+    val = Frames(val_root, "val", args.channels, limit and max(limit // 4, 2))
+    print(f"{len(train)} training frames from {len(args.data)} sets and {len(val)} validation frames "
+          f"loaded in {time.time() - started:.0f} s", flush=True)
     height, width = train.rgb[0].shape[:2]
     model = YoloV3Tiny(args.channels, len(CLASSES), args.width)
+    if args.init:
+        checkpoint = torch.load(args.init, weights_only=False)
+        try:
+            model.load_state_dict(checkpoint["model"])
+        except RuntimeError as error:
+            raise SystemExit(f"{args.init}: not a checkpoint of this model (--channels, --width): {error}")
+        anchors = checkpoint["anchors"]
+        (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(args.init)}) + "\n")
+    else:
+        anchors = anchors_for(train, out, args.seed)
     decay = [p for n, p in model.named_parameters() if p.ndim == 4]
     no_decay = [p for n, p in model.named_parameters() if p.ndim != 4]
     optimiser = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
@@ -165,7 +210,7 @@ def main():
     log_rows, iteration = [], 0
     epochs = math.ceil(total / per_epoch)
     for epoch in range(1, epochs + 1):
-        order = rng.permutation(len(train))
+        order = train.epoch_order(rng, args.weights)
         sums, seen, epoch_start = {"total": 0.0, "box": 0.0, "obj": 0.0, "cls": 0.0}, 0, time.time()
         for start in range(0, len(order), args.batch):
             if iteration >= total:

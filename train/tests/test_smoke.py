@@ -1,7 +1,8 @@
 """Smoke run of the training pipeline: a few frames from `pitchvision synth`
 (with the core's S), a few iterations of both variants, ONNX export with the
 detector's metadata, and the exported models loaded and run by the Rust
-detector (`pitchvision detect`) and by onnxruntime."""
+detector (`pitchvision detect`) and by onnxruntime; and a team's folder
+(after `pitchvision dataset inputs`) mixed with a rendered set."""
 import json
 import os
 import pathlib
@@ -44,3 +45,53 @@ def test_a_few_iterations_train_export_and_load(tmp_path):
         detections = json.loads(run(BINARY, "detect", frame, "--model", model, "--camera", sidecar,
                                     "--pose", sidecar, "--confidence", "0.0001", "--json"))
         assert "detections" in detections
+
+
+def test_a_team_folder_mixes_with_a_rendered_set(tmp_path):
+    # A rendered set at the network size, and a team's folder of frames of
+    # another camera size, flat (image, YOLO labels, sidecar side by side),
+    # one frame without a pose.
+    data, team = tmp_path / "data", tmp_path / "team"
+    for split, count, seed in (("train", 4, 21), ("val", 2, 22)):
+        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
+            "--size", "160x128", "--s-channel", "--supersample", "1")
+    other = tmp_path / "other"
+    run(BINARY, "synth", "--out", other, "--count", 3, "--seed", 23, "--split", "train", "--size", "200x150",
+        "--supersample", "1")
+    team.mkdir()
+    for k, image in enumerate(sorted((other / "images" / "train").glob("*.png"))):
+        (team / f"f{k}.png").write_bytes(image.read_bytes())
+        (team / f"f{k}.txt").write_bytes((other / "labels" / "train" / f"{image.stem}.txt").read_bytes())
+        rendered = json.loads((other / "meta" / "train" / f"{image.stem}.json").read_text())
+        sidecar = {"camera": rendered["camera"]}
+        if k != 2:
+            sidecar["pose"] = rendered["pose"]
+        (team / f"f{k}.json").write_text(json.dumps(sidecar))
+    report = run(BINARY, "dataset", "inputs", team, "--size", "160x128")
+    assert "3 frames" in report and "2 with an S plane" in report
+    common = ["--width", "0.125", "--batch", "2", "--iterations", "3", "--threads", "1"]
+    out = tmp_path / "mixed"
+    model = tmp_path / "mixed.onnx"
+    log = run(sys.executable, ROOT / "train" / "train.py", "--data", data, team, "--weights", "1", "3",
+              "--channels", "3", *common, "--out", out, "--export", model)
+    assert "7 training frames from 2 sets and 2 validation frames" in log
+    meta = onnxruntime.InferenceSession(str(model)).get_modelmeta().custom_metadata_map
+    assert meta["pitchvision.distractors_max"] == "2"
+    # Fine-tuning on the team's frames alone from that run, validated on them.
+    tuned = tmp_path / "tuned"
+    log = run(sys.executable, ROOT / "train" / "train.py", "--data", team, "--val", team, "--init", out / "last.pt",
+              "--channels", "3", *common, "--out", tuned)
+    assert json.loads((tuned / "anchors.json").read_text())["from"].endswith("last.pt")
+    # RGB-S needs every frame's S: the frame without a pose is named.
+    failed = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), "--data", str(data), str(team),
+                             "--channels", "4", *common, "--out", str(tmp_path / "s")],
+                            capture_output=True, text=True)
+    assert failed.returncode != 0 and "f2.net.png: no S plane" in failed.stderr, failed.stderr
+    # Mixing weights follow the shares asked for.
+    sys.path.insert(0, str(ROOT / "train"))
+    from data import Frames
+    frames = Frames.concat([Frames(data, "train", 3), Frames(team, "train", 3)])
+    sources = np.asarray(frames.sources)
+    draws = np.concatenate([sources[frames.epoch_order(np.random.default_rng(s), [1, 3])] for s in range(400)])
+    assert len(draws) == 400 * 7 and abs((draws == 1).mean() - 0.75) < 0.02
+    assert sorted(frames.epoch_order(np.random.default_rng(0))) == list(range(7))
