@@ -224,3 +224,68 @@ fn a_team_dataset_gets_its_network_inputs() {
     let error = format!("{:#}", dataset(&["inputs", &path]).unwrap_err());
     assert!(error.contains("no_pose.txt:1: class 7"), "{error}");
 }
+
+#[test]
+fn coco_labels_give_what_the_yolo_files_give() {
+    // The renderer writes both forms of the same boxes.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let path = d.display().to_string();
+    let mut out = Vec::new();
+    run_with_args(
+        [
+            "pitchvision",
+            "synth",
+            "--out",
+            &path,
+            "--count",
+            "4",
+            "--seed",
+            "5",
+            "--split",
+            "train",
+            "--size",
+            "200x150",
+            "--supersample",
+            "1",
+        ],
+        &mut out,
+    )
+    .unwrap();
+    let coco = d.join("coco_train.json").display().to_string();
+    let report = dataset(&["check", &path, "--coco", &coco]).unwrap();
+    assert!(report.contains("4 frames"), "{report}");
+    let net_labels = || -> Vec<Vec<f64>> {
+        let mut files: Vec<_> = std::fs::read_dir(d.join("images/train"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.to_string_lossy().ends_with(".net.txt"))
+            .collect();
+        files.sort();
+        assert_eq!(files.len(), 4);
+        files
+            .iter()
+            .flat_map(|f| {
+                let text = std::fs::read_to_string(f).unwrap();
+                let mut lines: Vec<Vec<f64>> = text
+                    .lines()
+                    .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+                    .collect();
+                lines.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                lines
+            })
+            .collect()
+    };
+    dataset(&["inputs", &path, "--size", "160x128"]).unwrap();
+    let from_yolo = net_labels();
+    dataset(&["inputs", &path, "--size", "160x128", "--coco", &coco]).unwrap();
+    let from_coco = net_labels();
+    assert!(!from_yolo.is_empty());
+    assert_eq!(from_yolo.len(), from_coco.len());
+    for (a, b) in from_yolo.iter().zip(&from_coco) {
+        assert_eq!(a[0], b[0]);
+        for k in 1..5 {
+            assert!((a[k] - b[k]).abs() < 1e-5, "{a:?} vs {b:?}");
+        }
+    }
+}

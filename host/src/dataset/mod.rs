@@ -3,7 +3,8 @@
 //! inputs DIR`.
 //!
 //! A dataset is a folder of PNG or JPEG frames, each with YOLO labels
-//! (`NAME.txt`: `class cx cy w h`, normalised) and a sidecar (`NAME.json`)
+//! (`NAME.txt`: `class cx cy w h`, normalised; or one COCO file for the
+//! folder, [`labels`]) and a sidecar (`NAME.json`)
 //! holding the camera in `camera_info` form (a `camera` member) and the pose
 //! (a `pose` member in `POSE.json` form, either the angles or the 4×4
 //! `camera_to_ground`), the sidecar `pitchvision synth` writes. Two layouts
@@ -24,6 +25,8 @@
 //! frames as it reads a rendered set and computes no geometry itself. A
 //! frame without a pose gets the first two (an RGB model can train on it).
 
+pub mod labels;
+
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -38,6 +41,7 @@ use crate::cli::parse_size;
 use crate::detector::SChannelBuilder;
 use crate::image_file::{load_rgb, save_rgb, RgbImage};
 use crate::pose_file::load_pose;
+use labels::LabelSource;
 
 /// `pitchvision dataset`.
 #[derive(Debug, Args)]
@@ -70,6 +74,9 @@ struct InputsArgs {
     /// The model's classes, in label order.
     #[arg(long, value_delimiter = ',', default_value = "ball,goalpost,robot")]
     classes: Vec<String>,
+    /// Labels from this COCO file instead of YOLO files.
+    #[arg(long)]
+    coco: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -79,6 +86,10 @@ struct CheckArgs {
     /// The model's classes, in label order.
     #[arg(long, value_delimiter = ',', default_value = "ball,goalpost,robot")]
     classes: Vec<String>,
+    /// Labels from this COCO file instead of YOLO files (categories named as
+    /// the classes; others are left out and counted).
+    #[arg(long)]
+    coco: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -178,10 +189,13 @@ pub struct CheckReport {
     pub missing_labels: usize,
     /// Frames without a usable pose.
     pub missing_pose: usize,
+    /// COCO boxes of categories outside the model's list, left out.
+    pub ignored_boxes: usize,
 }
 
-/// Checks every frame of `dir` against the class list.
-pub fn check(dir: &Path, classes: &[String]) -> anyhow::Result<CheckReport> {
+/// Checks every frame of `dir` and its labels from `labels` against the
+/// class list.
+pub fn check(dir: &Path, labels: &LabelSource, classes: &[String]) -> anyhow::Result<CheckReport> {
     let mut report = CheckReport::default();
     for entry in entries(dir)? {
         report.frames += 1;
@@ -220,22 +234,17 @@ pub fn check(dir: &Path, classes: &[String]) -> anyhow::Result<CheckReport> {
                 anyhow::Error::from(error)
             ));
         }
-        let text = match std::fs::read_to_string(&entry.labels) {
-            Ok(text) => text,
-            Err(_) => {
+        let found = match labels.frame(dir, &entry.image, &entry.labels, (width, height), classes) {
+            Ok(found) => found,
+            Err(problem) => {
                 report.missing_labels += 1;
-                report
-                    .problems
-                    .push(format!("{name}: no labels ({})", entry.labels.display()));
+                report.problems.push(format!("{name}: {problem}"));
                 continue;
             }
         };
-        for (number, line) in text.lines().enumerate() {
-            if line.trim().is_empty() {
-                continue;
-            }
+        report.ignored_boxes += found.ignored;
+        for (at, line) in &found.lines {
             report.boxes += 1;
-            let at = format!("{}:{}", entry.labels.display(), number + 1);
             if let Some(problem) = check_label(line, classes) {
                 report.problems.push(format!("{at}: {problem}"));
             }
@@ -288,7 +297,8 @@ fn check_label(line: &str, classes: &[String]) -> Option<String> {
 }
 
 fn check_command(args: &CheckArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let report = check(&args.dir, &args.classes)?;
+    let labels = LabelSource::new(args.coco.as_deref())?;
+    let report = check(&args.dir, &labels, &args.classes)?;
     writeln!(
         out,
         "{}: {} frames, {} boxes",
@@ -304,6 +314,13 @@ fn check_command(args: &CheckArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "  without labels: {}, without a pose: {} (RGB only)",
         report.missing_labels, report.missing_pose
     )?;
+    if report.ignored_boxes > 0 {
+        writeln!(
+            out,
+            "  {} COCO boxes of other categories left out",
+            report.ignored_boxes
+        )?;
+    }
     for problem in &report.problems {
         writeln!(out, "  {problem}")?;
     }
@@ -437,7 +454,8 @@ pub fn letterboxed_label(line: &str, letterbox: &Letterbox, camera: (u32, u32)) 
 
 fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut builder = SChannelBuilder::default();
-    let (mut frames, mut with_s) = (0, 0);
+    let source = LabelSource::new(args.coco.as_deref())?;
+    let (mut frames, mut with_s, mut ignored) = (0, 0, 0);
     for entry in entries(&args.dir)? {
         let name = entry.image.display().to_string();
         let frame = load_rgb(&entry.image)?;
@@ -454,14 +472,18 @@ fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::Result<()> 
             i.height
         );
         let letterbox = Letterbox::new(camera_size.0, camera_size.1, args.size.0, args.size.1)?;
-        let text = std::fs::read_to_string(&entry.labels)
-            .with_context(|| format!("{name}: no labels ({})", entry.labels.display()))?;
+        let found = source
+            .frame(
+                &args.dir,
+                &entry.image,
+                &entry.labels,
+                camera_size,
+                &args.classes,
+            )
+            .map_err(|problem| anyhow::anyhow!("{name}: {problem}"))?;
+        ignored += found.ignored;
         let mut labels = String::new();
-        for (number, line) in text.lines().enumerate() {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let at = format!("{}:{}", entry.labels.display(), number + 1);
+        for (at, line) in &found.lines {
             if let Some(problem) = check_label(line, &args.classes) {
                 anyhow::bail!("{at}: {problem} (`pitchvision dataset check` lists every problem)");
             }
@@ -492,7 +514,7 @@ fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::Result<()> 
     anyhow::ensure!(frames > 0, "{}: no frames", args.dir.display());
     writeln!(
         out,
-        "{}: {frames} frames at {}×{} (NAME.net.png, NAME.net.txt), {with_s} with an S plane (NAME.s.npy), {} without a pose (RGB only)",
+        "{}: {frames} frames at {}×{} (NAME.net.png, NAME.net.txt), {with_s} with an S plane (NAME.s.npy), {} without a pose (RGB only), {ignored} COCO boxes of other categories left out",
         args.dir.display(),
         args.size.0,
         args.size.1,
