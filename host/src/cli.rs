@@ -86,9 +86,14 @@ struct EvalArgs {
     /// Score these COCO-format results instead of running a model.
     #[arg(long, conflicts_with = "model")]
     predictions: Option<PathBuf>,
-    /// Dataset directory with coco_SPLIT.json, images/ and meta/.
+    /// Dataset directory with coco_SPLIT.json, images/ and meta/ (or the
+    /// frames with their sidecars beside them, and --coco).
     #[arg(long)]
     dataset: PathBuf,
+    /// Ground truth in COCO form, `file_name` relative to --dataset (default:
+    /// DIR/coco_SPLIT.json). Frames without a pose evaluate RGB models only.
+    #[arg(long)]
+    coco: Option<PathBuf>,
     /// Split to score.
     #[arg(long, default_value = "test")]
     split: String,
@@ -910,7 +915,9 @@ fn ensure_containment(containment: f32) -> anyhow::Result<()> {
 
 fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     use crate::eval::plot::{write_pr_curves, ClassCurve};
-    use crate::eval::{load_ground_truth, metrics, predict, score, CocoResult, EvalOptions};
+    use crate::eval::{
+        load_ground_truth, metrics, predict, score_classes, CocoResult, EvalOptions,
+    };
     ensure_containment(args.containment)?;
 
     let pose_error = crate::eval::pose_error::PoseError {
@@ -931,24 +938,28 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         pose_error.is_none() || args.model.is_some(),
         "pose errors change the detector's input: give --model, not --predictions"
     );
-    let (dataset, results) = match (&args.model, &args.predictions) {
-        (Some(model), _) => predict(&EvalOptions {
-            model: model.clone(),
-            dataset: args.dataset.clone(),
-            split: args.split.clone(),
-            confidence: args.confidence,
-            containment: args.containment,
-            threads: args.threads,
-            pose_error,
-            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
-        })?,
+    let (dataset, results, classes) = match (&args.model, &args.predictions) {
+        (Some(model), _) => {
+            let (dataset, results, classes) = predict(&EvalOptions {
+                model: model.clone(),
+                dataset: args.dataset.clone(),
+                ground_truth: args.coco.clone(),
+                split: args.split.clone(),
+                confidence: args.confidence,
+                containment: args.containment,
+                threads: args.threads,
+                pose_error,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            })?;
+            (dataset, results, Some(classes))
+        }
         (None, Some(path)) => {
-            let dataset = load_ground_truth(&args.dataset, &args.split)?;
+            let dataset = load_ground_truth(&args.dataset, &args.split, args.coco.as_deref())?;
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read {}", path.display()))?;
             let results: Vec<CocoResult> = serde_json::from_str(&text)
                 .with_context(|| format!("{}: not a COCO results file", path.display()))?;
-            (dataset, results)
+            (dataset, results, None)
         }
         (None, None) => anyhow::bail!("give --model or --predictions"),
     };
@@ -956,7 +967,7 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         std::fs::write(path, serde_json::to_string(&results)? + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let report = score(&dataset, &results)?;
+    let report = score_classes(&dataset, &results, classes.as_deref())?;
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let (truths, predictions) = crate::eval::to_boxes(&dataset, &results)?;
@@ -1002,6 +1013,15 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         )?;
     }
     writeln!(out, "COCO mAP@[.5:.95] {:.3}", report.coco_map_50_95)?;
+    let unmatched = &report.unmatched;
+    writeln!(
+        out,
+        "at score ≥ {}: {} detections, {} overlapping no labelled object ({:.2} a frame)",
+        unmatched.confidence,
+        unmatched.detections,
+        unmatched.overlapping_nothing,
+        unmatched.per_frame
+    )?;
     Ok(())
 }
 

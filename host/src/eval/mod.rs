@@ -8,6 +8,14 @@
 //! through [`crate::detector::Detector`] exactly as in `pitchvision detect`,
 //! with a low score threshold (0.005, darknet's `map` default) so the whole
 //! precision–recall curve is seen.
+//!
+//! A team's or a real dataset scores the same way with `--coco FILE` (its
+//! ground truth, `file_name` relative to the dataset folder, sidecars beside
+//! the frames). Frames without a sidecar or a pose evaluate RGB models (the
+//! geometry only places detections on the field, which eval does not score:
+//! a nominal camera stands in); for an RGB-S model they are an error naming
+//! the frame. The report also counts, at `detect`'s default confidence, the
+//! detections that overlap no labelled object.
 
 pub mod metrics;
 pub mod plot;
@@ -110,6 +118,52 @@ pub struct EvalReport {
     pub coco: Vec<ApAt>,
     /// COCO mAP@[.5:.95].
     pub coco_map_50_95: f64,
+    /// Detections at `detect`'s default confidence that overlap no
+    /// labelled box of any class.
+    pub unmatched: Unmatched,
+}
+
+/// Detections at a confidence that overlap no labelled object.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Unmatched {
+    /// The score threshold (`detect`'s default).
+    pub confidence: f64,
+    /// Detections at or above it.
+    pub detections: usize,
+    /// Of those, the ones whose box meets no ground-truth box.
+    pub overlapping_nothing: usize,
+    /// That per frame.
+    pub per_frame: f64,
+}
+
+/// Counts the predictions at or above `confidence` whose box intersects no
+/// ground-truth box of its image (of any class).
+pub fn unmatched(
+    truths: &[Truth],
+    predictions: &[Prediction],
+    images: usize,
+    confidence: f64,
+) -> Unmatched {
+    let meets =
+        |a: &[f64; 4], b: &[f64; 4]| a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3];
+    let kept: Vec<&Prediction> = predictions
+        .iter()
+        .filter(|p| p.score >= confidence)
+        .collect();
+    let overlapping_nothing = kept
+        .iter()
+        .filter(|p| {
+            !truths
+                .iter()
+                .any(|t| t.image == p.image && meets(&t.bbox, &p.bbox))
+        })
+        .count();
+    Unmatched {
+        confidence,
+        detections: kept.len(),
+        overlapping_nothing,
+        per_frame: overlapping_nothing as f64 / images.max(1) as f64,
+    }
 }
 
 /// The ground truth and the results as metric boxes (indices into the
@@ -152,9 +206,22 @@ pub fn to_boxes(
 
 /// Scores `results` against `dataset` with both conventions.
 pub fn score(dataset: &CocoDataset, results: &[CocoResult]) -> anyhow::Result<EvalReport> {
+    score_classes(dataset, results, None)
+}
+
+/// [`score`], AP only for the categories named in `classes` (a model's;
+/// `None`: every category with boxes). Boxes of the other categories (a real
+/// set's whole goals, which the detectors do not find) still count as
+/// labelled objects for [`EvalReport::unmatched`].
+pub fn score_classes(
+    dataset: &CocoDataset,
+    results: &[CocoResult],
+    classes: Option<&[String]>,
+) -> anyhow::Result<EvalReport> {
     let (truths, predictions) = to_boxes(dataset, results)?;
+    let scored = |c: usize| classes.is_none_or(|names| names.contains(&dataset.categories[c].name));
     let with_truth: Vec<usize> = (0..dataset.categories.len())
-        .filter(|&c| truths.iter().any(|t| t.class == c))
+        .filter(|&c| scored(c) && truths.iter().any(|t| t.class == c))
         .collect();
     let at = |threshold: f64, ap: &dyn Fn(usize) -> f64| {
         let per_class: Vec<(String, f64)> = with_truth
@@ -185,6 +252,7 @@ pub fn score(dataset: &CocoDataset, results: &[CocoResult]) -> anyhow::Result<Ev
         })
         .collect();
     let coco_map_50_95 = coco.iter().map(|a| a.map).sum::<f64>() / coco.len() as f64;
+    let confidence = DetectorConfig::default().confidence as f64;
     Ok(EvalReport {
         images: dataset.images.len(),
         truths: truths.len(),
@@ -192,6 +260,7 @@ pub fn score(dataset: &CocoDataset, results: &[CocoResult]) -> anyhow::Result<Ev
         darknet,
         coco,
         coco_map_50_95,
+        unmatched: unmatched(&truths, &predictions, dataset.images.len(), confidence),
     })
 }
 
@@ -201,6 +270,8 @@ pub struct EvalOptions {
     pub model: PathBuf,
     /// The dataset directory.
     pub dataset: PathBuf,
+    /// Its ground truth, when not `DIR/coco_SPLIT.json`.
+    pub ground_truth: Option<PathBuf>,
     /// `train`, `val` or `test`.
     pub split: String,
     /// Lowest score kept.
@@ -215,19 +286,32 @@ pub struct EvalOptions {
     pub pose_error: pose_error::PoseError,
 }
 
-/// Reads `DIR/coco_SPLIT.json`.
-pub fn load_ground_truth(dataset: &Path, split: &str) -> anyhow::Result<CocoDataset> {
-    let path = dataset.join(format!("coco_{split}.json"));
+/// Reads `file`, or `DIR/coco_SPLIT.json` without one.
+pub fn load_ground_truth(
+    dataset: &Path,
+    split: &str,
+    file: Option<&Path>,
+) -> anyhow::Result<CocoDataset> {
+    let path = file.map_or_else(
+        || dataset.join(format!("coco_{split}.json")),
+        Path::to_owned,
+    );
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("{}: not a COCO ground-truth file", path.display()))
 }
 
-/// Runs the detector over the split; returns the ground truth and the
-/// detections in COCO results format.
-pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoResult>)> {
-    let dataset = load_ground_truth(&options.dataset, &options.split)?;
+/// Runs the detector over the split; returns the ground truth, the
+/// detections in COCO results format and the model's classes.
+pub fn predict(
+    options: &EvalOptions,
+) -> anyhow::Result<(CocoDataset, Vec<CocoResult>, Vec<String>)> {
+    let dataset = load_ground_truth(
+        &options.dataset,
+        &options.split,
+        options.ground_truth.as_deref(),
+    )?;
     let mut config = DetectorConfig {
         confidence: options.confidence,
         containment: options.containment,
@@ -261,22 +345,35 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
     };
     let mut results = Vec::new();
     options.pose_error.check()?;
+    let rgb_only = detector.contract().channels == 3;
     for (index, image) in dataset.images.iter().enumerate() {
         let path = options.dataset.join(&image.file_name);
         let frame = load_rgb(&path)?;
         let (_, sidecar) = crate::dataset::companions(&options.dataset, &path);
-        let camera = load_camera(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
-        let pose = load_pose(&sidecar).with_context(|| format!("{}", sidecar.display()))?;
-        let pose = options
-            .pose_error
-            .apply(&pose, index)
-            .with_context(|| format!("{}: the pose with the given error", sidecar.display()))?;
+        let geometry = match (load_camera(&sidecar), load_pose(&sidecar)) {
+            (Ok(camera), Ok(pose)) => {
+                let pose = options.pose_error.apply(&pose, index).with_context(|| {
+                    format!("{}: the pose with the given error", sidecar.display())
+                })?;
+                CameraGeometry::new(camera, pose)
+            }
+            // The boxes of an RGB model do not depend on the geometry.
+            _ if rgb_only => nominal_geometry(frame.width(), frame.height())?,
+            (camera, pose) => {
+                let error = camera
+                    .err()
+                    .map(anyhow::Error::from)
+                    .or_else(|| pose.err().map(anyhow::Error::from));
+                let error = error.unwrap_or_else(|| anyhow::anyhow!("no camera or pose"));
+                return Err(error.context(format!(
+                    "{}: an RGB-S model needs the frame's camera and pose ({})",
+                    path.display(),
+                    sidecar.display()
+                )));
+            }
+        };
         let (detections, _) = detector
-            .detect(
-                &frame.view(),
-                ChannelOrder::Rgb,
-                &CameraGeometry::new(camera, pose),
-            )
+            .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
             .with_context(|| format!("{}", path.display()))?;
         for d in detections {
             results.push(CocoResult {
@@ -294,7 +391,25 @@ pub fn predict(options: &EvalOptions) -> anyhow::Result<(CocoDataset, Vec<CocoRe
         progress.inc(1);
     }
     progress.finish_and_clear();
-    Ok((dataset, results))
+    let classes = detector.contract().classes.clone();
+    Ok((dataset, results, classes))
+}
+
+/// A camera and pose for a frame without a sidecar: an RGB model's boxes
+/// do not depend on them (they only place detections on the field).
+fn nominal_geometry(width: u32, height: u32) -> anyhow::Result<CameraGeometry> {
+    let intrinsics = pitchvision_core::Intrinsics {
+        fx: width as f32,
+        fy: width as f32,
+        cx: (width as f32 - 1.0) / 2.0,
+        cy: (height as f32 - 1.0) / 2.0,
+        width,
+        height,
+    };
+    let camera =
+        pitchvision_core::CameraModel::new(intrinsics, pitchvision_core::Distortion::None)?;
+    let pose = pitchvision_core::CameraPose::from_height_and_angles(0.5, 0.0, 0.5, 0.0)?;
+    Ok(CameraGeometry::new(camera, pose))
 }
 
 #[cfg(test)]
@@ -311,6 +426,63 @@ mod tests {
             .1,
             PathBuf::from("/d/meta/test/00000001_000002.json")
         );
+    }
+
+    #[test]
+    fn detections_meeting_no_box_are_counted_at_the_confidence() {
+        let truth = |image, bbox| Truth {
+            image,
+            class: 0,
+            bbox,
+        };
+        let prediction = |image, score, bbox| Prediction {
+            image,
+            class: 1,
+            score,
+            bbox,
+        };
+        let truths = [truth(0, [10.0, 10.0, 20.0, 20.0])];
+        let predictions = [
+            // Overlaps the box (another class still counts as labelled).
+            prediction(0, 0.9, [15.0, 15.0, 30.0, 30.0]),
+            // Touches its edge only: no overlap.
+            prediction(0, 0.8, [20.0, 10.0, 30.0, 20.0]),
+            // Same place, another image.
+            prediction(1, 0.7, [10.0, 10.0, 20.0, 20.0]),
+            // Below the confidence.
+            prediction(0, 0.1, [50.0, 50.0, 60.0, 60.0]),
+        ];
+        let found = unmatched(&truths, &predictions, 2, 0.25);
+        assert_eq!(
+            found,
+            Unmatched {
+                confidence: 0.25,
+                detections: 3,
+                overlapping_nothing: 2,
+                per_frame: 1.0
+            }
+        );
+    }
+
+    #[test]
+    fn categories_outside_the_models_classes_are_not_scored() {
+        let dataset: CocoDataset = serde_json::from_str(
+            r#"{"images": [{"id": 1, "file_name": "a.png"}], "annotations": [{"image_id": 1, "category_id": 1, "bbox": [0, 0, 10, 10]}, {"image_id": 1, "category_id": 2, "bbox": [50, 50, 10, 10]}], "categories": [{"id": 1, "name": "ball"}, {"id": 2, "name": "goal"}]}"#,
+        )
+        .unwrap();
+        let results = [CocoResult {
+            image_id: 1,
+            category_id: 1,
+            bbox: [0.0, 0.0, 10.0, 10.0],
+            score: 0.9,
+        }];
+        let all = score(&dataset, &results).unwrap();
+        assert_eq!(all.darknet[0].per_class.len(), 2);
+        assert_eq!(all.darknet[0].map, 0.5);
+        let model = ["ball".to_owned(), "robot".to_owned()];
+        let scored = score_classes(&dataset, &results, Some(&model)).unwrap();
+        assert_eq!(scored.darknet[0].per_class, vec![("ball".to_owned(), 1.0)]);
+        assert_eq!(scored.darknet[0].map, 1.0);
     }
 
     #[test]
