@@ -25,6 +25,7 @@ fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
         progress: false,
         s_channel: false,
         distractors: 2,
+        randomise: false,
     }
 }
 
@@ -142,6 +143,7 @@ fn quiet_look() -> Look {
         jpeg_quality: None,
         carpet_tint: [1.0; 3],
         texture_seed: 1,
+        ..Look::plain()
     }
 }
 
@@ -353,4 +355,49 @@ fn without_distractors_the_scenes_are_the_same_less_the_distractor_balls() {
     assert!(removed > 0, "no frame had a distractor to remove");
     let yaml = std::fs::read_to_string(without.path().join("dataset.yaml")).unwrap();
     assert!(yaml.contains("distractors_max: 0"), "{yaml}");
+}
+
+#[test]
+fn randomised_looks_keep_the_scenes_and_their_labels() {
+    // The same scenes, poses and boxes; other pixels in most frames; the
+    // same bytes on any thread count.
+    let (plain, randomised, again) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let mut opts = options(plain.path(), 91);
+    opts.count = 10;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    opts.randomise = true;
+    opts.out = randomised.path().to_owned();
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    opts.out = again.path().to_owned();
+    opts.threads = 1;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    assert!(
+        files(randomised.path()) == files(again.path()),
+        "randomised: other bytes on one thread"
+    );
+    let (a, b) = (files(plain.path()), files(randomised.path()));
+    assert_eq!(a.len(), b.len());
+    let mut changed_images = 0;
+    for ((name, bytes), (other_name, other_bytes)) in a.iter().zip(&b) {
+        assert_eq!(name, other_name);
+        if name.starts_with("labels/") {
+            assert!(bytes == other_bytes, "{name}: labels differ");
+        } else if name.starts_with("images/") {
+            changed_images += usize::from(bytes != other_bytes);
+        } else if name.starts_with("meta/") && name.ends_with(".json") {
+            let parse = |b: &[u8]| -> serde_json::Value { serde_json::from_slice(b).unwrap() };
+            let (p, r) = (parse(bytes), parse(other_bytes));
+            assert_eq!(p["objects"], r["objects"], "{name}");
+            assert_eq!(p["pose"], r["pose"], "{name}");
+            assert_eq!(r["randomised"], true);
+            assert!(p.get("randomised").is_none());
+        }
+    }
+    assert!(changed_images >= 5, "{changed_images} of 10 images changed");
+    let yaml = std::fs::read_to_string(randomised.path().join("dataset.yaml")).unwrap();
+    assert!(yaml.contains("randomised: true"), "{yaml}");
 }

@@ -248,6 +248,12 @@ struct SynthArgs {
     /// other objects of each frame are the same for any value.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(0..=2))]
     distractors: u32,
+    /// Domain randomisation of the look: colour casts, tone curves, hard
+    /// sunlight, exposure, defocus, chroma noise, coarser sensors, stream
+    /// compression, each on a share of frames (docs/training.md); the scenes
+    /// are the same without it.
+    #[arg(long)]
+    randomise: bool,
 }
 
 /// A `WxH` size argument, 16 to 8192 pixels each way.
@@ -828,6 +834,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         s_channel: args.s_channel,
         distractors: args.distractors,
+        randomise: args.randomise,
     };
     run_synth(&options, out)?;
     Ok(())

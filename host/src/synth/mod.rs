@@ -42,6 +42,9 @@ use render::{render, RenderSetup};
 use rng::Rng;
 use scene::{sample_scene, Class, Object, Scene};
 
+/// The random stream of a frame's look randomisation (`--randomise`).
+const RANDOMISE_STREAM: u64 = 0x6c6f_6f6b;
+
 /// The default camera: the Blackfly 1440×1088 with its wide-angle lens.
 pub const DEFAULT_CAMERA_YAML: &str = include_str!("../../../fixtures/cameras/blackfly_wide.yaml");
 
@@ -71,6 +74,9 @@ pub struct SynthOptions {
     /// Distractor balls a frame keeps at most (0 to
     /// [`scene::MAX_DISTRACTORS`]); the other objects do not depend on it.
     pub distractors: u32,
+    /// Domain randomisation of the look ([`scene::Look::randomise`]); the
+    /// scenes and poses do not depend on it.
+    pub randomise: bool,
 }
 
 #[derive(Serialize)]
@@ -128,6 +134,9 @@ struct FrameJson {
     /// Distractor balls the frame could hold at most (sampled frames only).
     #[serde(skip_serializing_if = "Option::is_none")]
     distractors_max: Option<u32>,
+    /// Whether the look was randomised (`--randomise`; written when it was).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    randomised: bool,
 }
 
 /// One rendered frame with its annotations.
@@ -144,6 +153,8 @@ pub struct SynthFrame {
     pub robot: (f32, f32, f32),
     /// For a sampled frame, the distractor balls it could hold at most.
     pub distractors_max: Option<u32>,
+    /// Whether its look was randomised.
+    pub randomised: bool,
 }
 
 fn field_to_robot(robot: (f32, f32, f32), point: Vec3) -> Vec3 {
@@ -167,6 +178,7 @@ pub fn render_scene(
         scene,
         robot,
         distractors_max: None,
+        randomised: false,
     }
 }
 
@@ -204,8 +216,10 @@ pub fn synth_frame(
     index: u32,
     threads: usize,
     distractors: u32,
+    randomise: bool,
 ) -> anyhow::Result<SynthFrame> {
-    let mut rng = Rng::new(seed).derive(index as u64);
+    let frame_rng = Rng::new(seed).derive(index as u64);
+    let mut rng = frame_rng.clone();
     let (hx, hy) = (scene::FIELD_LENGTH_M / 2.0, scene::FIELD_WIDTH_M / 2.0);
     let robot = (
         rng.range(-hx, hx),
@@ -230,7 +244,13 @@ pub fn synth_frame(
                 Mat3::from_rotation_z(robot.2) * g.coords + Vec3::new(robot.0, robot.1, 0.0);
             (field.x, field.y)
         });
-    let scene = sample_scene(&mut rng, look_at, distractors);
+    let mut scene = sample_scene(&mut rng, look_at, distractors);
+    if randomise {
+        // A stream of its own: the scene and the render's seed stay the same.
+        scene
+            .look
+            .randomise(&mut frame_rng.derive(RANDOMISE_STREAM));
+    }
     let rendered = render(
         &scene,
         &geometry,
@@ -246,6 +266,7 @@ pub fn synth_frame(
         scene,
         robot,
         distractors_max: Some(distractors),
+        randomised: randomise,
     })
 }
 
@@ -325,6 +346,7 @@ impl SynthFrame {
                 .collect(),
             label_image,
             distractors_max: self.distractors_max,
+            randomised: self.randomised,
         }
     }
 }
@@ -443,6 +465,7 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
             index,
             options.threads,
             options.distractors,
+            options.randomise,
         )?;
         render_seconds += render_start.elapsed().as_secs_f64();
         let r = &frame.rendered;
@@ -521,9 +544,10 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
         options.out.join("dataset.yaml"),
         format!(
             "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n\
-             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n",
+             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n  randomised: {}\n",
             names.join("\n"),
-            options.distractors
+            options.distractors,
+            options.randomise
         ),
     )?;
     let fps = options.count as f64 / render_seconds.max(1e-9);

@@ -649,7 +649,8 @@ fn tile_candidates(
         .collect()
 }
 
-/// The sensor: exposure and white balance, vignetting, motion blur, noise, 8 bits.
+/// The sensor: a coarser sensor's blocks, defocus, motion blur, exposure and
+/// white balance, vignetting, the tone curve, noise and chroma noise, 8 bits.
 fn develop(
     linear: &[f32],
     width: u32,
@@ -659,6 +660,12 @@ fn develop(
 ) -> Vec<u8> {
     let (w, h) = (width as usize, height as usize);
     let mut image = linear.to_vec();
+    if look.sensor_divisor > 1 {
+        coarser_sensor(&mut image, w, h, look.sensor_divisor as usize);
+    }
+    if look.defocus_sigma_px > 0.0 {
+        gaussian_blur(&mut image, w, h, look.defocus_sigma_px);
+    }
     if look.motion_blur_px > 1 {
         let k = look.motion_blur_px as usize;
         for row in image.chunks_mut(w * 3) {
@@ -686,11 +693,137 @@ fn develop(
                 let u2 = unit_hash(i as u32, seed, 12);
                 let noise =
                     libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(core::f32::consts::TAU * u2);
-                let value =
-                    image[i] * look.white_balance[c] * gain * 255.0 + noise * look.noise_sigma;
+                let mut exposed = image[i] * look.white_balance[c] * gain;
+                if look.gamma != 1.0 {
+                    exposed = libm::powf(exposed.max(0.0), look.gamma);
+                }
+                let mut value = exposed * 255.0 + noise * look.noise_sigma;
+                if look.chroma_noise > 0.0 {
+                    let blotch = value_noise(x as f32, y as f32, 8.0, seed ^ (13 + c as u32));
+                    value += (2.0 * blotch - 1.0) * look.chroma_noise;
+                }
                 out[i] = value.round().clamp(0.0, 255.0) as u8;
             }
         }
     }
     out
+}
+
+/// Averages the interleaved RGB image over `divisor × divisor` blocks and
+/// interpolates it back (bilinear, block centres): a sensor that many times
+/// coarser, upsampled to the frame's size.
+fn coarser_sensor(image: &mut [f32], w: usize, h: usize, divisor: usize) {
+    let (lw, lh) = (w.div_ceil(divisor), h.div_ceil(divisor));
+    let mut low = vec![0.0f32; lw * lh * 3];
+    let mut counts = vec![0.0f32; lw * lh];
+    for y in 0..h {
+        for x in 0..w {
+            let j = (y / divisor) * lw + x / divisor;
+            counts[j] += 1.0;
+            for c in 0..3 {
+                low[j * 3 + c] += image[(y * w + x) * 3 + c];
+            }
+        }
+    }
+    for (j, count) in counts.iter().enumerate() {
+        for c in 0..3 {
+            low[j * 3 + c] /= count;
+        }
+    }
+    let d = divisor as f32;
+    for y in 0..h {
+        let gy = ((y as f32 + 0.5) / d - 0.5).clamp(0.0, (lh - 1) as f32);
+        let (y0, fy) = (gy as usize, gy.fract());
+        let y1 = (y0 + 1).min(lh - 1);
+        for x in 0..w {
+            let gx = ((x as f32 + 0.5) / d - 0.5).clamp(0.0, (lw - 1) as f32);
+            let (x0, fx) = (gx as usize, gx.fract());
+            let x1 = (x0 + 1).min(lw - 1);
+            for c in 0..3 {
+                let at = |xx: usize, yy: usize| low[(yy * lw + xx) * 3 + c];
+                let top = at(x0, y0) + (at(x1, y0) - at(x0, y0)) * fx;
+                let bottom = at(x0, y1) + (at(x1, y1) - at(x0, y1)) * fx;
+                image[(y * w + x) * 3 + c] = top + (bottom - top) * fy;
+            }
+        }
+    }
+}
+
+/// Separable Gaussian blur of the interleaved RGB image (σ in pixels, the
+/// kernel cut at 3σ, edges clamped).
+fn gaussian_blur(image: &mut [f32], w: usize, h: usize, sigma: f32) {
+    let radius = libm::ceilf(3.0 * sigma) as usize;
+    let weights: Vec<f32> = (0..=2 * radius)
+        .map(|k| {
+            let d = k as f32 - radius as f32;
+            libm::expf(-d * d / (2.0 * sigma * sigma))
+        })
+        .collect();
+    let total: f32 = weights.iter().sum();
+    let weights: Vec<f32> = weights.iter().map(|v| v / total).collect();
+    let pass = |image: &mut [f32], along_rows: bool| {
+        let source = image.to_vec();
+        let (outer, inner) = if along_rows { (h, w) } else { (w, h) };
+        for o in 0..outer {
+            for i in 0..inner {
+                for c in 0..3 {
+                    let mut sum = 0.0;
+                    for (k, weight) in weights.iter().enumerate() {
+                        let j = (i + k).saturating_sub(radius).min(inner - 1);
+                        let (x, y) = if along_rows { (j, o) } else { (o, j) };
+                        sum += weight * source[(y * w + x) * 3 + c];
+                    }
+                    let (x, y) = if along_rows { (i, o) } else { (o, i) };
+                    image[(y * w + x) * 3 + c] = sum;
+                }
+            }
+        }
+    };
+    pass(image, true);
+    pass(image, false);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp(w: usize, h: usize) -> Vec<f32> {
+        (0..w * h * 3)
+            .map(|i| ((i * 37) % 101) as f32 / 100.0)
+            .collect()
+    }
+
+    #[test]
+    fn blur_keeps_flat_images_and_the_mean() {
+        let (w, h) = (23, 17);
+        let mut flat = vec![0.4f32; w * h * 3];
+        gaussian_blur(&mut flat, w, h, 1.3);
+        assert!(flat.iter().all(|v| (v - 0.4).abs() < 1e-5));
+        // Away from the edges (clamped), a blur keeps the local mean: one
+        // bright pixel spreads into weights that sum to its value.
+        let mut spike = vec![0.0f32; w * h * 3];
+        spike[(8 * w + 11) * 3] = 1.0;
+        gaussian_blur(&mut spike, w, h, 1.0);
+        let sum: f32 = spike.iter().step_by(3).sum();
+        assert!((sum - 1.0).abs() < 1e-4, "{sum}");
+        assert!(spike[(8 * w + 11) * 3] < 0.2);
+    }
+
+    #[test]
+    fn a_coarser_sensor_keeps_flat_images_and_block_means() {
+        let (w, h) = (20, 12);
+        let mut flat = vec![0.7f32; w * h * 3];
+        coarser_sensor(&mut flat, w, h, 2);
+        assert!(flat.iter().all(|v| (v - 0.7).abs() < 1e-6));
+        // The result is smooth: no value outside the input's range, and a
+        // 2×2 checkerboard becomes its mean.
+        let mut checker: Vec<f32> = (0..w * h)
+            .flat_map(|i| [((i % w + i / w) % 2) as f32; 3])
+            .collect();
+        coarser_sensor(&mut checker, w, h, 2);
+        assert!(checker.iter().all(|v| (v - 0.5).abs() < 1e-6));
+        let mut image = ramp(w, h);
+        coarser_sensor(&mut image, w, h, 3);
+        assert!(image.iter().all(|v| (0.0..=1.0).contains(v)));
+    }
 }

@@ -258,6 +258,17 @@ pub struct Look {
     pub carpet_tint: [f32; 3],
     /// Seed of the texture hash.
     pub texture_seed: u32,
+    /// Tone curve: the 8-bit value is `255 · v^gamma` of the exposed linear
+    /// value `v` (1: linear).
+    pub gamma: f32,
+    /// Gaussian defocus blur, pixels (0: sharp).
+    pub defocus_sigma_px: f32,
+    /// Low-frequency colour noise (blotches about 8 px across), 8-bit levels
+    /// per channel (0: none).
+    pub chroma_noise: f32,
+    /// A sensor this many times coarser: the frame is averaged over blocks
+    /// of this side and interpolated back (1: none).
+    pub sensor_divisor: u32,
 }
 
 fn colour(r: u8, g: u8, b: u8) -> [f32; 3] {
@@ -507,6 +518,64 @@ impl Look {
             jpeg_quality: None,
             carpet_tint: [1.0; 3],
             texture_seed: 11,
+            gamma: 1.0,
+            defocus_sigma_px: 0.0,
+            chroma_noise: 0.0,
+            sensor_divisor: 1,
+        }
+    }
+
+    /// Domain randomisation of real cameras and venues (`synth
+    /// --randomise`), each effect on its own share of frames, drawn from
+    /// `rng` (a stream of its own, so the scene is the same with or without):
+    /// - 35 %: a colour cast, green, blue, yellow or magenta, 8–30 %;
+    /// - 40 %: a tone curve, gamma 0.65–1.5;
+    /// - 20 %: hard sunlight: ambient light 0.08–0.2 (sharp, dark shadows)
+    ///   and exposure × 1.3–1.9 (saturated highlights);
+    /// - 15 %: under- (× 0.45–0.7) or overexposure (× 1.3–1.6);
+    /// - 20 %: defocus, σ 0.6–1.8 px;
+    /// - 30 %: chroma noise, 2–8 levels;
+    /// - 20 %: a coarser sensor, blocks of 2 (3 in a quarter of those),
+    ///   interpolated back;
+    /// - 30 %: the compression of a head camera's stream, JPEG quality 35–70.
+    pub fn randomise(&mut self, rng: &mut Rng) {
+        if rng.chance(0.35) {
+            let strength = rng.range(0.08, 0.3);
+            let cast = match rng.below(4) {
+                0 => [1.0 - strength / 2.0, 1.0 + strength, 1.0 - strength / 2.0],
+                1 => [1.0 - strength / 2.0, 1.0, 1.0 + strength],
+                2 => [1.0 + strength, 1.0 + strength, 1.0 - strength],
+                _ => [1.0 + strength, 1.0 - strength / 2.0, 1.0 + strength],
+            };
+            for (gain, cast) in self.white_balance.iter_mut().zip(cast) {
+                *gain *= cast;
+            }
+        }
+        if rng.chance(0.4) {
+            self.gamma = rng.range(0.65, 1.5);
+        }
+        if rng.chance(0.2) {
+            self.ambient = rng.range(0.08, 0.2);
+            self.exposure *= rng.range(1.3, 1.9);
+        }
+        if rng.chance(0.15) {
+            self.exposure *= if rng.chance(0.5) {
+                rng.range(0.45, 0.7)
+            } else {
+                rng.range(1.3, 1.6)
+            };
+        }
+        if rng.chance(0.2) {
+            self.defocus_sigma_px = rng.range(0.6, 1.8);
+        }
+        if rng.chance(0.3) {
+            self.chroma_noise = rng.range(2.0, 8.0);
+        }
+        if rng.chance(0.2) {
+            self.sensor_divisor = if rng.chance(0.25) { 3 } else { 2 };
+        }
+        if rng.chance(0.3) {
+            self.jpeg_quality = Some(35 + rng.below(36) as u8);
         }
     }
 }
@@ -692,6 +761,10 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32
             rng.range(0.85, 1.15),
         ],
         texture_seed: rng.next_u64() as u32,
+        gamma: 1.0,
+        defocus_sigma_px: 0.0,
+        chroma_noise: 0.0,
+        sensor_divisor: 1,
     };
     Scene {
         markings: field_markings(),
