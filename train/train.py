@@ -111,6 +111,19 @@ def distractors_max(data):
     return str(max(values)) if values else "0"
 
 
+def ball_radius_m(data):
+    """`pitchvision: ball_radius_m` of the rendered sets' dataset.yaml when
+    they agree (team folders say nothing), else None."""
+    values = set()
+    for root in [data] if isinstance(data, (str, pathlib.Path)) else (data or []):
+        path = pathlib.Path(root) / "dataset.yaml"
+        if path.exists():
+            for line in path.read_text().splitlines():
+                if line.strip().startswith("ball_radius_m:"):
+                    values.add(line.split(":", 1)[1].strip())
+    return values.pop() if len(values) == 1 else None
+
+
 def export(model, channels, anchors, height, width, path, data=None):
     import onnx
 
@@ -132,6 +145,10 @@ def export(model, channels, anchors, height, width, path, data=None):
         # How many unlabelled distractor balls a training frame held at most.
         "pitchvision.distractors_max": distractors_max(data),
     }
+    # Where a detected ball's centre sits above the field.
+    radius = ball_radius_m(data)
+    if radius is not None:
+        props["pitchvision.ball_radius_m"] = radius
     onnx.helper.set_model_props(m, props)
     onnx.checker.check_model(m)
     onnx.save(m, str(path))

@@ -40,8 +40,10 @@ def test_a_few_iterations_train_export_and_load(tmp_path):
         assert [h.shape for h in heads] == [(1, 24, 4, 5), (1, 24, 8, 10)]
         meta = session.get_modelmeta().custom_metadata_map
         assert meta["pitchvision.s_channel"] == ("s-linear-512-v1" if channels == 4 else "none")
-        # The renderer's default: up to two distractor balls a frame.
+        # The renderer's default: up to two distractor balls a frame, the
+        # KidSize ball.
         assert meta["pitchvision.distractors_max"] == "2"
+        assert meta["pitchvision.ball_radius_m"] == "0.11"
         detections = json.loads(run(BINARY, "detect", frame, "--model", model, "--camera", sidecar,
                                     "--pose", sidecar, "--confidence", "0.0001", "--json"))
         assert "detections" in detections

@@ -14,7 +14,9 @@
 //!   `pitchvision.input` = `rgb01-letterbox`, `pitchvision.s_channel` (the
 //!   core's [`S_CHANNEL_VERSION`] for 4 channels, `none` for 3); optional:
 //!   `pitchvision.distractors_max` (a count, or `unknown`: how many
-//!   unlabelled distractor balls a training frame held at most).
+//!   unlabelled distractor balls a training frame held at most) and
+//!   `pitchvision.ball_radius_m` (the radius of the ball it was trained on,
+//!   metres: where a detected ball's centre is placed above the field).
 
 use std::collections::HashMap;
 
@@ -93,6 +95,9 @@ pub struct ModelContract {
     /// (`pitchvision.distractors_max`, optional; `None` when the model does
     /// not say).
     pub distractors_max: Option<u32>,
+    /// Radius of the ball the model was trained on, metres
+    /// (`pitchvision.ball_radius_m`, optional).
+    pub ball_radius_m: Option<f32>,
 }
 
 fn shape_text(shape: &[i64]) -> String {
@@ -284,6 +289,21 @@ impl ModelContract {
                 )
             })?),
         };
+        let ball_radius_m = match metadata.get("pitchvision.ball_radius_m") {
+            None => None,
+            Some(value) => Some(
+                value
+                    .parse::<f32>()
+                    .ok()
+                    .filter(|r| r.is_finite() && *r > 0.0 && *r < 1.0)
+                    .ok_or_else(|| {
+                        bad(
+                            "pitchvision.ball_radius_m",
+                            format!("{value:?} is not a radius in metres (0 to 1)"),
+                        )
+                    })?,
+            ),
+        };
         Ok(Self {
             channels,
             width,
@@ -291,6 +311,7 @@ impl ModelContract {
             classes,
             layout,
             distractors_max,
+            ball_radius_m,
         })
     }
 }
@@ -388,5 +409,29 @@ mod tests {
             ModelContract::check(&m, &inputs, &outputs),
             Err(ModelError::BadMetadata { .. })
         ));
+    }
+
+    #[test]
+    fn the_ball_radius_is_optional_and_checked() {
+        let (inputs, outputs) = io(4);
+        let plain = ModelContract::check(&metadata(4), &inputs, &outputs).unwrap();
+        assert_eq!(plain.ball_radius_m, None);
+        let mut m = metadata(4);
+        m.insert("pitchvision.ball_radius_m".into(), "0.05".into());
+        let spl = ModelContract::check(&m, &inputs, &outputs).unwrap();
+        assert_eq!(spl.ball_radius_m, Some(0.05));
+        for bad in ["-0.1", "nan", "3", "ten cm"] {
+            m.insert("pitchvision.ball_radius_m".into(), bad.into());
+            assert!(
+                matches!(
+                    ModelContract::check(&m, &inputs, &outputs),
+                    Err(ModelError::BadMetadata {
+                        key: "pitchvision.ball_radius_m",
+                        ..
+                    })
+                ),
+                "{bad}"
+            );
+        }
     }
 }

@@ -95,6 +95,10 @@ impl SChannelBuilder {
 /// (`fixtures/models/containment_test.md`).
 pub const DEFAULT_CONTAINMENT: f32 = 0.8;
 
+/// Radius of the RoboCup Humanoid KidSize ball the renderer draws, metres:
+/// where a model that does not say places balls.
+pub const KIDSIZE_BALL_RADIUS_M: f32 = crate::synth::scene::BALL_RADIUS_M;
+
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DetectorConfig {
@@ -108,8 +112,9 @@ pub struct DetectorConfig {
     pub containment: f32,
     /// ONNX Runtime intra-op threads (default: the machine's cores).
     pub threads: usize,
-    /// Ball radius for placing balls on the field, metres.
-    pub ball_radius_m: f32,
+    /// Ball radius for placing balls on the field, metres; `None`: the
+    /// model's `pitchvision.ball_radius_m`, else [`KIDSIZE_BALL_RADIUS_M`].
+    pub ball_radius_m: Option<f32>,
 }
 
 impl Default for DetectorConfig {
@@ -119,7 +124,7 @@ impl Default for DetectorConfig {
             iou: 0.45,
             containment: DEFAULT_CONTAINMENT,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            ball_radius_m: 0.11,
+            ball_radius_m: None,
         }
     }
 }
@@ -242,6 +247,15 @@ impl Detector {
         &self.contract
     }
 
+    /// The radius at which a detected ball's centre is placed above the
+    /// field: the configured one, the model's, or the KidSize ball's.
+    pub fn ball_radius_m(&self) -> f32 {
+        self.config
+            .ball_radius_m
+            .or(self.contract.ball_radius_m)
+            .unwrap_or(KIDSIZE_BALL_RADIUS_M)
+    }
+
     /// Runs the network on an input tensor (`channels · height · width`,
     /// planar); returns each output's values in output order.
     pub fn infer(&mut self, input: &[f32]) -> anyhow::Result<Vec<Vec<f32>>> {
@@ -361,9 +375,7 @@ impl Detector {
         let centre_u = (bbox[0] + bbox[2]) / 2.0 - 0.5;
         let ground = if class == "ball" {
             let centre = Point2::new(centre_u, (bbox[1] + bbox[3]) / 2.0 - 0.5);
-            geometry
-                .pixel_to_plane(centre, self.config.ball_radius_m)
-                .ok()
+            geometry.pixel_to_plane(centre, self.ball_radius_m()).ok()
         } else {
             geometry
                 .pixel_to_ground(Point2::new(centre_u, bbox[3] - 0.5))

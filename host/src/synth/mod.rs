@@ -544,10 +544,11 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
         options.out.join("dataset.yaml"),
         format!(
             "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n\
-             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n  randomised: {}\n",
+             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n  randomised: {}\n  ball_radius_m: {}\n",
             names.join("\n"),
             options.distractors,
-            options.randomise
+            options.randomise,
+            scene::BALL_RADIUS_M
         ),
     )?;
     let fps = options.count as f64 / render_seconds.max(1e-9);
