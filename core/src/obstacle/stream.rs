@@ -306,6 +306,15 @@ impl<'a, const E: usize> StreamBuffers<'a, E> {
     }
 }
 
+/// Moves `buffer[from..from + len]` to its front.
+fn shift_down(buffer: &mut [u8], from: usize, len: usize) -> Result<(), StreamError> {
+    if from.checked_add(len).is_none_or(|end| end > buffer.len()) {
+        return Err(StreamError::Width);
+    }
+    buffer.copy_within(from..from + len, 0);
+    Ok(())
+}
+
 /// The opened-mask window and the raw rows that feed it.
 struct OpenedWindow<'b, 'a, const E: usize> {
     buffers: &'b mut StreamBuffers<'a, E>,
@@ -323,12 +332,13 @@ struct OpenedWindow<'b, 'a, const E: usize> {
 
 impl<const E: usize> OpenedWindow<'_, '_, E> {
     /// Drops the opened rows above `row`.
-    fn drop_above(&mut self, row: u32) {
+    fn drop_above(&mut self, row: u32) -> Result<(), StreamError> {
         let row = row.clamp(self.opened_lo, self.opened_hi);
         let dropped = (row - self.opened_lo) as usize * self.width;
         let kept = (self.opened_hi - row) as usize * self.width;
-        self.buffers.opened.copy_within(dropped..dropped + kept, 0);
+        shift_down(self.buffers.opened, dropped, kept)?;
         self.opened_lo = row;
+        Ok(())
     }
 
     /// Opens rows up to `target` (reading the source as far as the
@@ -354,7 +364,7 @@ impl<const E: usize> OpenedWindow<'_, '_, E> {
             let keep_lo = need_lo.clamp(self.raw_lo, self.raw_hi);
             let shift = (keep_lo - self.raw_lo) as usize * width;
             let kept = (self.raw_hi - keep_lo) as usize * width;
-            self.buffers.raw.copy_within(shift..shift + kept, 0);
+            shift_down(self.buffers.raw, shift, kept)?;
             self.raw_lo = keep_lo;
             while self.raw_hi < need_hi {
                 let at = (self.raw_hi - self.raw_lo) as usize * width;
@@ -380,19 +390,23 @@ impl<const E: usize> OpenedWindow<'_, '_, E> {
             let at = (self.opened_hi - self.opened_lo) as usize * width;
             let count = (chunk_end - self.opened_hi) as usize * width;
             let from = (self.opened_hi - self.raw_lo) as usize * width;
+            // Every window was checked against the layout; a slice it does
+            // not hold is an error, not a panic.
+            let short = || StreamError::Width;
             let opened = self
                 .buffers
                 .opened
                 .get_mut(at..at + count)
-                .ok_or(StreamError::Width)?;
+                .ok_or_else(short)?;
+            let raw = self.buffers.raw.get(..len).ok_or_else(short)?;
             if config.opening_radius == 0 {
-                opened.copy_from_slice(&self.buffers.raw[from..from + count]);
+                opened.copy_from_slice(raw.get(from..from + count).ok_or_else(short)?);
             } else {
-                let work = &mut self.buffers.work[..len];
-                work.copy_from_slice(&self.buffers.raw[..len]);
+                let work = self.buffers.work.get_mut(..len).ok_or_else(short)?;
+                work.copy_from_slice(raw);
                 let mut work = Image::new(work, width as u32, rows).map_err(image)?;
-                let mut temp =
-                    Image::new(&mut self.buffers.temp[..len], width as u32, rows).map_err(image)?;
+                let temp = self.buffers.temp.get_mut(..len).ok_or_else(short)?;
+                let mut temp = Image::new(temp, width as u32, rows).map_err(image)?;
                 let scratch = MorphologyScratch {
                     counts: &mut *self.buffers.counts,
                     row: &mut *self.buffers.row,
@@ -406,7 +420,8 @@ impl<const E: usize> OpenedWindow<'_, '_, E> {
                     scratch,
                 )
                 .map_err(ObstacleError::Morphology)?;
-                opened.copy_from_slice(&work.as_slice()[from..from + count]);
+                let result = work.as_slice().get(from..from + count).ok_or_else(short)?;
+                opened.copy_from_slice(result);
             }
             self.opened_hi = chunk_end;
         }
@@ -593,7 +608,7 @@ pub fn detect_streamed<
     while strip_start < height {
         let strip_end = (strip_start + layout.strip_rows).min(height);
         let rows = strip_end - strip_start;
-        mask.drop_above(strip_start.saturating_sub(guard).max(opened_first));
+        mask.drop_above(strip_start.saturating_sub(guard).max(opened_first))?;
         mask.extend(
             strip_end + layout.lookahead(),
             source,
@@ -608,7 +623,11 @@ pub fn detect_streamed<
         // survivor test and the foot walk's start (refused at the bound)
         // see what they see on the whole frame.
         let window_rows = (strip_end + guard).min(mask.opened_hi) - mask.opened_lo;
-        let held = &mask.buffers.opened[..window_rows as usize * row_len];
+        let held = mask
+            .buffers
+            .opened
+            .get(..window_rows as usize * row_len)
+            .ok_or(StreamError::Width)?;
         let held = Image::new(held, width, window_rows).map_err(image)?;
         let window = window
             .get_mut(..window_rows as usize * row_len)
@@ -618,7 +637,9 @@ pub fn detect_streamed<
         let local = strip_start - mask.opened_lo..strip_end - mask.opened_lo;
         let strip_distance = distances.row_range(local).ok_or(StreamError::Width)?;
         // The survivor test against L of the strip's rows.
-        let strip_survivors = &mut survivors[..rows as usize * row_len];
+        let strip_survivors = survivors
+            .get_mut(..rows as usize * row_len)
+            .ok_or(StreamError::Width)?;
         let mut strip_survivors = Image::new(strip_survivors, width, rows).map_err(image)?;
         let mut saturated = None;
         let take_green_cell = |survivors: &mut Image<&mut [u16], u16>,
