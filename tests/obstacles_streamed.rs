@@ -16,22 +16,14 @@ use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::image_file::load_rgb;
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
 use pitchvision_host::pose_file::load_pose;
-use pitchvision_testkit::fixture;
+use pitchvision_testkit::{fixture, fixture_frames};
 
 /// Provisional labels of the streaming test's tables.
 const LABELS: usize = 8192;
 
 #[test]
 fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
-    let mut frames: Vec<_> = std::fs::read_dir(fixture("frames"))
-        .unwrap()
-        .map(|entry| entry.unwrap().path())
-        .filter(|path| {
-            path.extension().is_some_and(|e| e == "png")
-                && !path.to_string_lossy().ends_with(".labels.png")
-        })
-        .collect();
-    frames.sort();
+    let frames = fixture_frames();
     assert!(frames.len() >= 19, "{} frames", frames.len());
     let config = ObstacleConfig::default();
     let mut grid = Box::new(ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(1440, 1088) }>::new());

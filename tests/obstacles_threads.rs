@@ -9,7 +9,7 @@ use pitchvision_host::camera_info::load_camera;
 use pitchvision_host::image_file::load_rgb;
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
 use pitchvision_host::pose_file::load_pose;
-use pitchvision_testkit::fixture;
+use pitchvision_testkit::fixture_frames;
 
 /// Runs each runner on the frame; the results and stage images.
 fn detect_all(
@@ -34,15 +34,7 @@ fn detect_all(
 
 #[test]
 fn threads_give_the_serial_result_on_every_fixture_frame() {
-    let mut frames: Vec<_> = std::fs::read_dir(fixture("frames"))
-        .unwrap()
-        .map(|entry| entry.unwrap().path())
-        .filter(|path| {
-            path.extension().is_some_and(|e| e == "png")
-                && !path.to_string_lossy().ends_with(".labels.png")
-        })
-        .collect();
-    frames.sort();
+    let frames = fixture_frames();
     assert!(frames.len() >= 19, "{} frames", frames.len());
     // Runners on 1 to 4 threads per frame size, fed the same frames in the
     // same order (the field colour tracker carries over from frame to frame).

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use pitchvision_host::cli::run_with_args;
-use pitchvision_testkit::fixture;
+use pitchvision_testkit::{fixture, fixture_frames};
 
 fn run(args: &[&str]) -> anyhow::Result<serde_json::Value> {
     let mut out = Vec::new();
@@ -160,15 +160,10 @@ fn json_lines_go_out_as_udp_datagrams() {
         frames.push(line["frame"].as_str().unwrap().to_owned());
         assert!(line["obstacles"]["points"].is_array(), "{line}");
     }
-    let mut names: Vec<String> = std::fs::read_dir(fixture("frames"))
-        .unwrap()
-        .filter_map(|e| {
-            let name = e.unwrap().file_name().into_string().unwrap();
-            (name.ends_with(".png") && !name.ends_with(".labels.png"))
-                .then(|| name.trim_end_matches(".png").to_owned())
-        })
+    let names: Vec<String> = fixture_frames()
+        .iter()
+        .map(|path| path.file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
-    names.sort();
     assert_eq!(frames, names[..3]);
     // No frames.jsonl when the lines go elsewhere.
     assert!(!out.path().join("frames.jsonl").exists());

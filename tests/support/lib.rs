@@ -14,6 +14,21 @@ pub fn fixture(relative: &str) -> PathBuf {
         .join(relative)
 }
 
+/// The fixture frames `fixtures/frames/NAME.png` (not the `NAME.labels.png`
+/// class images), in name order.
+pub fn fixture_frames() -> Vec<PathBuf> {
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(fixture("frames"))
+        .expect("fixtures/frames")
+        .map(|entry| entry.expect("fixtures/frames entry").path())
+        .filter(|path| {
+            path.extension().is_some_and(|e| e == "png")
+                && !path.to_string_lossy().ends_with(".labels.png")
+        })
+        .collect();
+    frames.sort();
+    frames
+}
+
 /// A camera from `fixtures/cameras/NAME`.
 pub fn camera(name: &str) -> CameraModel {
     let path = fixture(&format!("cameras/{name}"));

@@ -820,6 +820,28 @@ fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
     .map_err(ObstacleError::GreenMask)
 }
 
+/// Stage 2 on a mask: the configured opening, with `temp` as its second mask.
+fn opening<CM, CT>(
+    config: &ObstacleConfig,
+    mask: &mut Image<CM, u8>,
+    temp: &mut Image<CT, u8>,
+    scratch: MorphologyScratch<'_>,
+) -> Result<(), ObstacleError>
+where
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+    CT: AsRef<[u8]> + AsMut<[u8]>,
+{
+    morphology::open(
+        mask,
+        temp,
+        config.opening_element,
+        config.opening_radius,
+        GREEN,
+        scratch,
+    )
+    .map_err(ObstacleError::Morphology)
+}
+
 /// The green filter's tables: the lookup table and the hue–saturation table.
 type GreenTables<'t> = (
     Option<&'t GreenLut<&'t [u32]>>,
@@ -885,16 +907,12 @@ fn strip_stages<CF: AsRef<[u8]>>(
     green_filter(&source, config, green, tables.0, tables.1, &mut window)?;
     if config.opening_radius > 0 {
         let mut temp = Image::new(temp, width, mask_rows).map_err(image)?;
-        let scratch = MorphologyScratch { counts, row };
-        morphology::open(
+        opening(
+            config,
             &mut window,
             &mut temp,
-            config.opening_element,
-            config.opening_radius,
-            GREEN,
-            scratch,
-        )
-        .map_err(ObstacleError::Morphology)?;
+            MorphologyScratch { counts, row },
+        )?;
     }
     let row_bytes = width as usize;
     for (y, out) in rows.clone().zip(task.mask.chunks_exact_mut(row_bytes)) {
@@ -1033,16 +1051,12 @@ fn pixel_stages<CF: AsRef<[u8]>>(
                 needed: band_pixels,
             })?;
         let mut temp = Image::new(temp, width, rows).map_err(image)?;
-        let scratch = MorphologyScratch { counts, row };
-        morphology::open(
+        opening(
+            config,
             &mut mask,
             &mut temp,
-            config.opening_element,
-            config.opening_radius,
-            GREEN,
-            scratch,
-        )
-        .map_err(ObstacleError::Morphology)?;
+            MorphologyScratch { counts, row },
+        )?;
     }
     stage_done(Stage::Opening);
     // 3. Distance transform, from the band's distance start.

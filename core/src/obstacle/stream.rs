@@ -43,11 +43,13 @@ use super::distance::distance_transform;
 use super::distance::UNITS_PER_PX;
 use super::field_colour::FieldColour;
 use super::hsv::{GreenLut, GREEN};
-use super::morphology::{self, MorphologyScratch};
+use super::morphology::MorphologyScratch;
 use super::streaming::{ColumnEnds, RowLabeller, StreamError, MAX_COLUMN_ENDS};
 use super::strips::{guard_rows, window_len};
 use super::survivors::{fill_zero, fold_or, SurvivorTest};
-use super::{green_filter, objects, Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles};
+use super::{
+    green_filter, objects, opening, Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles,
+};
 use crate::image::{Image, ImageError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{MapTransform, ScaleGrid};
@@ -315,9 +317,19 @@ fn shift_down(buffer: &mut [u8], from: usize, len: usize) -> Result<(), StreamEr
     Ok(())
 }
 
+/// The byte windows of [`StreamBuffers`] and the morphology's rows.
+struct MaskBuffers<'a> {
+    opened: &'a mut [u8],
+    raw: &'a mut [u8],
+    work: &'a mut [u8],
+    temp: &'a mut [u8],
+    counts: &'a mut [u16],
+    row: &'a mut [u8],
+}
+
 /// The opened-mask window and the raw rows that feed it.
-struct OpenedWindow<'b, 'a, const E: usize> {
-    buffers: &'b mut StreamBuffers<'a, E>,
+struct OpenedWindow<'a> {
+    buffers: MaskBuffers<'a>,
     width: usize,
     height: u32,
     /// Rows the opened window holds: `opened_lo..opened_hi`.
@@ -330,7 +342,7 @@ struct OpenedWindow<'b, 'a, const E: usize> {
     raw_start: u32,
 }
 
-impl<const E: usize> OpenedWindow<'_, '_, E> {
+impl OpenedWindow<'_> {
     /// Drops the opened rows above `row`.
     fn drop_above(&mut self, row: u32) -> Result<(), StreamError> {
         let row = row.clamp(self.opened_lo, self.opened_hi);
@@ -411,15 +423,7 @@ impl<const E: usize> OpenedWindow<'_, '_, E> {
                     counts: &mut *self.buffers.counts,
                     row: &mut *self.buffers.row,
                 };
-                morphology::open(
-                    &mut work,
-                    &mut temp,
-                    config.opening_element,
-                    config.opening_radius,
-                    GREEN,
-                    scratch,
-                )
-                .map_err(ObstacleError::Morphology)?;
+                opening(config, &mut work, &mut temp, scratch)?;
                 let result = work.as_slice().get(from..from + count).ok_or_else(short)?;
                 opened.copy_from_slice(result);
             }
@@ -570,24 +574,15 @@ pub fn detect_streamed<
         row,
     } = buffers;
     let mut labeller = RowLabeller::new(parents, above, ends)?;
-    let mut windows = StreamBuffers::<'_, E> {
-        opened,
-        raw,
-        work,
-        temp,
-        window: &mut [],
-        survivors: &mut [],
-        previous: &mut [],
-        labels: &mut [],
-        above: &mut [],
-        counts,
-        parents: &mut [],
-        numbers: &mut [],
-        ends: &mut [],
-        row,
-    };
     let mut mask = OpenedWindow {
-        buffers: &mut windows,
+        buffers: MaskBuffers {
+            opened,
+            raw,
+            work,
+            temp,
+            counts,
+            row,
+        },
         width: row_len,
         height,
         opened_lo: opened_first,
