@@ -70,7 +70,7 @@ use hsv::{GreenLut, GreenMaskError, GreenThresholds, HsTable, GREEN};
 use morphology::{Element, MorphologyError, MorphologyScratch};
 use objects::{ObstacleObject, MAX_OBJECTS};
 use strips::{StripRunner, StripScratch, StripTask};
-use survivors::{fill_zero, fold_or, SurvivorTest};
+use survivors::{take_green_cell, SurvivorTest};
 
 use crate::coords::{Ground, Pixel, Point2};
 use crate::image::{ChannelOrder, Image, ImageError};
@@ -710,22 +710,7 @@ where
             let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
                                    columns: core::ops::Range<u32>,
                                    rows: core::ops::Range<u32>| {
-                let columns = columns.start as usize..columns.end as usize;
-                let green = |y: u32| {
-                    distance
-                        .row(y)
-                        .get(columns.clone())
-                        .is_some_and(|row| fold_or(row) == 0)
-                };
-                if !rows.clone().all(green) {
-                    return false;
-                }
-                for y in rows {
-                    if let Some(row) = labels.row_mut(y).get_mut(columns.clone()) {
-                        fill_zero(row);
-                    }
-                }
-                true
+                take_green_cell(&distance, labels, 0, columns, rows)
             };
             grid.visit_line_width(
                 &mut labels,

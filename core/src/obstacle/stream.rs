@@ -46,7 +46,7 @@ use super::hsv::{GreenLut, GREEN};
 use super::morphology::MorphologyScratch;
 use super::streaming::{ColumnEnds, RowLabeller, StreamError, MAX_COLUMN_ENDS};
 use super::strips::{guard_rows, window_len};
-use super::survivors::{fill_zero, fold_or, SurvivorTest};
+use super::survivors::{take_green_cell, SurvivorTest};
 use super::{
     green_filter, objects, opening, Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles,
 };
@@ -640,22 +640,7 @@ pub fn detect_streamed<
         let take_green_cell = |survivors: &mut Image<&mut [u16], u16>,
                                columns: core::ops::Range<u32>,
                                cell_rows: core::ops::Range<u32>| {
-            let columns = columns.start as usize..columns.end as usize;
-            let green = |y: u32| {
-                strip_distance
-                    .row(y - strip_start)
-                    .get(columns.clone())
-                    .is_some_and(|row| fold_or(row) == 0)
-            };
-            if !cell_rows.clone().all(green) {
-                return false;
-            }
-            for y in cell_rows {
-                if let Some(row) = survivors.row_mut(y - strip_start).get_mut(columns.clone()) {
-                    fill_zero(row);
-                }
-            }
-            true
+            take_green_cell(&strip_distance, survivors, strip_start, columns, cell_rows)
         };
         grid.visit_line_width_rows(
             strip_start..strip_end,

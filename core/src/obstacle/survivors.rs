@@ -5,8 +5,11 @@
 //! decide every pixel and L itself is computed only for distances between
 //! them; a span with no distance above 0 (green) has no survivors whatever L.
 
+use core::ops::Range;
+
 use super::distance::UNITS_PER_PX;
 use super::ObstacleConfig;
+use crate::image::Image;
 use crate::scale_map::{LineWidthRow, GRID_STRIDE_PX, NO_GROUND_LINE_WIDTH};
 
 /// The bitwise or of a row piece: 0 when all of it is 0. Most pieces are one
@@ -26,6 +29,40 @@ pub(crate) fn fill_zero(values: &mut [u16]) {
         Ok(cell_wide) => *cell_wide = [0; GRID_STRIDE_PX as usize],
         Err(_) => values.fill(0),
     }
+}
+
+/// Takes a grid cell whose distances are all 0 (all green, most of the
+/// field): it has no survivors whatever L, so its survivors are written 0
+/// without its L; returns whether it was taken. `distance` and `survivors`
+/// hold the map's rows from `first_row` on; `columns` and `rows` are map
+/// pixels ([`crate::ScaleGrid::visit_line_width_rows`]'s `take_cell`).
+pub(crate) fn take_green_cell<CD, CS>(
+    distance: &Image<CD, u16>,
+    survivors: &mut Image<CS, u16>,
+    first_row: u32,
+    columns: Range<u32>,
+    rows: Range<u32>,
+) -> bool
+where
+    CD: AsRef<[u16]>,
+    CS: AsRef<[u16]> + AsMut<[u16]>,
+{
+    let columns = columns.start as usize..columns.end as usize;
+    let green = |y: u32| {
+        distance
+            .row(y - first_row)
+            .get(columns.clone())
+            .is_some_and(|row| fold_or(row) == 0)
+    };
+    if !rows.clone().all(green) {
+        return false;
+    }
+    for y in rows {
+        if let Some(row) = survivors.row_mut(y - first_row).get_mut(columns.clone()) {
+            fill_zero(row);
+        }
+    }
+    true
 }
 
 /// The line-removal test: a pixel survives when `d / 5 px > factor · L / 2 +
