@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""A contact sheet of 16 rendered training frames with the look randomised.
+"""A contact sheet of 16 rendered training frames of a league, the look
+randomised.
 
-    python3 scripts/contact_sheet.py [--seed 404] [--out docs/contact_sheet_randomised.jpg]
+    python3 scripts/contact_sheet.py                 # docs/contact_sheet_randomised.jpg (KidSize)
+    python3 scripts/contact_sheet.py --league spl    # docs/contact_sheet_spl.jpg
 
-Renders 16 frames with `pitchvision synth --randomise` at 320x240 (the
-default camera scaled) into a temporary folder and tiles them 4 x 4, in
+Renders 16 frames with `pitchvision synth --randomise --league L` at 320x240
+(the default camera scaled) into a temporary folder and tiles them 4 x 4, in
 name order.
 """
 import argparse
@@ -21,13 +23,17 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seed", type=int, default=404)
-    parser.add_argument("--out", default=str(ROOT / "docs/contact_sheet_randomised.jpg"))
+    parser.add_argument("--league", default="kidsize", choices=("kidsize", "spl"))
+    parser.add_argument("--out")
     args = parser.parse_args()
+    name = "contact_sheet_randomised.jpg" if args.league == "kidsize" else f"contact_sheet_{args.league}.jpg"
+    args.out = args.out or str(ROOT / "docs" / name)
     subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
     binary = ROOT / "target/release/pitchvision"
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([str(binary), "synth", "--out", tmp, "--count", "16", "--seed", str(args.seed),
-                        "--split", "train", "--size", "320x240", "--randomise", "--threads", "2"],
+                        "--split", "train", "--size", "320x240", "--randomise", "--threads", "2",
+                        "--league", args.league],
                        check=True, capture_output=True)
         frames = sorted((pathlib.Path(tmp) / "images" / "train").glob("*.png"))
         tiles = [cv2.imread(str(f)) for f in frames]

@@ -26,6 +26,7 @@ fn options(out: &std::path::Path, seed: u64) -> SynthOptions {
         s_channel: false,
         distractors: 2,
         randomise: false,
+        league: Default::default(),
     }
 }
 
@@ -400,4 +401,58 @@ fn randomised_looks_keep_the_scenes_and_their_labels() {
     assert!(changed_images >= 5, "{changed_images} of 10 images changed");
     let yaml = std::fs::read_to_string(randomised.path().join("dataset.yaml")).unwrap();
     assert!(yaml.contains("randomised: true"), "{yaml}");
+}
+
+#[test]
+fn the_spl_preset_draws_its_ball_goals_and_robots() {
+    use pitchvision_host::synth::scene::League;
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = options(dir.path(), 12);
+    opts.count = 12;
+    opts.league = League::Spl;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    let yaml = std::fs::read_to_string(dir.path().join("dataset.yaml")).unwrap();
+    assert!(
+        yaml.contains("league: spl") && yaml.contains("ball_radius_m: 0.05"),
+        "{yaml}"
+    );
+    let (mut balls, mut posts, mut robots) = (0, 0, 0);
+    for entry in std::fs::read_dir(dir.path().join("meta/val")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(json["league"], "spl");
+        let height = json["pose"]["height_m"].as_f64().unwrap();
+        assert!((0.42..0.56).contains(&height), "camera at {height} m");
+        for object in json["objects"].as_array().unwrap() {
+            let size = |i: usize| object["size_m"][i].as_f64().unwrap();
+            let at = |i: usize| object["position_field_m"][i].as_f64().unwrap();
+            match object["kind"].as_str().unwrap() {
+                "ball" => {
+                    balls += 1;
+                    assert!((size(0) - 0.10).abs() < 1e-4, "ball {}", size(0));
+                    assert!((at(2) - 0.05).abs() < 1e-4);
+                }
+                "goal post" => {
+                    posts += 1;
+                    assert!((at(1).abs() - 0.8).abs() < 1e-4, "post at y {}", at(1));
+                    // 0.8 m to the crossbar, plus the capsule's round cap.
+                    assert!(size(2) <= 0.86, "post {} high", size(2));
+                }
+                // NAO-like: 0.55–0.6 m standing, a little lower walking.
+                "robot standing" | "robot walking" => {
+                    robots += 1;
+                    assert!((0.45..0.61).contains(&size(2)), "robot {} high", size(2));
+                }
+                _ => {}
+            }
+        }
+    }
+    assert!(
+        balls > 5 && posts == 4 * 12 && robots > 5,
+        "{balls} {posts} {robots}"
+    );
 }

@@ -254,6 +254,18 @@ struct SynthArgs {
     /// are the same without it.
     #[arg(long)]
     randomise: bool,
+    /// The league: its ball, goals, markings, robots and head cameras.
+    #[arg(long, default_value = "kidsize", value_parser = parse_league)]
+    league: crate::synth::scene::League,
+}
+
+fn parse_league(text: &str) -> Result<crate::synth::scene::League, String> {
+    use crate::synth::scene::League;
+    match text {
+        "kidsize" => Ok(League::KidSize),
+        "spl" => Ok(League::Spl),
+        other => Err(format!("{other:?} is not a league: kidsize or spl")),
+    }
 }
 
 /// A `WxH` size argument, 16 to 8192 pixels each way.
@@ -835,6 +847,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         s_channel: args.s_channel,
         distractors: args.distractors,
         randomise: args.randomise,
+        league: args.league,
     };
     run_synth(&options, out)?;
     Ok(())

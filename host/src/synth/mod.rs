@@ -77,6 +77,8 @@ pub struct SynthOptions {
     /// Domain randomisation of the look ([`scene::Look::randomise`]); the
     /// scenes and poses do not depend on it.
     pub randomise: bool,
+    /// The league's ball, goals, markings, robots and head cameras.
+    pub league: scene::League,
 }
 
 #[derive(Serialize)]
@@ -137,6 +139,11 @@ struct FrameJson {
     /// Whether the look was randomised (`--randomise`; written when it was).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     randomised: bool,
+    /// The league and its ball radius (written for SPL; KidSize otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    league: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ball_radius_m: Option<f32>,
 }
 
 /// One rendered frame with its annotations.
@@ -155,6 +162,8 @@ pub struct SynthFrame {
     pub distractors_max: Option<u32>,
     /// Whether its look was randomised.
     pub randomised: bool,
+    /// Its league.
+    pub league: scene::League,
 }
 
 fn field_to_robot(robot: (f32, f32, f32), point: Vec3) -> Vec3 {
@@ -179,6 +188,7 @@ pub fn render_scene(
         robot,
         distractors_max: None,
         randomised: false,
+        league: scene::League::KidSize,
     }
 }
 
@@ -217,7 +227,9 @@ pub fn synth_frame(
     threads: usize,
     distractors: u32,
     randomise: bool,
+    league: scene::League,
 ) -> anyhow::Result<SynthFrame> {
+    let spec = league.spec();
     let frame_rng = Rng::new(seed).derive(index as u64);
     let mut rng = frame_rng.clone();
     let (hx, hy) = (scene::FIELD_LENGTH_M / 2.0, scene::FIELD_WIDTH_M / 2.0);
@@ -228,9 +240,9 @@ pub fn synth_frame(
     );
     let deg = |d: f32| d.to_radians();
     let pose = CameraPose::from_height_and_angles(
-        rng.range(0.35, 0.9),
+        rng.range(spec.camera_height_m.0, spec.camera_height_m.1),
         deg(rng.range(-90.0, 90.0)),
-        deg(rng.range(0.0, 75.0)),
+        deg(rng.range(spec.camera_pitch_deg.0, spec.camera_pitch_deg.1)),
         deg(rng.range(-8.0, 8.0)),
     )?;
     let geometry = CameraGeometry::new(*camera, pose);
@@ -244,7 +256,7 @@ pub fn synth_frame(
                 Mat3::from_rotation_z(robot.2) * g.coords + Vec3::new(robot.0, robot.1, 0.0);
             (field.x, field.y)
         });
-    let mut scene = sample_scene(&mut rng, look_at, distractors);
+    let mut scene = sample_scene(&mut rng, look_at, distractors, league);
     if randomise {
         // A stream of its own: the scene and the render's seed stay the same.
         scene
@@ -267,6 +279,7 @@ pub fn synth_frame(
         robot,
         distractors_max: Some(distractors),
         randomised: randomise,
+        league,
     })
 }
 
@@ -347,6 +360,9 @@ impl SynthFrame {
             label_image,
             distractors_max: self.distractors_max,
             randomised: self.randomised,
+            league: (self.league != scene::League::KidSize).then(|| self.league.spec().name),
+            ball_radius_m: (self.league != scene::League::KidSize)
+                .then(|| self.league.spec().ball_radius_m),
         }
     }
 }
@@ -443,7 +459,7 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
     let table = RenderSetup::new(
         &CameraGeometry::new(camera, any_pose),
         options.supersample,
-        &scene::field_markings(),
+        &scene::field_markings_for(options.league),
     );
     let progress = if options.progress {
         indicatif::ProgressBar::new(options.count as u64)
@@ -466,6 +482,7 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
             options.threads,
             options.distractors,
             options.randomise,
+            options.league,
         )?;
         render_seconds += render_start.elapsed().as_secs_f64();
         let r = &frame.rendered;
@@ -544,11 +561,12 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
         options.out.join("dataset.yaml"),
         format!(
             "path: .\ntrain: images/train\nval: images/val\ntest: images/test\nnames:\n{}\n\
-             # How pitchvision synth rendered the set.\npitchvision:\n  distractors_max: {}\n  randomised: {}\n  ball_radius_m: {}\n",
+             # How pitchvision synth rendered the set.\npitchvision:\n  league: {}\n  distractors_max: {}\n  randomised: {}\n  ball_radius_m: {}\n",
             names.join("\n"),
+            options.league.spec().name,
             options.distractors,
             options.randomise,
-            scene::BALL_RADIUS_M
+            options.league.spec().ball_radius_m
         ),
     )?;
     let fps = options.count as f64 / render_seconds.max(1e-9);

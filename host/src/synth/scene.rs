@@ -193,8 +193,88 @@ pub const POST_DIAMETER_M: f32 = 0.1;
 /// Ball radius (FIFA size 5: 0.11 m).
 pub const BALL_RADIUS_M: f32 = 0.11;
 
-/// The field's markings.
+/// The league a scene follows: its ball, goals, markings, robots and head
+/// cameras. The field (9 × 6 m, 5 cm lines, a centre circle of 1.5 m) is the
+/// same in both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum League {
+    /// RoboCup Humanoid KidSize (the paper's): the FIFA size-5 ball, goals
+    /// 2.6 × 1.2 m, robots of 0.4–1.0 m in any colours.
+    #[default]
+    KidSize,
+    /// RoboCup Standard Platform League: the 10 cm ball, goals 1.5 × 0.8 m,
+    /// NAO-like robots (0.55–0.6 m, white or grey with a coloured jersey)
+    /// and NAO head cameras.
+    Spl,
+}
+
+/// What a [`League`] sets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeagueSpec {
+    /// The league's name in sidecars and `dataset.yaml`.
+    pub name: &'static str,
+    /// Ball radius, metres.
+    pub ball_radius_m: f32,
+    /// Unlabelled distractor balls' radii, metres: a smaller and a larger
+    /// range, away from the ball's.
+    pub distractor_radius_m: [(f32, f32); 2],
+    /// Goal width between post centres, metres.
+    pub goal_width_m: f32,
+    /// Goal height, metres.
+    pub goal_height_m: f32,
+    /// Goal area and penalty area, depth × width, metres.
+    pub areas_m: [(f32, f32); 2],
+    /// Penalty mark distance from the goal line, metres.
+    pub penalty_mark_m: f32,
+    /// Robot heights, metres.
+    pub robot_height_m: (f32, f32),
+    /// Head camera heights, metres.
+    pub camera_height_m: (f32, f32),
+    /// Head camera pitch, degrees down.
+    pub camera_pitch_deg: (f32, f32),
+}
+
+impl League {
+    /// The league's dimensions (KidSize as the renderer always drew it; SPL
+    /// from the 2024 rules).
+    pub const fn spec(self) -> LeagueSpec {
+        match self {
+            Self::KidSize => LeagueSpec {
+                name: "kidsize",
+                ball_radius_m: BALL_RADIUS_M,
+                distractor_radius_m: [(0.04, 0.08), (0.15, 0.3)],
+                goal_width_m: GOAL_WIDTH_M,
+                goal_height_m: GOAL_HEIGHT_M,
+                areas_m: [(1.0, 3.0), (2.0, 5.0)],
+                penalty_mark_m: 1.5,
+                robot_height_m: (0.4, 1.0),
+                camera_height_m: (0.35, 0.9),
+                camera_pitch_deg: (0.0, 75.0),
+            },
+            Self::Spl => LeagueSpec {
+                name: "spl",
+                ball_radius_m: 0.05,
+                distractor_radius_m: [(0.015, 0.03), (0.08, 0.2)],
+                goal_width_m: 1.6,
+                goal_height_m: 0.8,
+                areas_m: [(0.6, 2.2), (1.65, 4.0)],
+                penalty_mark_m: 1.3,
+                robot_height_m: (0.55, 0.6),
+                camera_height_m: (0.42, 0.56),
+                camera_pitch_deg: (-5.0, 65.0),
+            },
+        }
+    }
+}
+
+/// The field's markings (KidSize).
 pub fn field_markings() -> Vec<Marking> {
+    field_markings_for(League::KidSize)
+}
+
+/// The field's markings of a league.
+pub fn field_markings_for(league: League) -> Vec<Marking> {
+    let spec = league.spec();
     let (hx, hy) = (FIELD_LENGTH_M / 2.0, FIELD_WIDTH_M / 2.0);
     let mut lines = vec![
         Marking::Segment(-hx, -hy, hx, -hy),
@@ -207,8 +287,9 @@ pub fn field_markings() -> Vec<Marking> {
     ];
     for side in [-1.0f32, 1.0] {
         let goal_line = side * hx;
-        // Goal area 1 × 3 m, penalty area 2 × 5 m, penalty mark 1.5 m out.
-        for (depth, width) in [(1.0f32, 3.0f32), (2.0, 5.0)] {
+        // KidSize: goal area 1 × 3 m, penalty area 2 × 5 m, penalty mark
+        // 1.5 m out.
+        for (depth, width) in spec.areas_m {
             let inner = goal_line - side * depth;
             lines.push(Marking::Segment(
                 goal_line,
@@ -219,7 +300,11 @@ pub fn field_markings() -> Vec<Marking> {
             lines.push(Marking::Segment(goal_line, width / 2.0, inner, width / 2.0));
             lines.push(Marking::Segment(inner, -width / 2.0, inner, width / 2.0));
         }
-        lines.push(Marking::Cross(goal_line - side * 1.5, 0.0, 0.1));
+        lines.push(Marking::Cross(
+            goal_line - side * spec.penalty_mark_m,
+            0.0,
+            0.1,
+        ));
     }
     lines
 }
@@ -289,15 +374,26 @@ fn cuboid(centre: Vec3, axes: Mat3, half: Vec3, material: Material) -> Part {
     }
 }
 
-/// The two goals: four labelled posts and two unlabelled crossbars.
+/// The two goals: four labelled posts and two unlabelled crossbars
+/// (KidSize).
 pub fn goals() -> Vec<Object> {
+    goals_for(League::KidSize)
+}
+
+/// The two goals of a league.
+pub fn goals_for(league: League) -> Vec<Object> {
+    let LeagueSpec {
+        goal_width_m,
+        goal_height_m,
+        ..
+    } = league.spec();
     let white = Material::Solid(colour(240, 240, 240));
     let r = POST_DIAMETER_M / 2.0;
     let mut objects = Vec::new();
     for side in [-1.0f32, 1.0] {
         let x = side * (FIELD_LENGTH_M / 2.0 + r);
-        for y in [-GOAL_WIDTH_M / 2.0, GOAL_WIDTH_M / 2.0] {
-            let post = capsule(Vec3::new(x, y, r), Vec3::new(x, y, GOAL_HEIGHT_M), r, white);
+        for y in [-goal_width_m / 2.0, goal_width_m / 2.0] {
+            let post = capsule(Vec3::new(x, y, r), Vec3::new(x, y, goal_height_m), r, white);
             objects.push(Object::new(
                 Some(Class::Goalpost),
                 Semantic::Goal,
@@ -307,8 +403,8 @@ pub fn goals() -> Vec<Object> {
             ));
         }
         let bar = capsule(
-            Vec3::new(x, -GOAL_WIDTH_M / 2.0, GOAL_HEIGHT_M),
-            Vec3::new(x, GOAL_WIDTH_M / 2.0, GOAL_HEIGHT_M),
+            Vec3::new(x, -goal_width_m / 2.0, goal_height_m),
+            Vec3::new(x, goal_width_m / 2.0, goal_height_m),
             r,
             white,
         );
@@ -590,15 +686,21 @@ pub const MAX_DISTRACTORS: u32 = 2;
 /// distractor balls and keeps at most `distractors` of them: the draws are
 /// made either way, so every other object and the look are the same for
 /// any `distractors` (a set without distractors is the same scenes without
-/// them).
-pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32) -> Scene {
-    let mut objects = goals();
+/// them). The `league` sets the ball, goals, markings and robots.
+pub fn sample_scene(
+    rng: &mut Rng,
+    look_at: Option<(f32, f32)>,
+    distractors: u32,
+    league: League,
+) -> Scene {
+    let spec = league.spec();
+    let mut objects = goals_for(league);
     if rng.chance(0.85) {
         let (x, y) = place(rng, look_at);
         let ball = Part {
             shape: Shape::Sphere {
-                centre: Vec3::new(x, y, BALL_RADIUS_M),
-                radius: BALL_RADIUS_M,
+                centre: Vec3::new(x, y, spec.ball_radius_m),
+                radius: spec.ball_radius_m,
             },
             material: Material::Football,
         };
@@ -614,10 +716,11 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32
         let (x, y) = place(rng, look_at);
         // Sizes away from the real ball's, some with the same pattern: size is
         // the cue that tells them apart.
+        let [(small_low, small_high), (large_low, large_high)] = spec.distractor_radius_m;
         let radius = if rng.chance(0.5) {
-            rng.range(0.04, 0.08)
+            rng.range(small_low, small_high)
         } else {
-            rng.range(0.15, 0.3)
+            rng.range(large_low, large_high)
         };
         let material = match rng.below(4) {
             0 => Material::Football,
@@ -642,12 +745,21 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32
             ));
         }
     }
-    let palette = [
-        colour(25, 25, 28),
-        colour(225, 225, 230),
-        colour(70, 70, 80),
-        colour(180, 60, 40),
-    ];
+    let palette = match league {
+        League::KidSize => [
+            colour(25, 25, 28),
+            colour(225, 225, 230),
+            colour(70, 70, 80),
+            colour(180, 60, 40),
+        ],
+        // NAO plastic: white and light or dark grey.
+        League::Spl => [
+            colour(230, 230, 232),
+            colour(215, 215, 220),
+            colour(150, 150, 158),
+            colour(95, 95, 102),
+        ],
+    };
     let jerseys = [
         colour(200, 30, 30),
         colour(30, 60, 200),
@@ -658,14 +770,16 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32
     ];
     for _ in 0..rng.below(5) {
         let (x, y) = place(rng, look_at);
-        let height = rng.range(0.4, 1.0);
+        let height = rng.range(spec.robot_height_m.0, spec.robot_height_m.1);
         let state = match rng.below(10) {
             0 | 1 => 2,
             2..=5 => 1,
             _ => 0,
         };
         let body = palette[rng.below(palette.len() as u32) as usize];
-        let jersey = if rng.chance(0.6) {
+        // An SPL robot always wears its team's jersey.
+        let coloured = rng.chance(0.6) || league == League::Spl;
+        let jersey = if coloured {
             jerseys[rng.below(jerseys.len() as u32) as usize]
         } else {
             body
@@ -767,7 +881,7 @@ pub fn sample_scene(rng: &mut Rng, look_at: Option<(f32, f32)>, distractors: u32
         sensor_divisor: 1,
     };
     Scene {
-        markings: field_markings(),
+        markings: field_markings_for(league),
         objects,
         look,
     }
