@@ -218,6 +218,17 @@ pub fn write_flat(dir: &std::path::Path, frame: &SynthFrame) -> anyhow::Result<(
     Ok(())
 }
 
+/// What a sampled frame holds beyond its seed.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SceneChoices {
+    /// Distractor balls it keeps at most.
+    pub distractors: u32,
+    /// Whether its look is randomised.
+    pub randomise: bool,
+    /// Its league.
+    pub league: scene::League,
+}
+
 /// Samples the pose and scene of frame `index` and renders it.
 pub fn synth_frame(
     camera: &CameraModel,
@@ -225,10 +236,13 @@ pub fn synth_frame(
     seed: u64,
     index: u32,
     threads: usize,
-    distractors: u32,
-    randomise: bool,
-    league: scene::League,
+    choices: SceneChoices,
 ) -> anyhow::Result<SynthFrame> {
+    let SceneChoices {
+        distractors,
+        randomise,
+        league,
+    } = choices;
     let spec = league.spec();
     let frame_rng = Rng::new(seed).derive(index as u64);
     let mut rng = frame_rng.clone();
@@ -480,9 +494,11 @@ pub fn run_synth(options: &SynthOptions, log: &mut dyn Write) -> anyhow::Result<
             options.seed,
             index,
             options.threads,
-            options.distractors,
-            options.randomise,
-            options.league,
+            SceneChoices {
+                distractors: options.distractors,
+                randomise: options.randomise,
+                league: options.league,
+            },
         )?;
         render_seconds += render_start.elapsed().as_secs_f64();
         let r = &frame.rendered;
