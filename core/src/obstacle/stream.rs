@@ -34,13 +34,17 @@
 //! property test holds the points, clusters and objects to [`super::detect`]
 //! on random frames, poses and layouts.
 //!
+//! The distance window is `u16`, the transform's type: the host's bounds
+//! (up to 80 px, 400 in 1/5 px) need it; the co-processor's 16 px would fit
+//! a byte, which would halve the largest window (not done: the transform has
+//! one, 16-bit, implementation).
+//!
 //! The green filter runs with the configured thresholds
 //! ([`GreenMode::Fixed`]): estimating the field colour needs the whole frame
 //! before its first row is filtered.
 
 use super::boundary::{add_foot, walk_down};
-use super::distance::distance_transform;
-use super::distance::UNITS_PER_PX;
+use super::distance::{distance_transform, UNITS_PER_PX};
 use super::field_colour::FieldColour;
 use super::hsv::{GreenLut, GREEN};
 use super::morphology::MorphologyScratch;
