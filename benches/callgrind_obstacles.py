@@ -9,7 +9,9 @@ function and divides it by the two frames and the frame's pixels. Unlike
 timings, the counts are the same on every run of the same binary, so they
 compare builds on a noisy machine. The total is the sum of the stages (the
 compiler inlines the pipeline into its caller, so no single function holds
-it; the start-up work, lookup and ray tables, is not part of it).
+it; the start-up work, lookup and ray tables, is not part of it). A stage
+whose function has no frame of its own in the profile (inlined) fails the
+run instead of reading 0.
 """
 import pathlib
 import re
@@ -80,3 +82,11 @@ for stage in STAGES:
     total += per_pixel
     print(f"  {stage:20} {per_pixel:6.1f}")
 print(f"  {'total (sum)':20} {total:6.1f}")
+# A stage the compiler inlined into its caller has no frame of its own and
+# would read 0, leaving the sum short without a word: refuse the figure.
+required = ["scale grid", "line removal spans", "clusters", "boundary scan"]
+required += ["pixel stages in strips"] if in_strips else list(PIXEL_STAGES)
+missing = [stage for stage in required if counts.get(stage, 0) == 0]
+if missing:
+    sys.exit(f"no profile frame for {', '.join(missing)} (inlined?): the total above is short; "
+             "mark the stage's function #[inline(never)] or add the function it was inlined into")
