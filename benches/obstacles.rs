@@ -7,11 +7,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use pitchvision_core::obstacle::distance::distance_transform;
 use pitchvision_core::obstacle::hsv::{green_mask, GreenThresholds};
 use pitchvision_core::obstacle::morphology::{open, Element, MorphologyScratch};
-use pitchvision_core::obstacle::stream::{
-    detect_streamed, ImageRows, StreamBuffers, BYTES_320X240, COLUMN_ENDS_320X240, LAYOUT_320X240,
-    WORDS_320X240,
-};
-use pitchvision_core::obstacle::streaming::ColumnEnds;
+use pitchvision_core::obstacle::stream::{ImageRows, StreamWorkspace320x240};
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig};
 use pitchvision_core::{CameraGeometry, Image};
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
@@ -86,29 +82,15 @@ fn obstacles(c: &mut Criterion) {
         // on the co-processor), beside `pipeline`: the cost of the guard
         // rows each strip recomputes.
         if name == "320x240" {
-            let layout = LAYOUT_320X240;
-            let mut bytes = vec![0u8; BYTES_320X240];
-            let mut words = vec![0u16; WORDS_320X240];
-            let mut ends = vec![ColumnEnds::<COLUMN_ENDS_320X240>::new(); width as usize];
+            let mut workspace = Box::new(StreamWorkspace320x240::new());
             let mut grid = Box::new(Grid320x240::new());
             let mut out = Box::new(HostObstacles::default());
             group.bench_function("pipeline_streamed", |b| {
                 b.iter(|| {
-                    let buffers = StreamBuffers::split(
-                        &layout,
-                        width,
-                        config.opening_radius,
-                        &mut bytes,
-                        &mut words,
-                        &mut ends,
-                    )
-                    .unwrap();
                     let mut rows = ImageRows::new(&view);
-                    detect_streamed(
-                        &mut rows, &geometry, &config, &layout, &mut *grid, buffers, None,
-                        &mut *out,
-                    )
-                    .unwrap();
+                    workspace
+                        .detect(&mut *grid, &mut rows, &geometry, &config, &mut *out)
+                        .unwrap();
                 })
             });
         }

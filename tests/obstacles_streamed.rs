@@ -5,8 +5,7 @@
 //! streams.
 
 use pitchvision_core::obstacle::stream::{
-    detect_streamed, ImageRows, StreamBuffers, StreamLayout, BYTES_320X240, COLUMN_ENDS_320X240,
-    LAYOUT_320X240, WORDS_320X240,
+    detect_streamed, ImageRows, StreamBuffers, StreamLayout, StreamWorkspace320x240,
 };
 use pitchvision_core::obstacle::streaming::ColumnEnds;
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig, Obstacles};
@@ -80,8 +79,8 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
 
 #[test]
 fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
-    // The firmware's static buffers, layout and output, on the frame it
-    // streams from flash.
+    // The firmware's workspace (its static buffers and layout) and output,
+    // on the frame it streams from flash.
     let path = fixture("frames/robots_near_320x240.png");
     let sidecar = path.with_extension("json");
     let geometry =
@@ -92,31 +91,18 @@ fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
     let whole = ObstacleRunner::new(320, 240)
         .detect(&frame, &geometry, &config)
         .unwrap();
-    let mut bytes = vec![0u8; BYTES_320X240];
-    let mut words = vec![0u16; WORDS_320X240];
-    let mut ends = vec![ColumnEnds::<COLUMN_ENDS_320X240>::new(); 320];
-    let buffers = StreamBuffers::split(
-        &LAYOUT_320X240,
-        320,
-        config.opening_radius,
-        &mut bytes,
-        &mut words,
-        &mut ends,
-    )
-    .unwrap();
+    let mut workspace = Box::new(StreamWorkspace320x240::new());
     let mut grid = Box::new(Grid320x240::new());
     let mut streamed = Obstacles::<256, 36>::new();
-    detect_streamed(
-        &mut ImageRows::new(&frame),
-        &geometry,
-        &config,
-        &LAYOUT_320X240,
-        &mut *grid,
-        buffers,
-        None,
-        &mut streamed,
-    )
-    .unwrap();
+    workspace
+        .detect(
+            &mut *grid,
+            &mut ImageRows::new(&frame),
+            &geometry,
+            &config,
+            &mut streamed,
+        )
+        .unwrap();
     assert!(whole.points.len() > 40, "{} points", whole.points.len());
     assert_eq!(&streamed.points[..], &whole.points[..]);
     assert_eq!(&streamed.objects[..], &whole.objects[..]);

@@ -64,55 +64,30 @@ const PITCH_RAD: f32 = 30.0 * core::f32::consts::PI / 180.0;
 
 #[cfg(not(feature = "whole-frame"))]
 mod pipeline {
-    use pitchvision_core::obstacle::stream::{
-        detect_streamed, StreamBuffers, StreamLayout, BYTES_320X240, COLUMN_ENDS_320X240,
-        LAYOUT_320X240, WORDS_320X240,
-    };
-    use pitchvision_core::obstacle::streaming::ColumnEnds;
+    use pitchvision_core::obstacle::stream::StreamWorkspace320x240;
     use pitchvision_core::obstacle::ObstacleConfig;
     use static_cell::ConstStaticCell;
 
     use super::camera::{FlashCamera, RowBuffers};
-    use super::{Grid320x240, Result320x240, WIDTH};
+    use super::{Grid320x240, Result320x240};
 
-    const LAYOUT: StreamLayout = LAYOUT_320X240;
-    const OPENING_RADIUS: u32 = 1;
-    const BYTES: usize = BYTES_320X240;
-    const WORDS: usize = WORDS_320X240;
-
-    static STREAM_BYTES: ConstStaticCell<[u8; BYTES]> = ConstStaticCell::new([0; BYTES]);
-    static STREAM_WORDS: ConstStaticCell<[u16; WORDS]> = ConstStaticCell::new([0; WORDS]);
-    static ENDS: ConstStaticCell<[ColumnEnds<COLUMN_ENDS_320X240>; WIDTH as usize]> =
-        ConstStaticCell::new([const { ColumnEnds::new() }; WIDTH as usize]);
+    // Const-initialised cells: the buffers are zeroed .bss, never built on
+    // the stack.
+    static WORKSPACE: ConstStaticCell<StreamWorkspace320x240> =
+        ConstStaticCell::new(StreamWorkspace320x240::new());
     static ROWS: ConstStaticCell<RowBuffers> = ConstStaticCell::new(RowBuffers::new());
 
     pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {
-        let bytes = STREAM_BYTES.take();
-        let words = STREAM_WORDS.take();
-        let ends = ENDS.take();
+        let workspace = WORKSPACE.take();
         let mut camera = FlashCamera::new(ROWS.take());
-        let config = ObstacleConfig {
-            opening_radius: OPENING_RADIUS,
-            ..ObstacleConfig::default()
-        };
+        // The opening the workspace was sized for (radius 1, the default).
+        let config = ObstacleConfig::default();
         loop {
             let Some(geometry) = super::geometry(core::hint::black_box(super::PITCH_RAD)) else {
                 continue;
             };
-            let buffers = StreamBuffers::split(&LAYOUT, WIDTH, OPENING_RADIUS, bytes, words, ends);
-            let result = buffers.map_err(Into::into).and_then(|buffers| {
-                camera.start_frame();
-                detect_streamed(
-                    &mut camera,
-                    &geometry,
-                    &config,
-                    &LAYOUT,
-                    grid,
-                    buffers,
-                    None,
-                    out,
-                )
-            });
+            camera.start_frame();
+            let result = workspace.detect(grid, &mut camera, &geometry, &config, out);
             super::report(&result, out);
         }
     }

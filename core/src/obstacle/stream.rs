@@ -207,6 +207,101 @@ pub const BYTES_320X240: usize = LAYOUT_320X240.bytes(320, 1);
 /// 16-bit words of the 320×240 buffers.
 pub const WORDS_320X240: usize = LAYOUT_320X240.words(320, LABELS_320X240);
 
+/// Every buffer of the streaming detector in one owned workspace, generic
+/// over its storage as [`super::ObstacleWorkspace`] is: arrays on the
+/// co-processor ([`StreamWorkspace320x240`], all zeros when new, so a
+/// `static` of it lands in `.bss`), `Vec`s on the host.
+pub struct StreamWorkspace<B, W, N, const E: usize> {
+    layout: StreamLayout,
+    bytes: B,
+    words: W,
+    ends: N,
+}
+
+/// The co-processor's workspace at 320×240 ([`LAYOUT_320X240`]).
+pub type StreamWorkspace320x240 = StreamWorkspace<
+    [u8; BYTES_320X240],
+    [u16; WORDS_320X240],
+    [ColumnEnds<COLUMN_ENDS_320X240>; 320],
+    COLUMN_ENDS_320X240,
+>;
+
+impl StreamWorkspace320x240 {
+    /// A zeroed workspace (usable as a `static` initialiser).
+    pub const fn new() -> Self {
+        Self::with_storage(
+            LAYOUT_320X240,
+            [0; BYTES_320X240],
+            [0; WORDS_320X240],
+            [const { ColumnEnds::new() }; 320],
+        )
+    }
+}
+
+impl Default for StreamWorkspace320x240 {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<B, W, N, const E: usize> StreamWorkspace<B, W, N, E> {
+    /// A workspace of `layout` on the caller's storage: `bytes` and `words`
+    /// of at least [`StreamLayout::bytes`] and [`StreamLayout::words`], and
+    /// one [`ColumnEnds`] per column.
+    pub const fn with_storage(layout: StreamLayout, bytes: B, words: W, ends: N) -> Self {
+        Self {
+            layout,
+            bytes,
+            words,
+            ends,
+        }
+    }
+
+    /// The layout the buffers are cut for.
+    pub fn layout(&self) -> &StreamLayout {
+        &self.layout
+    }
+}
+
+impl<B, W, N, const E: usize> StreamWorkspace<B, W, N, E>
+where
+    B: AsMut<[u8]>,
+    W: AsMut<[u16]>,
+    N: AsMut<[ColumnEnds<E>]>,
+{
+    /// Runs [`detect_streamed`] on the frame `source` delivers, with this
+    /// workspace's buffers (cut for the camera's width and the config's
+    /// opening).
+    pub fn detect<S: LineSource, const NODES: usize, const P: usize, const K: usize>(
+        &mut self,
+        grid: &mut ScaleGrid<NODES>,
+        source: &mut S,
+        geometry: &CameraGeometry,
+        config: &ObstacleConfig,
+        out: &mut Obstacles<P, K>,
+    ) -> Result<(), StreamedError<S::Error>> {
+        let width = geometry.model().intrinsics().width;
+        let buffers = StreamBuffers::split(
+            &self.layout,
+            width,
+            config.opening_radius,
+            self.bytes.as_mut(),
+            self.words.as_mut(),
+            self.ends.as_mut(),
+        )?;
+        detect_streamed(
+            source,
+            geometry,
+            config,
+            &self.layout,
+            grid,
+            buffers,
+            None,
+            out,
+        )
+    }
+}
+
 /// The streaming detector's scratch, cut from caller storage with
 /// [`StreamBuffers::split`] (a `static` on the co-processor); each column
 /// holds up to `E` run ends (clusters it meets).
