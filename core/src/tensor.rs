@@ -147,6 +147,22 @@ impl Letterbox {
         [x(x0), y(y0), x(x1), y(y1)]
     }
 
+    /// A box `[x0, y0, x1, y1]` in camera edge coordinates in network edge
+    /// coordinates: the inverse of [`Self::box_to_camera`] (labels moved
+    /// with a letterboxed frame).
+    ///
+    /// ```
+    /// use pitchvision_core::tensor::Letterbox;
+    /// // 640×480 into 416×320: scale 0.65, 312 rows inside 4 of padding.
+    /// let letterbox = Letterbox::new(640, 480, 416, 320).unwrap();
+    /// assert_eq!(letterbox.box_to_network([0.0, 0.0, 640.0, 480.0]), [0.0, 4.0, 416.0, 316.0]);
+    /// ```
+    pub fn box_to_network(&self, [x0, y0, x1, y1]: [f32; 4]) -> [f32; 4] {
+        let x = |x: f32| x * self.scale + self.pad_x as f32;
+        let y = |y: f32| y * self.scale + self.pad_y as f32;
+        [x(x0), y(y0), x(x1), y(y1)]
+    }
+
     /// Values in one plane of the network input, `width · height`, once the
     /// layout is checked: non-zero sizes, and the inner image with its
     /// padding inside the input.

@@ -436,19 +436,22 @@ pub fn letterboxed_label(line: &str, letterbox: &Letterbox, camera: (u32, u32)) 
     let [class, cx, cy, w, h] = fields[..] else {
         return None;
     };
-    let scale = letterbox.scale as f64;
-    let (net_w, net_h) = (letterbox.width as f64, letterbox.height as f64);
-    let x = |v: f64| (v * camera.0 as f64 * scale + letterbox.pad_x as f64) / net_w;
-    let y = |v: f64| (v * camera.1 as f64 * scale + letterbox.pad_y as f64) / net_h;
-    let (x0, x1) = (x(cx - w / 2.0), x(cx + w / 2.0));
-    let (y0, y1) = (y(cy - h / 2.0), y(cy + h / 2.0));
+    let (camera_w, camera_h) = (camera.0 as f64, camera.1 as f64);
+    let corners = [cx - w / 2.0, cy - h / 2.0, cx + w / 2.0, cy + h / 2.0];
+    let [x0, y0, x1, y1] = letterbox.box_to_network([
+        (corners[0] * camera_w) as f32,
+        (corners[1] * camera_h) as f32,
+        (corners[2] * camera_w) as f32,
+        (corners[3] * camera_h) as f32,
+    ]);
+    let (net_w, net_h) = (letterbox.width as f32, letterbox.height as f32);
     Some(format!(
         "{} {:.6} {:.6} {:.6} {:.6}",
         class as u32,
-        (x0 + x1) / 2.0,
-        (y0 + y1) / 2.0,
-        x1 - x0,
-        y1 - y0
+        (x0 + x1) / 2.0 / net_w,
+        (y0 + y1) / 2.0 / net_h,
+        (x1 - x0) / net_w,
+        (y1 - y0) / net_h
     ))
 }
 
