@@ -11,7 +11,8 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use serde::Deserialize;
+
+use crate::eval::load_ground_truth;
 
 /// A frame's labels as YOLO lines.
 #[derive(Debug, Default, PartialEq)]
@@ -75,35 +76,6 @@ impl LabelSource {
     }
 }
 
-#[derive(Deserialize)]
-struct CocoFile {
-    images: Vec<CocoImage>,
-    annotations: Vec<CocoAnnotation>,
-    categories: Vec<CocoCategory>,
-}
-
-#[derive(Deserialize)]
-struct CocoImage {
-    id: u64,
-    file_name: String,
-    width: Option<u32>,
-    height: Option<u32>,
-}
-
-#[derive(Deserialize)]
-struct CocoAnnotation {
-    id: Option<u64>,
-    image_id: u64,
-    category_id: u64,
-    bbox: [f64; 4],
-}
-
-#[derive(Deserialize)]
-struct CocoCategory {
-    id: u64,
-    name: String,
-}
-
 /// One image's boxes of a COCO file.
 #[derive(Debug, Default)]
 struct CocoFrame {
@@ -126,10 +98,7 @@ pub struct CocoLabels {
 impl CocoLabels {
     /// Reads a COCO file.
     pub fn load(path: &Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read COCO file {}", path.display()))?;
-        let file: CocoFile = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a COCO file", path.display()))?;
+        let file = load_ground_truth(Path::new(""), "", Some(path))?;
         let categories: HashMap<u64, String> = file
             .categories
             .into_iter()
@@ -320,6 +289,6 @@ mod tests {
         assert!(error.contains("names image 1"), "{error}");
         std::fs::write(&file, "{}").unwrap();
         let error = format!("{:#}", LabelSource::new(Some(&file)).unwrap_err());
-        assert!(error.contains("not a COCO file"), "{error}");
+        assert!(error.contains("not a COCO ground-truth file"), "{error}");
     }
 }

@@ -57,11 +57,20 @@ pub struct CocoImage {
     pub id: u64,
     /// Path relative to the dataset directory.
     pub file_name: String,
+    /// Width, pixels, where the file says.
+    #[serde(default)]
+    pub width: Option<u32>,
+    /// Height, pixels, where the file says.
+    #[serde(default)]
+    pub height: Option<u32>,
 }
 
 /// A COCO box.
 #[derive(Debug, Deserialize)]
 pub struct CocoAnnotation {
+    /// Annotation id, where the file gives one.
+    #[serde(default)]
+    pub id: Option<u64>,
     /// Image id.
     pub image_id: u64,
     /// Category id.
