@@ -87,6 +87,26 @@ def evaluate_loss(model, frames, anchors, batch):
     return {k: v / max(count, 1) for k, v in totals.items()}
 
 
+def roots(data):
+    """The --data sets as paths (one path, a list, or None)."""
+    if data is None:
+        return []
+    return [pathlib.Path(data)] if isinstance(data, (str, pathlib.Path)) else [pathlib.Path(d) for d in data]
+
+
+def dataset_yaml_value(root, key):
+    """The value of `key:` in `root/dataset.yaml` (`pitchvision synth` writes
+    its settings there), or None when the file or the key is missing."""
+    path = root / "dataset.yaml"
+    if not path.exists():
+        return None
+    value = None
+    for line in path.read_text().splitlines():
+        if line.strip().startswith(f"{key}:"):
+            value = line.split(":", 1)[1].strip()
+    return value
+
+
 def distractors_max(data):
     """The most unlabelled distractor balls a training frame held: the largest
     `distractors_max` of the rendered sets' dataset.yaml, "0" for team folders
@@ -95,17 +115,11 @@ def distractors_max(data):
     if data is None:
         return "unknown"
     values = []
-    for root in [data] if isinstance(data, (str, pathlib.Path)) else data:
-        path = pathlib.Path(root) / "dataset.yaml"
-        if not path.exists():
-            if (pathlib.Path(root) / "images").is_dir():
-                return "unknown"
-            continue
-        value = "unknown"
-        for line in path.read_text().splitlines():
-            if line.strip().startswith("distractors_max:"):
-                value = line.split(":", 1)[1].strip()
-        if not value.isdigit():
+    for root in roots(data):
+        if not (root / "dataset.yaml").exists() and not (root / "images").is_dir():
+            continue  # a team folder
+        value = dataset_yaml_value(root, "distractors_max")
+        if value is None or not value.isdigit():
             return "unknown"
         values.append(int(value))
     return str(max(values)) if values else "0"
@@ -114,13 +128,7 @@ def distractors_max(data):
 def ball_radius_m(data):
     """`pitchvision: ball_radius_m` of the rendered sets' dataset.yaml when
     they agree (team folders say nothing), else None."""
-    values = set()
-    for root in [data] if isinstance(data, (str, pathlib.Path)) else (data or []):
-        path = pathlib.Path(root) / "dataset.yaml"
-        if path.exists():
-            for line in path.read_text().splitlines():
-                if line.strip().startswith("ball_radius_m:"):
-                    values.add(line.split(":", 1)[1].strip())
+    values = {dataset_yaml_value(root, "ball_radius_m") for root in roots(data)} - {None}
     return values.pop() if len(values) == 1 else None
 
 
