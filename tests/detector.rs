@@ -26,7 +26,7 @@ fn reference_input(channels: usize) -> Vec<f32> {
 
 #[test]
 fn raw_outputs_equal_onnx_runtime_python() {
-    for (name, channels) in [("test_rgb", 3), ("test_rgbs", 4)] {
+    for (name, channels) in [("test_rgb", 3), ("test_rgbs", 4), ("test_rbs", 3)] {
         let mut detector = Detector::load(
             &fixture(&format!("models/{name}.onnx")),
             DetectorConfig::default(),
@@ -113,6 +113,42 @@ fn a_frame_end_to_end() {
                         && (pixel.y() - bottom_centre.1).abs() < 0.05
                 );
             }
+        }
+    }
+}
+
+#[test]
+fn rbs_models_see_s_in_place_of_green() {
+    // test_rbs (R, S, B) and its twin (R, G, B, S with a zero weight on G and
+    // test_rbs's weights on R, B, S) give the same heads exactly when the
+    // detector writes S over the green plane and leaves R and B as they are.
+    let sidecar = fixture("frames/robots_near_640x480.json");
+    let geometry =
+        CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
+    let frame = load_rgb(&fixture("frames/robots_near_640x480.png")).unwrap();
+    let detect = |name: &str| {
+        let config = DetectorConfig {
+            confidence: 0.05,
+            ..DetectorConfig::default()
+        };
+        let mut detector =
+            Detector::load(&fixture(&format!("models/{name}.onnx")), config).unwrap();
+        let s_plane = detector.contract().s_plane;
+        let (detections, _) = detector
+            .detect(&frame.view(), ChannelOrder::Rgb, &geometry)
+            .unwrap();
+        (s_plane, detections)
+    };
+    let (rbs_plane, rbs) = detect("test_rbs");
+    let (twin_plane, twin) = detect("test_rbs_twin");
+    assert_eq!((rbs_plane, twin_plane), (Some(1), Some(3)));
+    assert!(!rbs.is_empty());
+    assert_eq!(rbs.len(), twin.len());
+    for (a, b) in rbs.iter().zip(&twin) {
+        assert_eq!(a.class, b.class);
+        assert!((a.score - b.score).abs() < 1e-5, "{a:?} vs {b:?}");
+        for (p, q) in a.bbox.iter().zip(&b.bbox) {
+            assert!((p - q).abs() < 1e-3, "{a:?} vs {b:?}");
         }
     }
 }

@@ -11,8 +11,10 @@
 //! - metadata: `pitchvision.version` = 1, `pitchvision.classes`
 //!   (comma-separated names), `pitchvision.anchors` (per head `w,h,w,h,w,h`,
 //!   heads separated by `;`, in output order), `pitchvision.strides`,
-//!   `pitchvision.input` = `rgb01-letterbox`, `pitchvision.s_channel` (the
-//!   core's [`S_CHANNEL_VERSION`] for 4 channels, `none` for 3); optional:
+//!   `pitchvision.input` = `rgb01-letterbox` (planes R, G, B and, with 4
+//!   channels, S) or `rsb01-letterbox` (3 planes R, S, B: green replaced by
+//!   S), `pitchvision.s_channel` (the core's [`S_CHANNEL_VERSION`] when a
+//!   plane is S, `none` for RGB); optional:
 //!   `pitchvision.distractors_max` (a count, or `unknown`: how many
 //!   unlabelled distractor balls a training frame held at most) and
 //!   `pitchvision.ball_radius_m` (the radius of the ball it was trained on,
@@ -81,8 +83,11 @@ pub struct Head {
 /// A validated model contract.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelContract {
-    /// 3 (RGB) or 4 (RGB-S).
+    /// 3 (RGB, RBS) or 4 (RGB-S).
     pub channels: usize,
+    /// The input plane that carries S: 3 for RGB-S, 1 for RBS (green
+    /// replaced by S), `None` for RGB.
+    pub s_plane: Option<usize>,
     /// Input width, pixels.
     pub width: usize,
     /// Input height, pixels.
@@ -160,15 +165,27 @@ impl ModelContract {
         if classes.is_empty() {
             return Err(bad("pitchvision.classes", "no class names"));
         }
-        let normalisation = get(metadata, "pitchvision.input")?;
-        if normalisation != "rgb01-letterbox" {
-            return Err(bad(
-                "pitchvision.input",
-                format!("{normalisation:?}; only \"rgb01-letterbox\" is supported"),
-            ));
-        }
+        let s_plane = match (get(metadata, "pitchvision.input")?, channels) {
+            ("rgb01-letterbox", 4) => Some(3),
+            ("rgb01-letterbox", _) => None,
+            ("rsb01-letterbox", 3) => Some(1),
+            ("rsb01-letterbox", _) => {
+                return Err(bad(
+                    "pitchvision.input",
+                    format!("\"rsb01-letterbox\" needs 3 input channels, the model has {channels}"),
+                ))
+            }
+            (other, _) => {
+                return Err(bad(
+                    "pitchvision.input",
+                    format!(
+                        "{other:?}; only \"rgb01-letterbox\" and \"rsb01-letterbox\" are supported"
+                    ),
+                ))
+            }
+        };
         let s_channel = get(metadata, "pitchvision.s_channel")?;
-        let expected_s = if channels == 4 {
+        let expected_s = if s_plane.is_some() {
             S_CHANNEL_VERSION
         } else {
             "none"
@@ -306,6 +323,7 @@ impl ModelContract {
         };
         Ok(Self {
             channels,
+            s_plane,
             width,
             height,
             classes,
@@ -368,6 +386,44 @@ mod tests {
         };
         assert_eq!(heads[1].anchors[0], (10.0, 14.0));
         assert_eq!((heads[0].grid_width, heads[0].grid_height), (13, 10));
+    }
+
+    #[test]
+    fn the_s_plane_follows_the_input_layout() {
+        let plane = |m: &HashMap<String, String>, c| {
+            let (inputs, outputs) = io(c);
+            ModelContract::check(m, &inputs, &outputs).map(|k| k.s_plane)
+        };
+        assert_eq!(plane(&metadata(4), 4), Ok(Some(3)));
+        assert_eq!(plane(&metadata(3), 3), Ok(None));
+        let mut rbs = metadata(4);
+        rbs.insert("pitchvision.input".into(), "rsb01-letterbox".into());
+        assert_eq!(plane(&rbs, 3), Ok(Some(1)));
+        // RBS has three planes, and one of them is S.
+        assert!(matches!(
+            plane(&rbs, 4),
+            Err(ModelError::BadMetadata {
+                key: "pitchvision.input",
+                ..
+            })
+        ));
+        rbs.insert("pitchvision.s_channel".into(), "none".into());
+        assert!(matches!(
+            plane(&rbs, 3),
+            Err(ModelError::BadMetadata {
+                key: "pitchvision.s_channel",
+                ..
+            })
+        ));
+        let mut other = metadata(3);
+        other.insert("pitchvision.input".into(), "bgr255".into());
+        assert!(matches!(
+            plane(&other, 3),
+            Err(ModelError::BadMetadata {
+                key: "pitchvision.input",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -311,11 +311,15 @@ impl Detector {
         };
         letterbox_rgb(frame, order, &letterbox, scratch, &mut self.input)?;
         times.preprocess_ms = start.elapsed().as_secs_f64() * 1e3;
-        if self.contract.channels == 4 {
+        if let Some(k) = self.contract.s_plane {
+            // RGB-S appends S; RBS writes it over the green plane.
             let start = Instant::now();
             let plane = (cw * ch) as usize;
-            self.s_channel
-                .fill(geometry, &letterbox, &mut self.input[3 * plane..4 * plane])?;
+            self.s_channel.fill(
+                geometry,
+                &letterbox,
+                &mut self.input[k * plane..(k + 1) * plane],
+            )?;
             times.s_channel_ms = start.elapsed().as_secs_f64() * 1e3;
         }
         let start = Instant::now();

@@ -354,7 +354,7 @@ pub fn predict(
     };
     let mut results = Vec::new();
     options.pose_error.check()?;
-    let rgb_only = detector.contract().channels == 3;
+    let rgb_only = detector.contract().s_plane.is_none();
     for (index, image) in dataset.images.iter().enumerate() {
         let path = options.dataset.join(&image.file_name);
         let frame = load_rgb(&path)?;
