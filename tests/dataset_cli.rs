@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use pitchvision_core::tensor::{Letterbox, S_CHANNEL_PX_PER_M};
-use pitchvision_core::{CameraGeometry, Point2};
+use pitchvision_core::{CameraGeometry, CameraPose, Point2};
 use pitchvision_host::camera_info::{load_camera, CameraInfo};
 use pitchvision_host::cli::run_with_args;
 use pitchvision_host::detector::{S_CHANNEL_FLOOR_PX_PER_M, S_CHANNEL_TOLERANCE};
@@ -128,6 +128,101 @@ fn a_team_dataset_is_checked_and_gets_the_detectors_s_planes() {
         written.contains("2 S planes") && written.contains("1 frames without a pose"),
         "{written}"
     );
+}
+
+#[test]
+fn pose_error_copies_are_the_s_planes_of_the_shifted_poses() {
+    // A pitch error of 3°: each copy equals the exact S plane of a dataset
+    // whose sidecars carry the shifted pose, written as a team would write it.
+    let dir = tempfile::tempdir().unwrap();
+    let (d, shifted) = (dir.path().join("team"), dir.path().join("shifted"));
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::create_dir_all(&shifted).unwrap();
+    for name in FRAMES {
+        add_frame(&d, name, name, true);
+        add_frame(&shifted, name, name, true);
+        let sidecar = shifted.join(format!("{name}.json"));
+        let pose = load_pose(&sidecar).unwrap();
+        let (yaw, pitch, roll) = pose.angles();
+        let turned = CameraPose::from_height_and_angles(
+            pose.height_m(),
+            yaw,
+            pitch + 3f32.to_radians(),
+            roll,
+        )
+        .unwrap();
+        let moved = CameraPose::from_transform(
+            turned.camera_to_ground().rotation(),
+            pose.camera_to_ground().translation(),
+        )
+        .unwrap();
+        let mut json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&sidecar).unwrap()).unwrap();
+        json["pose"] = serde_json::json!({ "camera_to_ground": moved.to_row_major() });
+        std::fs::write(&sidecar, json.to_string()).unwrap();
+    }
+    let (path, shifted_path) = (d.display().to_string(), shifted.display().to_string());
+    let written = dataset(&[
+        "s-planes",
+        &path,
+        "--pitch-error-deg",
+        "3",
+        "--pose-copies",
+        "1",
+    ])
+    .unwrap();
+    assert!(
+        written.contains("2 S planes") && written.contains("NAME.s.poseK.npy"),
+        "{written}"
+    );
+    dataset(&["s-planes", &shifted_path]).unwrap();
+    for name in FRAMES {
+        let copy = read_npy_f32(&d.join(format!("{name}.s.pose0.npy")));
+        let reference = read_npy_f32(&shifted.join(format!("{name}.s.npy")));
+        assert_eq!((copy.0, copy.1), (reference.0, reference.1));
+        let worst = copy
+            .2
+            .iter()
+            .zip(&reference.2)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "{name}: {worst}");
+        // The exact plane is not written beside the copies.
+        assert!(!d.join(format!("{name}.s.npy")).exists());
+    }
+
+    // Noise: each copy its own draw, the same on a second run.
+    let noisy = [
+        "--pose-noise-seed",
+        "5",
+        "--pitch-sigma-deg",
+        "2",
+        "--height-sigma-rel",
+        "0.05",
+    ];
+    let args = |copies: &'static str| {
+        let mut a = vec!["s-planes", path.as_str()];
+        a.extend_from_slice(&noisy);
+        a.extend_from_slice(&["--pose-copies", copies]);
+        a
+    };
+    dataset(&args("2")).unwrap();
+    let read = |k: usize| std::fs::read(d.join(format!("{}.s.pose{k}.npy", FRAMES[1]))).unwrap();
+    let (first, second) = (read(0), read(1));
+    assert_ne!(first, second);
+    dataset(&args("2")).unwrap();
+    assert_eq!((read(0), read(1)), (first, second));
+
+    let error = format!(
+        "{:#}",
+        dataset(&["s-planes", &path, "--pose-copies", "2"]).unwrap_err()
+    );
+    assert!(error.contains("needs a pose error"), "{error}");
+    let error = format!(
+        "{:#}",
+        dataset(&["s-planes", &path, "--pitch-error-deg", "2"]).unwrap_err()
+    );
+    assert!(error.contains("--pose-copies"), "{error}");
 }
 
 /// The value of channel `c` at network pixel `(x, y)` by bilinear

@@ -105,27 +105,8 @@ struct EvalArgs {
     /// 0.8 scores the NMS of `detect` and `run`.
     #[arg(long, default_value_t = 1.0)]
     containment: f32,
-    /// Pose error: added to every frame's pitch before S is built, degrees.
-    #[arg(long, default_value_t = 0.0)]
-    pitch_error_deg: f32,
-    /// Pose error: added to every frame's roll, degrees.
-    #[arg(long, default_value_t = 0.0)]
-    roll_error_deg: f32,
-    /// Pose error: multiplies every frame's camera height.
-    #[arg(long, default_value_t = 1.0)]
-    height_scale: f32,
-    /// Pose error: seed of per-frame Gaussian noise (with the sigmas below).
-    #[arg(long)]
-    pose_noise_seed: Option<u64>,
-    /// Standard deviation of the per-frame pitch noise, degrees.
-    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
-    pitch_sigma_deg: f32,
-    /// Standard deviation of the per-frame roll noise, degrees.
-    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
-    roll_sigma_deg: f32,
-    /// Standard deviation of the per-frame height noise, metres.
-    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
-    height_sigma_m: f32,
+    #[command(flatten)]
+    pose_error: crate::eval::pose_error::PoseErrorArgs,
     /// Write the detections in COCO results format.
     #[arg(long)]
     predictions_out: Option<PathBuf>,
@@ -940,19 +921,7 @@ fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     };
     ensure_containment(args.containment)?;
 
-    let pose_error = crate::eval::pose_error::PoseError {
-        pitch_deg: args.pitch_error_deg,
-        roll_deg: args.roll_error_deg,
-        height_scale: args.height_scale,
-        noise: args
-            .pose_noise_seed
-            .map(|seed| crate::eval::pose_error::PoseNoise {
-                seed,
-                pitch_sigma_deg: args.pitch_sigma_deg,
-                roll_sigma_deg: args.roll_sigma_deg,
-                height_sigma_m: args.height_sigma_m,
-            }),
-    };
+    let pose_error = args.pose_error.pose_error();
     pose_error.check()?;
     anyhow::ensure!(
         pose_error.is_none() || args.model.is_some(),

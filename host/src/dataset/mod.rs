@@ -17,6 +17,9 @@
 //! the detector take: S comes from each frame's pose, never from resizing a
 //! map. A frame without a pose can train an RGB model, but has no S: it is
 //! an error naming the frame, unless `--skip-missing-pose` leaves it out.
+//! With a pose error (the flags of `eval`) and `--pose-copies K`, it writes
+//! K planes per frame from perturbed poses instead (`NAME.s.pose0.npy` …),
+//! for training that tolerates pose errors.
 //!
 //! `inputs` writes what training reads beside each frame: the S plane as
 //! `s-planes` does, the letterboxed frame (`NAME.net.png`, through the
@@ -39,6 +42,7 @@ use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, ChannelOrder};
 use crate::camera_info::load_camera;
 use crate::cli::parse_size;
 use crate::detector::SChannelBuilder;
+use crate::eval::pose_error::{PoseError, PoseNoise};
 use crate::image_file::{load_rgb, save_rgb, RgbImage};
 use crate::pose_file::load_pose;
 use labels::LabelSource;
@@ -102,6 +106,17 @@ struct SPlanesArgs {
     /// Leave out frames without a pose instead of failing on the first.
     #[arg(long)]
     skip_missing_pose: bool,
+    /// Only the frames of this split (`images/SPLIT/` of the `synth` layout).
+    #[arg(long)]
+    split: Option<String>,
+    /// With a pose error: write this many perturbed S planes per frame,
+    /// `NAME.s.pose0.npy` … (copy k draws its noise from the seed + k), and
+    /// leave the exact `NAME.s.npy` alone; training reads them with
+    /// `--s-pose-copies`.
+    #[arg(long)]
+    pose_copies: Option<u32>,
+    #[command(flatten)]
+    pose_error: crate::eval::pose_error::PoseErrorArgs,
 }
 
 /// Runs `pitchvision dataset`.
@@ -349,9 +364,39 @@ pub fn s_plane(
 }
 
 fn s_planes_command(args: &SPlanesArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let error = args.pose_error.pose_error();
+    error.check()?;
+    let copies: Vec<Option<PoseError>> = match (args.pose_copies, error.is_none()) {
+        (None, true) => vec![None],
+        (Some(copies), false) if copies > 0 => (0..copies)
+            .map(|k| {
+                Some(PoseError {
+                    noise: error.noise.map(|n| PoseNoise {
+                        seed: n.seed.wrapping_add(u64::from(k)),
+                        ..n
+                    }),
+                    ..error
+                })
+            })
+            .collect(),
+        (Some(_), false) => anyhow::bail!("--pose-copies must be at least 1"),
+        (Some(_), true) => anyhow::bail!("--pose-copies needs a pose error (--pitch-error-deg, --pose-noise-seed …)"),
+        (None, false) => anyhow::bail!(
+            "a pose error needs --pose-copies K: the perturbed planes go to NAME.s.pose0.npy …, the exact NAME.s.npy stays"
+        ),
+    };
+    let split = args.split.as_ref().map(|s| args.dir.join("images").join(s));
+    if let Some(folder) = &split {
+        anyhow::ensure!(folder.is_dir(), "no split folder {}", folder.display());
+    }
     let mut builder = SChannelBuilder::default();
     let (mut written, mut skipped) = (0, 0);
-    for entry in entries(&args.dir)? {
+    let chosen = entries(&args.dir)?.into_iter().filter(|e| {
+        split
+            .as_ref()
+            .is_none_or(|folder| e.image.starts_with(folder))
+    });
+    for (index, entry) in chosen.enumerate() {
         let name = entry.image.display().to_string();
         let camera = load_camera(&entry.sidecar)
             .with_context(|| format!("{name}: camera ({})", entry.sidecar.display()))?;
@@ -368,20 +413,40 @@ fn s_planes_command(args: &SPlanesArgs, out: &mut dyn Write) -> anyhow::Result<(
                 )))
             }
         };
-        let plane = s_plane(&mut builder, camera, pose, args.size)
-            .with_context(|| format!("{name}: S plane"))?;
-        let path = s_plane_path(&entry.image);
-        crate::npy::write_f32(&path, args.size.0 as usize, args.size.1 as usize, &plane)?;
-        written += 1;
+        for (k, error) in copies.iter().enumerate() {
+            let (pose, path) = match error {
+                None => (pose, s_plane_path(&entry.image)),
+                Some(error) => (
+                    error
+                        .apply(&pose, index)
+                        .with_context(|| format!("{name}: pose with the error, copy {k}"))?,
+                    s_pose_plane_path(&entry.image, k),
+                ),
+            };
+            let plane = s_plane(&mut builder, camera, pose, args.size)
+                .with_context(|| format!("{name}: S plane"))?;
+            crate::npy::write_f32(&path, args.size.0 as usize, args.size.1 as usize, &plane)?;
+            written += 1;
+        }
     }
+    let names = if args.pose_copies.is_some() {
+        "NAME.s.poseK.npy"
+    } else {
+        "NAME.s.npy"
+    };
     writeln!(
         out,
-        "{}: {written} S planes at {}×{} (NAME.s.npy), {skipped} frames without a pose left out",
+        "{}: {written} S planes at {}×{} ({names}), {skipped} frames without a pose left out",
         args.dir.display(),
         args.size.0,
         args.size.1
     )?;
     Ok(())
+}
+
+/// `NAME.png` → `NAME.s.poseK.npy`: the S plane of pose-error copy `k`.
+pub fn s_pose_plane_path(image: &Path, k: usize) -> PathBuf {
+    image.with_extension(format!("s.pose{k}.npy"))
 }
 
 /// `NAME.png` → `NAME.s.npy`.

@@ -8,7 +8,12 @@
 //! frame from the seed and the frame's index in the split, so a run is
 //! repeatable and two models see the same errors. The yaw and the camera's
 //! horizontal position are kept.
+//!
+//! The same errors build perturbed S planes for training
+//! (`pitchvision dataset s-planes --pose-copies K`), so a model can learn
+//! to tolerate them.
 
+use clap::Args;
 use pitchvision_core::CameraPose;
 use serde::Serialize;
 
@@ -38,6 +43,57 @@ pub struct PoseNoise {
     pub roll_sigma_deg: f32,
     /// Standard deviation of the height error, metres.
     pub height_sigma_m: f32,
+    /// Standard deviation of the height error as a share of the frame's
+    /// height (added to `height_sigma_m`; one draw scales both).
+    pub height_sigma_rel: f32,
+}
+
+/// The command-line flags of a [`PoseError`] (`eval`, `dataset s-planes`).
+#[derive(Clone, Debug, Args)]
+pub struct PoseErrorArgs {
+    /// Pose error: added to every frame's pitch before S is built, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    pub pitch_error_deg: f32,
+    /// Pose error: added to every frame's roll, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    pub roll_error_deg: f32,
+    /// Pose error: multiplies every frame's camera height.
+    #[arg(long, default_value_t = 1.0)]
+    pub height_scale: f32,
+    /// Pose error: seed of per-frame Gaussian noise (with the sigmas below).
+    #[arg(long)]
+    pub pose_noise_seed: Option<u64>,
+    /// Standard deviation of the per-frame pitch noise, degrees.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    pub pitch_sigma_deg: f32,
+    /// Standard deviation of the per-frame roll noise, degrees.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    pub roll_sigma_deg: f32,
+    /// Standard deviation of the per-frame height noise, metres.
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    pub height_sigma_m: f32,
+    /// Standard deviation of the per-frame height noise, as a share of the
+    /// height (0.05: 5 %).
+    #[arg(long, default_value_t = 0.0, requires = "pose_noise_seed")]
+    pub height_sigma_rel: f32,
+}
+
+impl PoseErrorArgs {
+    /// The error the flags describe (not yet checked: [`PoseError::check`]).
+    pub fn pose_error(&self) -> PoseError {
+        PoseError {
+            pitch_deg: self.pitch_error_deg,
+            roll_deg: self.roll_error_deg,
+            height_scale: self.height_scale,
+            noise: self.pose_noise_seed.map(|seed| PoseNoise {
+                seed,
+                pitch_sigma_deg: self.pitch_sigma_deg,
+                roll_sigma_deg: self.roll_sigma_deg,
+                height_sigma_m: self.height_sigma_m,
+                height_sigma_rel: self.height_sigma_rel,
+            }),
+        }
+    }
 }
 
 impl PoseError {
@@ -74,6 +130,7 @@ impl PoseError {
                 ("--pitch-sigma-deg", noise.pitch_sigma_deg),
                 ("--roll-sigma-deg", noise.roll_sigma_deg),
                 ("--height-sigma-m", noise.height_sigma_m),
+                ("--height-sigma-rel", noise.height_sigma_rel),
             ] {
                 anyhow::ensure!(
                     sigma.is_finite() && sigma >= 0.0,
@@ -99,7 +156,8 @@ impl PoseError {
             let mut rng = Rng::new(noise.seed).derive(index as u64);
             pitch_deg += noise.pitch_sigma_deg * rng.normal();
             roll_deg += noise.roll_sigma_deg * rng.normal();
-            height += noise.height_sigma_m * rng.normal();
+            let sigma = noise.height_sigma_m + noise.height_sigma_rel * height;
+            height += sigma * rng.normal();
         }
         let turned = CameraPose::from_height_and_angles(
             height,
@@ -147,6 +205,7 @@ mod tests {
                 pitch_sigma_deg: 2.0,
                 roll_sigma_deg: 0.0,
                 height_sigma_m: 0.0,
+                height_sigma_rel: 0.0,
             }),
             ..PoseError::NONE
         };
@@ -171,6 +230,32 @@ mod tests {
     }
 
     #[test]
+    fn relative_height_noise_scales_with_the_height() {
+        let pose = CameraPose::from_height_and_angles(0.8, 0.0, 0.5, 0.0).unwrap();
+        let error = PoseError {
+            noise: Some(PoseNoise {
+                seed: 4,
+                pitch_sigma_deg: 0.0,
+                roll_sigma_deg: 0.0,
+                height_sigma_m: 0.0,
+                height_sigma_rel: 0.05,
+            }),
+            ..PoseError::NONE
+        };
+        let heights: Vec<f32> = (0..2000)
+            .map(|i| error.apply(&pose, i).unwrap().height_m())
+            .collect();
+        let mean = heights.iter().sum::<f32>() / heights.len() as f32;
+        let sd =
+            (heights.iter().map(|h| (h - mean).powi(2)).sum::<f32>() / heights.len() as f32).sqrt();
+        // 5 % of 0.8 m.
+        assert!(
+            (mean - 0.8).abs() < 0.004 && (sd - 0.04).abs() < 0.004,
+            "mean {mean}, sd {sd}"
+        );
+    }
+
+    #[test]
     fn bad_errors_are_refused() {
         let below = PoseError {
             height_scale: -1.0,
@@ -184,6 +269,7 @@ mod tests {
                 pitch_sigma_deg: 0.0,
                 roll_sigma_deg: 0.0,
                 height_sigma_m: 100.0,
+                height_sigma_rel: 0.0,
             }),
             ..PoseError::NONE
         };
