@@ -14,7 +14,11 @@ NAME.net.txt (its labels moved with it) and, for a frame with a pose,
 NAME.s.npy; every frame of it trains (it has no splits). A frame without an
 S plane trains RGB models only: for RGB-S it is an error naming it.
 
-Everything is loaded into memory once (about 0.7 MB a frame).
+Everything is loaded into memory once (about 0.7 MB a frame), except the
+pose-error copies of S (`pitchvision dataset s-planes --pose-copies K`:
+NAME.s.pose0.npy …), which are read per sample: with `s_pose_copies`, each
+training sample takes one copy, drawn from a generator of its own so that
+the data order and the augmentation stay those of the same seed without it.
 """
 import pathlib
 
@@ -45,8 +49,10 @@ def team_frames(root):
 
 
 class Frames:
-    def __init__(self, root, split, channels, limit=None):
+    def __init__(self, root, split, channels, limit=None, s_pose_copies=0, seed=0):
         self.channels = channels
+        self.s_pose_copies = s_pose_copies
+        self.pose_rng = np.random.default_rng([seed, 0x5E])
         root = pathlib.Path(root)
         if is_rendered(root):
             images = sorted(p for p in (root / "images" / split).glob("*.png") if not p.name.endswith(".net.png"))
@@ -57,7 +63,7 @@ class Frames:
             files = files[:limit]
         if not files:
             raise SystemExit(f"no frames in {root}/images/{split}: run `make dataset` first")
-        self.rgb, self.s, self.boxes, self.names = [], [], [], []
+        self.rgb, self.s, self.boxes, self.names, self.s_copies = [], [], [], [], []
         for path, label, s_path in files:
             rgb = cv2.cvtColor(cv2.imread(str(path), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
             height, width = rgb.shape[:2]
@@ -65,11 +71,19 @@ class Frames:
             if channels == 4:
                 if not s_path.exists():
                     raise SystemExit(f"{path}: no S plane {s_path.name} (its sidecar has no pose): "
-                                     "train RGB only (--channels 3) or leave the frame out")
+                                     "train RGB only (--variant rgb) or leave the frame out")
                 s = np.load(s_path).astype(np.float32)
                 if s.shape != (height, width):
                     raise SystemExit(f"{path}: S is {s.shape}, the frame {height}x{width}")
                 self.s.append(s)
+                if s_pose_copies:
+                    copies = [s_path.with_name(s_path.name[: -len(".s.npy")] + f".s.pose{k}.npy")
+                              for k in range(s_pose_copies)]
+                    missing = [c.name for c in copies if not c.exists()]
+                    if missing:
+                        raise SystemExit(f"{path}: no pose-error S planes {', '.join(missing)}: run "
+                                         f"`pitchvision dataset s-planes --pose-copies {s_pose_copies} …` first")
+                    self.s_copies.append(copies)
             if not label.exists():
                 raise SystemExit(f"{path}: no labels {label}")
             rows = np.loadtxt(label, ndmin=2) if label.stat().st_size else np.zeros((0, 5))
@@ -94,10 +108,14 @@ class Frames:
                              "write every set's inputs at the network size")
         joined = cls.__new__(cls)
         joined.channels = parts[0].channels
+        joined.s_pose_copies = parts[0].s_pose_copies
+        joined.pose_rng = parts[0].pose_rng
         joined.rgb, joined.s, joined.boxes, joined.names, joined.sources = [], [], [], [], []
+        joined.s_copies = []
         for k, part in enumerate(parts):
             joined.rgb += part.rgb
             joined.s += part.s
+            joined.s_copies += part.s_copies
             joined.boxes += part.boxes
             joined.names += part.names
             joined.sources += [k] * len(part.rgb)
@@ -122,6 +140,9 @@ class Frames:
         """(tensor C x H x W in [0, 1] plus S, boxes N x [class, x0, y0, x1, y1] px)."""
         rgb, boxes = self.rgb[index], self.boxes[index]
         s = self.s[index] if self.channels == 4 else None
+        if s is not None and rng is not None and self.s_pose_copies:
+            copy = self.s_copies[index][self.pose_rng.integers(self.s_pose_copies)]
+            s = np.load(copy).astype(np.float32)
         if rng is not None:
             rgb, s, boxes = augment(rng, rgb, s, boxes)
         planes = rgb.astype(np.float32).transpose(2, 0, 1) / 255.0

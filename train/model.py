@@ -1,5 +1,5 @@
 """YOLOv3-tiny as in darknet's yolov3-tiny.cfg, with a width multiplier and
-3 (RGB) or 4 (RGB-S) input channels.
+3 (RGB, or RBS: green replaced by S) or 4 (RGB-S) input channels.
 
 Layers (cfg numbering): six 3x3 conv+BN+leaky stages 16..512 channels with
 2x2 max-pools (the last pool has stride 1 and pads right/bottom), conv 1024,
@@ -10,6 +10,11 @@ heads' is scaled by `width`. The heads output raw logits in darknet's layout
 [anchor][x, y, w, h, objectness, classes][gy][gx]; decoding (sigmoid + cell
 offset, anchor * exp) happens in the Rust detector (host/src/detector/decode.rs)
 and in the loss here.
+
+With `late_s`, the input is still RGB-S, but S skips the first three
+stages: the RGB planes go through them alone, and S, averaged over each
+8x8 cell, joins their stride-8 features as one more channel of the fourth
+conv (late fusion, which the paper names as future work).
 """
 import torch
 from torch import nn
@@ -25,18 +30,32 @@ def conv(cin, cout, k):
 
 
 class YoloV3Tiny(nn.Module):
-    def __init__(self, in_channels=3, classes=3, width=1.0):
+    def __init__(self, in_channels=3, classes=3, width=1.0, late_s=False):
         super().__init__()
         c = lambda n: max(4, int(round(n * width)))
         self.classes = classes
+        self.late_s = late_s
         out = 3 * (5 + classes)
-        self.stage1 = nn.Sequential(
-            conv(in_channels, c(16), 3), nn.MaxPool2d(2, 2),
-            conv(c(16), c(32), 3), nn.MaxPool2d(2, 2),
-            conv(c(32), c(64), 3), nn.MaxPool2d(2, 2),
-            conv(c(64), c(128), 3), nn.MaxPool2d(2, 2),
-            conv(c(128), c(256), 3),  # layer 8: the stride-16 route
-        )
+        if late_s:
+            if in_channels != 4:
+                raise ValueError("late fusion takes RGB-S (4 channels)")
+            self.stem = nn.Sequential(
+                conv(3, c(16), 3), nn.MaxPool2d(2, 2),
+                conv(c(16), c(32), 3), nn.MaxPool2d(2, 2),
+                conv(c(32), c(64), 3), nn.MaxPool2d(2, 2),
+            )
+            self.stage1 = nn.Sequential(
+                conv(c(64) + 1, c(128), 3), nn.MaxPool2d(2, 2),
+                conv(c(128), c(256), 3),  # layer 8: the stride-16 route
+            )
+        else:
+            self.stage1 = nn.Sequential(
+                conv(in_channels, c(16), 3), nn.MaxPool2d(2, 2),
+                conv(c(16), c(32), 3), nn.MaxPool2d(2, 2),
+                conv(c(32), c(64), 3), nn.MaxPool2d(2, 2),
+                conv(c(64), c(128), 3), nn.MaxPool2d(2, 2),
+                conv(c(128), c(256), 3),  # layer 8: the stride-16 route
+            )
         self.stage2 = nn.Sequential(
             nn.MaxPool2d(2, 2),
             conv(c(256), c(512), 3),
@@ -55,6 +74,9 @@ class YoloV3Tiny(nn.Module):
             head.bias = nn.Parameter(bias.view(-1).clone())
 
     def forward(self, x):
+        if self.late_s:
+            rgb, s = x[:, :3], x[:, 3:]
+            x = torch.cat([self.stem(rgb), F.avg_pool2d(s, 8)], 1)
         route8 = self.stage1(x)
         route13 = self.stage2(route8)
         head32 = self.head32(route13)

@@ -39,6 +39,26 @@ from model import YoloV3Tiny  # noqa: E402
 
 CLASSES = ["ball", "goalpost", "robot"]
 S_CHANNEL_VERSION = "s-linear-512-v1"
+# Per variant: the planes loaded per frame (RGB, or RGB and S), the network
+# input's channels, where S enters, and the ONNX input contract
+# (host/src/detector/contract.rs).
+VARIANTS = {
+    "rgb": {"planes": 3, "inputs": 3, "fusion": "none", "input": "rgb01-letterbox"},
+    "rgbs": {"planes": 4, "inputs": 4, "fusion": "input", "input": "rgb01-letterbox"},
+    "rbs": {"planes": 4, "inputs": 3, "fusion": "input", "input": "rsb01-letterbox"},
+    "late": {"planes": 4, "inputs": 4, "fusion": "stride8", "input": "rgb01-letterbox"},
+}
+
+
+def network_input(images, variant):
+    """The network's input from a batch of RGB (and S) planes: for RBS, the
+    green plane replaced by S (R, S, B)."""
+    return images[:, [0, 3, 2]] if variant == "rbs" else images
+
+
+def build_model(variant, width):
+    spec = VARIANTS[variant]
+    return YoloV3Tiny(spec["inputs"], len(CLASSES), width, late_s=spec["fusion"] == "stride8")
 
 
 def parse():
@@ -48,20 +68,35 @@ def parse():
     p.add_argument("--weights", nargs="+", type=float,
                    help="share of each epoch per --data set (default: in proportion to their frames)")
     p.add_argument("--val", help="validation set (default: the first --data with a val split)")
-    p.add_argument("--channels", type=int, choices=(3, 4), required=True)
+    p.add_argument("--variant", choices=sorted(VARIANTS),
+                   help="rgb; rgbs (S as a 4th input channel, the paper's); rbs (green replaced by S); "
+                   "late (S joins after the stride-8 block)")
+    p.add_argument("--channels", type=int, choices=(3, 4), help="3 for --variant rgb, 4 for rgbs")
     p.add_argument("--width", type=float, default=0.5, help="channel width multiplier")
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--batch", type=int, default=16)
     p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="initialisation, data order and augmentation")
+    p.add_argument("--anchor-seed", type=int, help="seed of the anchors' k-means (default: --seed)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
     p.add_argument("--limit", type=int, default=0, help="use only the first N frames of each split (smoke runs)")
     p.add_argument("--iterations", type=int, default=0, help="stop after N iterations (smoke runs)")
+    p.add_argument("--s-pose-copies", type=int, default=0,
+                   help="train on S planes from perturbed poses: each sample one of K copies "
+                   "(NAME.s.pose0.npy …, from `pitchvision dataset s-planes --pose-copies K`)")
     p.add_argument("--init", help="start from this checkpoint (OUT/last.pt of an earlier run: its weights and "
                    "anchors), to fine-tune a model pretrained on renders on a team's frames")
     p.add_argument("--out", required=True)
     p.add_argument("--export", help="ONNX file to write")
-    return p.parse_args()
+    args = p.parse_args()
+    if args.variant is None and args.channels is None:
+        p.error("give --variant (or --channels)")
+    if args.variant is None:
+        args.variant = "rgb" if args.channels == 3 else "rgbs"
+    elif args.channels is not None and args.channels != VARIANTS[args.variant]["planes"]:
+        p.error(f"--channels {args.channels} contradicts --variant {args.variant}")
+    args.channels = VARIANTS[args.variant]["planes"]
+    return args
 
 
 def anchors_for(frames, out, seed):
@@ -71,13 +106,13 @@ def anchors_for(frames, out, seed):
     return torch.tensor(anchors.round(2), dtype=torch.float32)
 
 
-def evaluate_loss(model, frames, anchors, batch):
+def evaluate_loss(model, frames, anchors, batch, variant):
     model.eval()
     totals, count = {"box": 0.0, "obj": 0.0, "cls": 0.0, "total": 0.0}, 0
     with torch.no_grad():
         for start in range(0, len(frames), batch):
             images, targets = frames.batch(range(start, min(start + batch, len(frames))))
-            loss, parts = yolo_loss(model(images), targets, anchors)
+            loss, parts = yolo_loss(model(network_input(images, variant)), targets, anchors)
             n = len(images)
             totals["total"] += float(loss) / n * n
             for k, v in parts.items():
@@ -132,11 +167,12 @@ def ball_radius_m(data):
     return values.pop() if len(values) == 1 else None
 
 
-def export(model, channels, anchors, height, width, path, data=None):
+def export(model, variant, anchors, height, width, path, data=None):
     import onnx
 
     model.eval()
-    dummy = torch.zeros(1, channels, height, width)
+    spec = VARIANTS[variant]
+    dummy = torch.zeros(1, spec["inputs"], height, width)
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.onnx.export(model, (dummy,), str(path), input_names=["images"], output_names=["head_32", "head_16"], opset_version=17, dynamo=False)
@@ -147,8 +183,10 @@ def export(model, channels, anchors, height, width, path, data=None):
         "pitchvision.classes": ",".join(CLASSES),
         "pitchvision.anchors": fmt(anchors[3:6].tolist()) + ";" + fmt(anchors[0:3].tolist()),
         "pitchvision.strides": "32,16",
-        "pitchvision.input": "rgb01-letterbox",
-        "pitchvision.s_channel": S_CHANNEL_VERSION if channels == 4 else "none",
+        "pitchvision.input": spec["input"],
+        "pitchvision.s_channel": S_CHANNEL_VERSION if spec["planes"] == 4 else "none",
+        # Where S enters the network (none, input, stride8); for information.
+        "pitchvision.s_fusion": spec["fusion"],
         "pitchvision.output": "yolo_heads",
         # How many unlabelled distractor balls a training frame held at most.
         "pitchvision.distractors_max": distractors_max(data),
@@ -200,7 +238,10 @@ def main():
         raise SystemExit(f"{len(args.weights)} --weights for {len(args.data)} --data sets")
     if args.weights is not None and (min(args.weights) < 0 or sum(args.weights) <= 0):
         raise SystemExit("--weights must be at least 0 and not all 0")
-    train = Frames.concat([Frames(d, "train", args.channels, limit) for d in args.data])
+    if args.s_pose_copies and args.channels != 4:
+        raise SystemExit("--s-pose-copies needs a variant with S")
+    train = Frames.concat([Frames(d, "train", args.channels, limit, args.s_pose_copies, args.seed)
+                           for d in args.data])
     val_root = args.val or next((d for d in args.data if has_split(d, "val")), None)
     if val_root is None:
         raise SystemExit("no validation set: give --val (a rendered set with a val split, or a team's folder)")
@@ -208,7 +249,7 @@ def main():
     print(f"{len(train)} training frames from {len(args.data)} sets and {len(val)} validation frames "
           f"loaded in {time.time() - started:.0f} s", flush=True)
     height, width = train.rgb[0].shape[:2]
-    model = YoloV3Tiny(args.channels, len(CLASSES), args.width)
+    model = build_model(args.variant, args.width)
     if args.init:
         checkpoint = torch.load(args.init, weights_only=False)
         try:
@@ -218,7 +259,7 @@ def main():
         anchors = checkpoint["anchors"]
         (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(args.init)}) + "\n")
     else:
-        anchors = anchors_for(train, out, args.seed)
+        anchors = anchors_for(train, out, args.seed if args.anchor_seed is None else args.anchor_seed)
     decay = [p for n, p in model.named_parameters() if p.ndim == 4]
     no_decay = [p for n, p in model.named_parameters() if p.ndim != 4]
     optimiser = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
@@ -243,7 +284,7 @@ def main():
             for group in optimiser.param_groups:
                 group["lr"] = lr_at(iteration)
             images, targets = train.batch(order[start : start + args.batch], rng)
-            loss, parts = yolo_loss(model(images), targets, anchors)
+            loss, parts = yolo_loss(model(network_input(images, args.variant)), targets, anchors)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
@@ -257,7 +298,7 @@ def main():
             seen += n
             iteration += 1
         seconds = time.time() - epoch_start
-        val_loss = evaluate_loss(model, val, anchors, args.batch)
+        val_loss = evaluate_loss(model, val, anchors, args.batch, args.variant)
         row = {"epoch": epoch, "iterations": iteration, "images_per_s": seen / seconds, "lr": lr_at(iteration - 1)}
         row.update({f"train_{k}": v / max(seen, 1) for k, v in sums.items()})
         row.update({f"val_{k}": v for k, v in val_loss.items()})
@@ -268,13 +309,13 @@ def main():
             writer.writeheader()
             writer.writerows(log_rows)
         torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args)}, out / "last.pt")
-    plot(log_rows, out / "curves.png", f"YOLOv3-tiny x{args.width:g} {'RGB-S' if args.channels == 4 else 'RGB'}")
+    plot(log_rows, out / "curves.png", f"YOLOv3-tiny x{args.width:g} {args.variant}")
     wall = time.time() - started
     summary = {"wall_s": wall, "iterations": iteration, "images_per_s": float(np.mean([r["images_per_s"] for r in log_rows]))}
     (out / "summary.json").write_text(json.dumps(summary) + "\n")
     print(json.dumps(summary), flush=True)
     if args.export:
-        export(model, args.channels, anchors, height, width, args.export, args.data)
+        export(model, args.variant, anchors, height, width, args.export, args.data)
         print(f"exported {args.export}", flush=True)
 
 

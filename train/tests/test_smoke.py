@@ -1,8 +1,9 @@
 """Smoke run of the training pipeline: a few frames from `pitchvision synth`
 (with the core's S), a few iterations of both variants, ONNX export with the
 detector's metadata, and the exported models loaded and run by the Rust
-detector (`pitchvision detect`) and by onnxruntime; and a team's folder
-(after `pitchvision dataset inputs`) mixed with a rendered set."""
+detector (`pitchvision detect`) and by onnxruntime, for each variant (RGB, RGB-S,
+RBS, late fusion); training on S planes of perturbed poses; and a team's
+folder (after `pitchvision dataset inputs`) mixed with a rendered set."""
 import json
 import os
 import pathlib
@@ -27,10 +28,13 @@ def test_a_few_iterations_train_export_and_load(tmp_path):
             "--size", "160x128", "--s-channel", "--supersample", "1")
     frame = sorted((data / "images" / "val").glob("*.png"))[0]
     sidecar = data / "meta" / "val" / (frame.stem + ".json")
-    for name, channels in (("rgb", 3), ("rgbs", 4)):
+    # Input channels, the input layout and the S plane per variant.
+    variants = (("rgb", 3, "rgb01-letterbox", "none"), ("rgbs", 4, "rgb01-letterbox", "input"),
+                ("rbs", 3, "rsb01-letterbox", "input"), ("late", 4, "rgb01-letterbox", "stride8"))
+    for name, channels, layout, fusion in variants:
         model = tmp_path / f"{name}.onnx"
         out = tmp_path / name
-        run(sys.executable, ROOT / "train" / "train.py", "--data", data, "--channels", channels, "--width", "0.125",
+        run(sys.executable, ROOT / "train" / "train.py", "--data", data, "--variant", name, "--width", "0.125",
             "--batch", "2", "--iterations", "3", "--threads", "1", "--out", out, "--export", model)
         log = (out / "log.csv").read_text().splitlines()
         assert len(log) >= 2 and "val_total" in log[0]
@@ -39,7 +43,8 @@ def test_a_few_iterations_train_export_and_load(tmp_path):
         heads = session.run(None, {"images": np.zeros((1, channels, 128, 160), np.float32)})
         assert [h.shape for h in heads] == [(1, 24, 4, 5), (1, 24, 8, 10)]
         meta = session.get_modelmeta().custom_metadata_map
-        assert meta["pitchvision.s_channel"] == ("s-linear-512-v1" if channels == 4 else "none")
+        assert meta["pitchvision.s_channel"] == ("none" if name == "rgb" else "s-linear-512-v1")
+        assert (meta["pitchvision.input"], meta["pitchvision.s_fusion"]) == (layout, fusion)
         # The renderer's default: up to two distractor balls a frame, the
         # KidSize ball.
         assert meta["pitchvision.distractors_max"] == "2"
@@ -47,6 +52,32 @@ def test_a_few_iterations_train_export_and_load(tmp_path):
         detections = json.loads(run(BINARY, "detect", frame, "--model", model, "--camera", sidecar,
                                     "--pose", sidecar, "--confidence", "0.0001", "--json"))
         assert "detections" in detections
+
+
+def test_s_planes_of_perturbed_poses_train(tmp_path):
+    # Two pose-error copies of every training frame's S, from the core, and
+    # an RGB-S run that draws one per sample; without them it names the file.
+    data = tmp_path / "data"
+    for split, count, seed in (("train", 4, 31), ("val", 2, 32)):
+        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
+            "--size", "160x128", "--s-channel", "--supersample", "1")
+    common = ["--data", data, "--variant", "rgbs", "--width", "0.125", "--batch", "2", "--iterations", "2",
+              "--threads", "1", "--s-pose-copies", "2"]
+    failed = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), *map(str, common),
+                             "--out", str(tmp_path / "missing")], capture_output=True, text=True)
+    assert failed.returncode != 0 and "s.pose0.npy" in failed.stderr, failed.stderr
+    report = run(BINARY, "dataset", "s-planes", data, "--split", "train", "--size", "160x128",
+                 "--pose-noise-seed", "1", "--pitch-sigma-deg", "2", "--roll-sigma-deg", "2",
+                 "--height-sigma-rel", "0.05", "--pose-copies", "2")
+    assert "8 S planes" in report, report
+    assert not list((data / "images" / "val").glob("*.s.pose0.npy"))
+    run(sys.executable, ROOT / "train" / "train.py", *common, "--out", tmp_path / "noisy")
+    assert (tmp_path / "noisy" / "last.pt").exists()
+    sys.path.insert(0, str(ROOT / "train"))
+    from data import Frames
+    frames = Frames(data, "train", 4, s_pose_copies=2)
+    copies = [np.load(c) for c in frames.s_copies[0]]
+    assert not np.array_equal(copies[0], copies[1]) and not np.array_equal(copies[0], frames.s[0])
 
 
 def test_a_team_folder_mixes_with_a_rendered_set(tmp_path):
