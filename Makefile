@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test test-rust robot train setup bench accuracy fixtures
+.PHONY: demo test test-rust robot train train-run setup bench accuracy fixtures
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -44,6 +44,13 @@ test:
 train:
 	scripts/setup --train
 	train/run_all.sh
+
+# One run of the seed study from its seed: VARIANT (rgb, rgbs, rbs, late) and
+# SEED on data rendered without distractor balls; the model, logs, test
+# scores and predictions in fixtures/models/study/seeds/ (train/seed_run.sh).
+train-run:
+	scripts/setup --train
+	train/seed_run.sh
 
 # The binary for the robot, with the V4L2 and Aravis backends.
 robot:

@@ -5,6 +5,8 @@
     pitchvision eval --model B.onnx --dataset DIR --split test --predictions-out b.json
     python3 train/paired_bootstrap.py --dataset DIR --split test --a a.json --b b.json \
         [--names RGB RGB-S] [--resamples 10000] [--seed 0] [--out result.md]
+    python3 train/paired_bootstrap.py --dataset DIR --a rgb-seed*/predictions_test.json.gz \
+        --b rgbs-seed*/predictions_test.json.gz --names RGB RGB-S
 
 For each IoU threshold of the paper's table (0.5 to 0.9), darknet's mAP of
 both detectors (all-point AP per class, the mean over classes with boxes;
@@ -16,8 +18,14 @@ replacement, both mAPs recomputed on the same resample, 10 000 times from a
 fixed seed. Whether a detection is a true positive depends only on its own
 image, so a resample is a weighting of the images, and the AP of a weighted
 set is computed exactly from the score-sorted detections.
+
+With several files per side (one per training seed; .json or .json.gz), a
+side's mAP is the mean over its files on each resample, so the interval is
+that of the difference of the seed means over the test images drawn; the
+spread over seeds themselves is `train/seed_report.py`'s.
 """
 import argparse
+import gzip
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -89,12 +97,30 @@ class Detector:
         return np.mean(aps, axis=0)
 
 
+def read_results(path):
+    """COCO results from a .json or .json.gz file."""
+    path = Path(path)
+    data = gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+    return json.loads(data)
+
+
+class Side:
+    """One side of the comparison: the detectors of its seeds, scored as
+    the mean of their mAPs."""
+
+    def __init__(self, paths, truths, image_index, categories):
+        self.detectors = [Detector(read_results(p), truths, image_index, categories) for p in paths]
+
+    def maps(self, weights, truth_counts, threshold):
+        return np.mean([d.maps(weights, truth_counts, threshold) for d in self.detectors], axis=0)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dataset", required=True)
     parser.add_argument("--split", default="test")
-    parser.add_argument("--a", required=True, help="COCO results of the baseline")
-    parser.add_argument("--b", required=True, help="COCO results of the variant")
+    parser.add_argument("--a", nargs="+", required=True, help="COCO results of the baseline (one file per seed)")
+    parser.add_argument("--b", nargs="+", required=True, help="COCO results of the variant (one file per seed)")
     parser.add_argument("--names", nargs=2, default=["A", "B"])
     parser.add_argument("--resamples", type=int, default=10000)
     parser.add_argument("--seed", type=int, default=0)
@@ -110,10 +136,7 @@ def main():
     truth_counts = {c: np.zeros(len(image_ids)) for c in categories}
     for a in coco["annotations"]:
         truth_counts[a["category_id"]][image_index[a["image_id"]]] += 1
-    detectors = [
-        Detector(json.loads(Path(path).read_text()), truths, image_index, categories)
-        for path in (args.a, args.b)
-    ]
+    detectors = [Side(paths, truths, image_index, categories) for paths in (args.a, args.b)]
     rng = np.random.default_rng(args.seed)
     n = len(image_ids)
     full = np.ones((1, n))
@@ -136,7 +159,8 @@ def main():
     name_a, name_b = args.names
     lines = [
         f"Paired bootstrap over the {n} images of `{args.dataset}` split `{args.split}`: "
-        f"{args.resamples} resamples, seed {args.seed} (`train/paired_bootstrap.py`); darknet mAP.",
+        f"{args.resamples} resamples, seed {args.seed} (`train/paired_bootstrap.py`); darknet mAP"
+        + (f", the mean of {len(args.a)} and {len(args.b)} training seeds." if max(len(args.a), len(args.b)) > 1 else "."),
         "",
         f"| IoU | {name_a} | {name_b} | {name_b} − {name_a} | 95 % interval | excludes 0 |",
         "|---|---|---|---|---|---|",
