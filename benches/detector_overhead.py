@@ -1,12 +1,18 @@
 #!/usr/bin/env python3
 """The cost of the S channel: a full-size YOLOv3-tiny (darknet's
 yolov3-tiny.cfg, 3 classes, batch norm folded into the convolutions) with
-random weights, exported twice, with 3 and with 4 input channels, and timed
-with `pitchvision bench --model` on the same frame (pre-processing, S,
-inference, decode and NMS, medians), five times alternating because this
-machine is noisy: the ratio is taken within each back-to-back pair and
-its median over the pairs reported. The weights are random and every box is switched off, so
-only the timings mean something; the models live in a temporary directory.
+random weights, exported once per variant, and timed with `pitchvision
+bench --model` on the same frame (pre-processing, S, inference, decode and
+NMS, medians), five times in turn because this machine is noisy: each
+variant's ratio to RGB is taken within each back-to-back round and its
+median over the rounds reported. The weights are random and every box is
+switched off, so only the timings mean something; the models live in a
+temporary directory.
+
+Variants: RGB (3 channels); RGB-S (4: S at the input, the paper's); RBS (3
+planes R, S, B: RGB's network, plus building S); late fusion (4 channels:
+the RGB planes through the first three stages alone, S averaged over 8x8
+cells joining their output as a 65th channel of the fourth conv).
 
     pip install onnx onnxruntime numpy
     python3 benches/detector_overhead.py [FRAME SIDECAR [NET_W NET_H]]
@@ -29,10 +35,21 @@ CLASSES = 3
 RUNS = 5
 
 
-def yolov3_tiny(channels, path):
-    # The same weights for both variants (the 4-channel model has one more
-    # input channel); the heads' biases switch every box off, so decode and
-    # NMS see none and the comparison is pre-processing + S + inference.
+VARIANTS = {
+    # name: (input channels, pitchvision.input, S plane, late fusion)
+    "RGB": (3, "rgb01-letterbox", False, False),
+    "RGB-S": (4, "rgb01-letterbox", True, False),
+    "RBS": (3, "rsb01-letterbox", True, False),
+    "late fusion": (4, "rgb01-letterbox", True, True),
+}
+
+
+def yolov3_tiny(variant, path):
+    # The same weights for the input variants (a 4-channel model has one more
+    # input channel; late fusion draws its own after the first conv); the
+    # heads' biases switch every box off, so decode and NMS see none and the
+    # comparison is pre-processing + S + inference.
+    channels, layout, has_s, late = VARIANTS[variant]
     rng = np.random.default_rng(1)
     nodes, inits = [], []
     count = [0]
@@ -61,7 +78,15 @@ def yolov3_tiny(channels, path):
 
     inits.append(numpy_helper.from_array(np.array([0, 0, 0, 0, 0, 0, 1, 1], np.int64), "pad_br"))
     x, cin = "images", channels
-    for cout in (16, 32, 64, 128):
+    if late:
+        nodes.append(helper.make_node("Split", ["images", "split_sizes"], ["rgb", "s"], axis=1))
+        inits.append(numpy_helper.from_array(np.array([3, 1], np.int64), "split_sizes"))
+        nodes.append(helper.make_node("AveragePool", ["s"], ["s8"], kernel_shape=[8, 8], strides=[8, 8]))
+        x, cin = "rgb", 3
+    for n, cout in enumerate((16, 32, 64, 128)):
+        if late and n == 3:
+            nodes.append(helper.make_node("Concat", [x, "s8"], ["late"], axis=1))
+            x, cin = "late", cin + 1
         x = pool(conv(x, cin, cout, 3), 2)
         cin = cout
     route16 = conv(x, 128, 256, 3)
@@ -91,8 +116,8 @@ def yolov3_tiny(channels, path):
         "pitchvision.classes": "ball,goalpost,robot",
         "pitchvision.anchors": "81,82,135,169,344,319;10,14,23,27,37,58",
         "pitchvision.strides": "32,16",
-        "pitchvision.input": "rgb01-letterbox",
-        "pitchvision.s_channel": "s-linear-512-v1" if channels == 4 else "none",
+        "pitchvision.input": layout,
+        "pitchvision.s_channel": "s-linear-512-v1" if has_s else "none",
         "pitchvision.output": "yolo_heads",
     })
     onnx.checker.check_model(model)
@@ -109,22 +134,24 @@ def bench(model):
 
 with tempfile.TemporaryDirectory() as tmp:
     paths = {}
-    for channels in (3, 4):
-        paths[channels] = pathlib.Path(tmp) / f"yolov3_tiny_{channels}ch.onnx"
-        yolov3_tiny(channels, paths[channels])
-    ratios, shares = [], []
+    for variant in VARIANTS:
+        paths[variant] = pathlib.Path(tmp) / f"yolov3_tiny_{variant.replace(' ', '_')}.onnx"
+        yolov3_tiny(variant, paths[variant])
+    ratios, shares = {v: [] for v in VARIANTS if v != "RGB"}, []
     for run in range(RUNS):
-        # Each pair runs back to back, so the ratio within a pair sees the
-        # same machine load; the median over the pairs is what is reported.
-        results = {channels: bench(paths[channels]) for channels in (3, 4)}
+        # Each round runs back to back, so the ratios within a round see the
+        # same machine load; the median over the rounds is what is reported.
+        results = {variant: bench(paths[variant]) for variant in VARIANTS}
         print(f"run {run + 1}: frame {FRAME}, network input {W}x{H}, 30 frames each, medians in ms")
         for key in ("preprocess_ms", "s_channel_ms", "inference_ms", "decode_ms", "nms_ms", "total_ms"):
-            print(f"  {key:14} RGB {results[3][key]:8.3f}   RGB-S {results[4][key]:8.3f}")
-        ratios.append(results[4]["total_ms"] / results[3]["total_ms"])
-        pre_post = sum(results[4][k] for k in ("preprocess_ms", "s_channel_ms", "decode_ms", "nms_ms"))
-        shares.append(pre_post / results[4]["inference_ms"])
-        print(f"  RGB-S / RGB total: {ratios[-1]:.3f}")
+            print(f"  {key:14} " + "   ".join(f"{v} {results[v][key]:8.3f}" for v in VARIANTS))
+        for variant in ratios:
+            ratios[variant].append(results[variant]["total_ms"] / results["RGB"]["total_ms"])
+            print(f"  {variant} / RGB total: {ratios[variant][-1]:.3f}")
+        pre_post = sum(results["RGB-S"][k] for k in ("preprocess_ms", "s_channel_ms", "decode_ms", "nms_ms"))
+        shares.append(pre_post / results["RGB-S"]["inference_ms"])
         print(f"  RGB-S pre- and post-processing / inference: {shares[-1]:.3f}")
-    print(f"median over {RUNS} pairs: RGB-S / RGB total {np.median(ratios):.3f} "
-          f"(range {min(ratios):.3f} to {max(ratios):.3f}); "
-          f"pre- and post-processing / inference {np.median(shares):.3f}")
+    for variant, values in ratios.items():
+        print(f"median over {RUNS} rounds: {variant} / RGB total {np.median(values):.3f} "
+              f"(range {min(values):.3f} to {max(values):.3f})")
+    print(f"RGB-S pre- and post-processing / inference {np.median(shares):.3f}")
