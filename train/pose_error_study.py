@@ -1,66 +1,153 @@
 #!/usr/bin/env python3
-"""mAP of the shipped RGB and RGB-S models under camera-pose errors.
+"""mAP of detectors under camera-pose errors.
 
-    python3 train/pose_error_study.py --dataset data/synth --split test \
-        --out fixtures/models/study/pose_error_test.md
+    python3 train/pose_error_study.py --dataset data/synth_nd --split test \
+        --models "RGB=fixtures/models/study/seeds/synth_nd/rgb-seed*/model.onnx" \
+                 "RGB-S=fixtures/models/study/seeds/synth_nd/rgbs-seed*/model.onnx" \
+        --out fixtures/models/study/seeds/synth_nd/pose_error.md
+    python3 train/pose_error_study.py --grid shipped --dataset data/synth \
+        --out fixtures/models/study/pose_error_test.md     # the shipped models' first table
 
-Runs `pitchvision eval` on the split once per pose error (fixed pitch
-offsets, a doubled height, per-frame Gaussian pitch noise from a fixed
-seed) for both models; the error is added to every frame's pose before S is
-built. RGB reads the pose only to place its detections on the field, so its
-mAP is the reference S must beat.
+Runs `pitchvision eval` on the split once per pose error and model; the
+error is added to every frame's pose before S is built (`--pitch-error-deg`,
+`--roll-error-deg`, `--height-scale`, seeded noise). A NAME=GLOB entry is
+one variant: its mAP is the mean over the models the glob matches (one per
+training seed). A model without S (RGB) reads the pose only to place its
+boxes on the field, so its mAP cannot change: it is evaluated without error
+and at the grid's largest error, the two must agree, and that value is its
+line. Writes a markdown table (darknet mAP @0.5 and @0.7, mean over seeds),
+a plot beside it (same name, .png) and the raw figures (.json).
 """
 import argparse
+import glob
 import json
 import subprocess
 from pathlib import Path
 
-MODELS = {
-    "RGB": "fixtures/models/yolov3_tiny_rgb.onnx",
-    "RGB-S": "fixtures/models/yolov3_tiny_rgbs.onnx",
+import numpy as np
+
+GRIDS = {
+    # The grid of the seed study: fixed offsets in pitch, roll and height.
+    "offsets": [
+        ("none", []),
+        ("pitch −10°", ["--pitch-error-deg", "-10"]),
+        ("pitch −5°", ["--pitch-error-deg", "-5"]),
+        ("pitch −2°", ["--pitch-error-deg", "-2"]),
+        ("pitch +2°", ["--pitch-error-deg", "2"]),
+        ("pitch +5°", ["--pitch-error-deg", "5"]),
+        ("pitch +10°", ["--pitch-error-deg", "10"]),
+        ("roll −5°", ["--roll-error-deg", "-5"]),
+        ("roll +5°", ["--roll-error-deg", "5"]),
+        ("height −10 %", ["--height-scale", "0.9"]),
+        ("height +10 %", ["--height-scale", "1.1"]),
+    ],
+    # The first study, on the shipped models.
+    "shipped": [
+        ("none", []),
+        ("pitch +2°", ["--pitch-error-deg", "2"]),
+        ("pitch +5°", ["--pitch-error-deg", "5"]),
+        ("pitch −5°", ["--pitch-error-deg", "-5"]),
+        ("pitch +15°", ["--pitch-error-deg", "15"]),
+        ("pitch noise σ 2°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "2"]),
+        ("pitch noise σ 5°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "5"]),
+        ("height × 2", ["--height-scale", "2"]),
+    ],
 }
-ERRORS = [
-    ("none", []),
-    ("pitch +2°", ["--pitch-error-deg", "2"]),
-    ("pitch +5°", ["--pitch-error-deg", "5"]),
-    ("pitch −5°", ["--pitch-error-deg", "-5"]),
-    ("pitch +15°", ["--pitch-error-deg", "15"]),
-    ("pitch noise σ 2°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "2"]),
-    ("pitch noise σ 5°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "5"]),
-    ("height × 2", ["--height-scale", "2"]),
-]
+SHIPPED = ["RGB=fixtures/models/yolov3_tiny_rgb.onnx", "RGB-S=fixtures/models/yolov3_tiny_rgbs.onnx"]
+THRESHOLDS = (0.5, 0.7, 0.9)
+# The error an RGB model is checked at: the largest pitch offset of the grid.
+CHECK = {"offsets": "pitch +10°", "shipped": "pitch +15°"}
+
+
+def has_s(model):
+    import onnx
+
+    meta = {p.key: p.value for p in onnx.load(model, load_external_data=False).metadata_props}
+    return meta.get("pitchvision.s_channel", "none") != "none"
+
+
+def evaluate(binary, model, dataset, split, flags):
+    report = json.loads(subprocess.run(
+        [binary, "eval", "--model", model, "--dataset", dataset, "--split", split, "--json", *flags],
+        check=True, capture_output=True, text=True).stdout)
+    maps = {round(d["iou"], 2): d["map"] for d in report["darknet"]}
+    return [maps[t] for t in THRESHOLDS]
+
+
+def plot(path, grid, results, dataset):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [label for label, _ in grid]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharex=True)
+    for axis, k in zip(axes, (0, 1)):
+        for name, rows in results.items():
+            means = [np.mean([run[label][k] for run in rows]) for label in labels]
+            axis.plot(range(len(labels)), means, marker="o", label=name)
+        axis.set_title(f"mAP@{THRESHOLDS[k]} under pose errors ({dataset})")
+        axis.set_xticks(range(len(labels)))
+        axis.set_xticklabels(labels, rotation=45, ha="right")
+        axis.grid(alpha=0.3)
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dataset", default="data/synth")
     parser.add_argument("--split", default="test")
+    parser.add_argument("--models", nargs="+", help="NAME=GLOB, one per variant (default: the shipped models)")
+    parser.add_argument("--grid", choices=sorted(GRIDS), default="offsets")
     parser.add_argument("--binary", default="target/release/pitchvision")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
-    rows = []
-    for label, flags in ERRORS:
-        row = [label]
-        for model in MODELS.values():
-            report = json.loads(subprocess.run(
-                [args.binary, "eval", "--model", model, "--dataset", args.dataset,
-                 "--split", args.split, "--json", *flags],
-                check=True, capture_output=True, text=True).stdout)
-            maps = {round(d["iou"], 2): d["map"] for d in report["darknet"]}
-            row += [maps[0.5], maps[0.9]]
-        rows.append(row)
-        print(row, flush=True)
+    grid = GRIDS[args.grid]
+    variants = {}
+    for entry in args.models or SHIPPED:
+        name, _, pattern = entry.partition("=")
+        paths = sorted(glob.glob(pattern))
+        if not name or not paths:
+            raise SystemExit(f"{entry!r}: give NAME=GLOB matching at least one model")
+        variants[name] = paths
+    results = {}
+    for name, paths in variants.items():
+        rows = []
+        for model in paths:
+            if has_s(model):
+                run = {label: evaluate(args.binary, model, args.dataset, args.split, flags) for label, flags in grid}
+            else:
+                base = evaluate(args.binary, model, args.dataset, args.split, [])
+                check_flags = dict(grid)[CHECK[args.grid]]
+                if evaluate(args.binary, model, args.dataset, args.split, check_flags) != base:
+                    raise SystemExit(f"{model}: no S, yet its mAP changed with the pose")
+                run = {label: base for label, _ in grid}
+            rows.append(run)
+            print(name, model, json.dumps(run), flush=True)
+        results[name] = rows
+    seeds = ", ".join(f"{name} {len(paths)}" for name, paths in variants.items())
     lines = [
-        f"Pose errors on `{args.dataset}` split `{args.split}`, shipped models, darknet mAP "
-        "(`train/pose_error_study.py`).",
+        f"Pose errors on `{args.dataset}` split `{args.split}`: darknet mAP, the mean over each variant's "
+        f"models (seeds: {seeds}; `train/pose_error_study.py --grid {args.grid}`). Models without S do not "
+        "depend on the pose (checked at the largest pitch error).",
         "",
-        "| pose error | RGB @0.5 | RGB @0.9 | RGB-S @0.5 | RGB-S @0.9 |",
-        "|---|---|---|---|---|",
+        "| pose error | " + " | ".join(f"{n} @{t}" for n in variants for t in THRESHOLDS[:2]) + " |",
+        "|---|" + "---|" * (2 * len(variants)),
     ]
-    for label, a50, a90, b50, b90 in rows:
-        lines.append(f"| {label} | {a50:.4f} | {a90:.4f} | {b50:.4f} | {b90:.4f} |")
-    Path(args.out).write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    for label, _ in grid:
+        cells = [f"{np.mean([run[label][k] for run in results[n]]):.3f}" for n in variants for k in (0, 1)]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    out = Path(args.out)
+    out.write_text(text)
+    out.with_suffix(".json").write_text(json.dumps(
+        {"dataset": args.dataset, "split": args.split, "thresholds": THRESHOLDS,
+         "models": variants, "results": results}, indent=1) + "\n")
+    plot(out.with_suffix(".png"), grid, results, args.dataset)
+    print(text)
 
 
 if __name__ == "__main__":
