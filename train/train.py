@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Trains YOLOv3-tiny (RGB or RGB-S) on the synthetic dataset and exports it
-to ONNX with the detector's metadata contract (host/src/detector/contract.rs).
+"""Trains YOLOv3-tiny (RGB, RGB-S, RBS or RGB-S with late fusion) on the
+synthetic dataset and exports it to ONNX with the detector's metadata
+contract (host/src/detector/contract.rs).
 
-    python3 train/train.py --channels 4 --out train/runs/rgbs --export fixtures/models/yolov3_tiny_rgbs.onnx
-    python3 train/train.py --channels 3 --data data/synth team/ --weights 1 3 --out train/runs/team
+    python3 train/train.py --variant rgbs --out train/runs/rgbs --export fixtures/models/yolov3_tiny_rgbs.onnx
+    python3 train/train.py --variant rgb --data data/synth team/ --weights 1 3 --out train/runs/team
 
 With several --data sets (a rendered set and a team's folder after
 `pitchvision dataset inputs`), each epoch draws as many frames as they hold
