@@ -16,7 +16,9 @@ training seed). A model without S (RGB) reads the pose only to place its
 boxes on the field, so its mAP cannot change: it is evaluated without error
 and at the grid's largest error, the two must agree, and that value is its
 line. Writes a markdown table (darknet mAP @0.5 and @0.7, mean over seeds),
-a plot beside it (same name, .png) and the raw figures (.json).
+a plot beside it (same name, .png) and the raw figures (.json, per model and
+error: @0.5, @0.7, @0.9); a model already in that file for the same grid
+and dataset is not evaluated again.
 """
 import argparse
 import glob
@@ -113,11 +115,20 @@ def main():
         if not name or not paths:
             raise SystemExit(f"{entry!r}: give NAME=GLOB matching at least one model")
         variants[name] = paths
-    results = {}
+    out = Path(args.out)
+    # Figures of an earlier run of the same grid are kept (per model and error).
+    earlier = {}
+    if out.with_suffix(".json").exists():
+        previous = json.loads(out.with_suffix(".json").read_text())
+        if previous.get("grid") == args.grid and previous.get("dataset") == args.dataset:
+            earlier = previous.get("per_model", {})
+    results, per_model = {}, {}
     for name, paths in variants.items():
         rows = []
         for model in paths:
-            if has_s(model):
+            if model in earlier and set(earlier[model]) == {label for label, _ in grid}:
+                run = earlier[model]
+            elif has_s(model):
                 run = {label: evaluate(args.binary, model, args.dataset, args.split, flags) for label, flags in grid}
             else:
                 base = evaluate(args.binary, model, args.dataset, args.split, [])
@@ -126,6 +137,7 @@ def main():
                     raise SystemExit(f"{model}: no S, yet its mAP changed with the pose")
                 run = {label: base for label, _ in grid}
             rows.append(run)
+            per_model[model] = run
             print(name, model, json.dumps(run), flush=True)
         results[name] = rows
     seeds = ", ".join(f"{name} {len(paths)}" for name, paths in variants.items())
@@ -141,11 +153,10 @@ def main():
         cells = [f"{np.mean([run[label][k] for run in results[n]]):.3f}" for n in variants for k in (0, 1)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
-    out = Path(args.out)
     out.write_text(text)
     out.with_suffix(".json").write_text(json.dumps(
-        {"dataset": args.dataset, "split": args.split, "thresholds": THRESHOLDS,
-         "models": variants, "results": results}, indent=1) + "\n")
+        {"dataset": args.dataset, "split": args.split, "grid": args.grid, "thresholds": THRESHOLDS,
+         "models": variants, "per_model": per_model}, indent=1) + "\n")
     plot(out.with_suffix(".png"), grid, results, args.dataset)
     print(text)
 
