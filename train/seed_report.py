@@ -63,8 +63,11 @@ def main():
     found = runs(args.root)
     if not found:
         raise SystemExit(f"no RUN/eval.json under {args.root}")
-    variants = sorted(found, key=lambda v: (ORDER.index(re.match("[a-z]+", v)[0])
-                                            if re.match("[a-z]+", v)[0] in ORDER else 99, v))
+    def order(variant):
+        base = re.match("[a-z]+", variant)[0]
+        return (ORDER.index(base) if base in ORDER else len(ORDER), variant)
+
+    variants = sorted(found, key=order)
     header = "| variant | seeds | " + " | ".join(f"@{t:.1f}" for t in THRESHOLDS) + " | COCO [.5:.95] |"
     rule = "|---|---|" + "---|" * (len(THRESHOLDS) + 1)
     lines = [f"Test split of `{args.root}` runs: darknet mAP per IoU threshold, mean ± sample standard "
