@@ -14,6 +14,12 @@ is the val split of the first rendered set (or --val). --init starts from an
 earlier run's checkpoint (weights and anchors): pretrain on renders, then
 fine-tune on a team's frames.
 
+A run longer than one sitting goes in parts: --max-minutes M (or
+--stop-after-epoch K) ends it after an epoch, leaving OUT/last.pt with the
+weights, the optimiser, the schedule position, the log and the random
+generators' state; the same command with --resume OUT/last.pt goes on from
+there, and gives the weights an uninterrupted run would (test_smoke.py).
+
 Both variants use identical data, schedule, anchors and seeds: the sample
 order and every augmentation parameter come from one numpy generator seeded
 with --seed, which the S channel does not consume. AdamW (lr 1e-3, weight
@@ -87,9 +93,18 @@ def parse():
                    "(NAME.s.pose0.npy …, from `pitchvision dataset s-planes --pose-copies K`)")
     p.add_argument("--init", help="start from this checkpoint (OUT/last.pt of an earlier run: its weights and "
                    "anchors), to fine-tune a model pretrained on renders on a team's frames")
+    p.add_argument("--resume", help="continue a stopped run from its OUT/last.pt: weights, optimiser, "
+                   "schedule position, log and random state; the run's options must be given again unchanged")
+    p.add_argument("--stop-after-epoch", type=int, default=0,
+                   help="stop after this epoch, leaving OUT/last.pt for --resume (0: train to the end)")
+    p.add_argument("--max-minutes", type=float, default=0,
+                   help="stop after the last epoch expected to end within this many minutes of this "
+                   "invocation, leaving OUT/last.pt for --resume (0: no limit)")
     p.add_argument("--out", required=True)
     p.add_argument("--export", help="ONNX file to write")
     args = p.parse_args()
+    if args.resume and args.init:
+        p.error("--resume continues a run and --init starts one: give one of them")
     if args.variant is None and args.channels is None:
         p.error("give --variant (or --channels)")
     if args.variant is None:
@@ -98,6 +113,30 @@ def parse():
         p.error(f"--channels {args.channels} contradicts --variant {args.variant}")
     args.channels = VARIANTS[args.variant]["planes"]
     return args
+
+
+# The options that define a run's result: a resumed run must repeat them.
+# --threads, --out, --export and the stopping options may change.
+RUN_OPTIONS = ("data", "weights", "val", "variant", "channels", "width", "epochs", "batch", "lr", "seed",
+               "anchor_seed", "limit", "iterations", "s_pose_copies", "init")
+
+
+def resumed_state(path, args):
+    """The checkpoint of a stopped run, after checking that `args` repeat the
+    options it was started with."""
+    try:
+        checkpoint = torch.load(path, weights_only=False)
+    except (OSError, RuntimeError, EOFError) as error:
+        raise SystemExit(f"--resume {path}: cannot read the checkpoint: {error}")
+    if "optimiser" not in checkpoint:
+        raise SystemExit(f"--resume {path}: the checkpoint has no training state (written before --resume "
+                         "existed); start it with --init instead")
+    started = checkpoint["args"]
+    changed = [f"--{k.replace('_', '-')} {started.get(k)!r} -> {getattr(args, k)!r}"
+               for k in RUN_OPTIONS if started.get(k) != getattr(args, k)]
+    if changed:
+        raise SystemExit(f"--resume {path}: options differ from the run's: " + ", ".join(changed))
+    return checkpoint
 
 
 def anchors_for(frames, out, seed):
@@ -251,7 +290,13 @@ def main():
           f"loaded in {time.time() - started:.0f} s", flush=True)
     height, width = train.rgb[0].shape[:2]
     model = build_model(args.variant, args.width)
-    if args.init:
+    resumed = resumed_state(args.resume, args) if args.resume else None
+    if resumed is not None:
+        model.load_state_dict(resumed["model"])
+        anchors = resumed["anchors"]
+        if not (out / "anchors.json").exists():
+            (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(args.resume)}) + "\n")
+    elif args.init:
         checkpoint = torch.load(args.init, weights_only=False)
         try:
             model.load_state_dict(checkpoint["model"])
@@ -264,6 +309,15 @@ def main():
     decay = [p for n, p in model.named_parameters() if p.ndim == 4]
     no_decay = [p for n, p in model.named_parameters() if p.ndim != 4]
     optimiser = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
+    log_rows, iteration, first_epoch, earlier_wall = [], 0, 1, 0.0
+    if resumed is not None:
+        optimiser.load_state_dict(resumed["optimiser"])
+        rng.bit_generator.state = resumed["rng"]
+        train.pose_rng.bit_generator.state = resumed["pose_rng"]
+        torch.set_rng_state(resumed["torch_rng"])
+        log_rows, iteration, earlier_wall = resumed["log_rows"], resumed["iteration"], resumed["wall_s"]
+        first_epoch = resumed["epoch"] + 1
+        print(f"resumed after epoch {resumed['epoch']} (iteration {iteration}) from {args.resume}", flush=True)
     per_epoch = math.ceil(len(train) / args.batch)
     total = args.iterations or per_epoch * args.epochs
     warmup = min(200, total // 5 + 1)
@@ -274,9 +328,9 @@ def main():
         progress = (i - warmup) / max(total - warmup, 1)
         return args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress)))
 
-    log_rows, iteration = [], 0
     epochs = math.ceil(total / per_epoch)
-    for epoch in range(1, epochs + 1):
+    invocation_start, stopped = time.time(), False
+    for epoch in range(first_epoch, epochs + 1):
         order = train.epoch_order(rng, args.weights)
         sums, seen, epoch_start = {"total": 0.0, "box": 0.0, "obj": 0.0, "cls": 0.0}, 0, time.time()
         for start in range(0, len(order), args.batch):
@@ -309,9 +363,23 @@ def main():
             writer = csv.DictWriter(f, fieldnames=list(row))
             writer.writeheader()
             writer.writerows(log_rows)
-        torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args)}, out / "last.pt")
+        wall = earlier_wall + time.time() - started
+        torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args), "epoch": epoch,
+                    "iteration": iteration, "optimiser": optimiser.state_dict(), "rng": rng.bit_generator.state,
+                    "pose_rng": train.pose_rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                    "log_rows": log_rows, "wall_s": wall}, out / "last.pt")
+        spent = time.time() - invocation_start
+        expected_next = spent + spent / (epoch - first_epoch + 1)
+        if epoch < epochs and (epoch == args.stop_after_epoch
+                               or (args.max_minutes and expected_next > args.max_minutes * 60)):
+            stopped = True
+            break
+    if stopped:
+        print(f"stopped after epoch {epoch} of {epochs}: continue with the same options and "
+              f"--resume {out / 'last.pt'}", flush=True)
+        return
     plot(log_rows, out / "curves.png", f"YOLOv3-tiny x{args.width:g} {args.variant}")
-    wall = time.time() - started
+    wall = earlier_wall + time.time() - started
     summary = {"wall_s": wall, "iterations": iteration, "images_per_s": float(np.mean([r["images_per_s"] for r in log_rows]))}
     (out / "summary.json").write_text(json.dumps(summary) + "\n")
     print(json.dumps(summary), flush=True)

@@ -128,3 +128,36 @@ def test_a_team_folder_mixes_with_a_rendered_set(tmp_path):
     draws = np.concatenate([sources[frames.epoch_order(np.random.default_rng(s), [1, 3])] for s in range(400)])
     assert len(draws) == 400 * 7 and abs((draws == 1).mean() - 0.75) < 0.02
     assert sorted(frames.epoch_order(np.random.default_rng(0))) == list(range(7))
+
+
+def test_a_stopped_run_resumes_to_the_weights_of_an_uninterrupted_one(tmp_path):
+    # Two epochs in one go, and the same run stopped after the first and
+    # resumed: identical weights, optimiser state and log. A resume with a
+    # changed option is refused and names it.
+    import torch
+    data = tmp_path / "data"
+    for split, count, seed in (("train", 6, 41), ("val", 2, 42)):
+        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
+            "--size", "160x128", "--s-channel", "--supersample", "1")
+    common = ["--data", data, "--variant", "rgbs", "--width", "0.125", "--batch", "2", "--epochs", "2",
+              "--threads", "1"]
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    run(sys.executable, ROOT / "train" / "train.py", *common, "--out", whole)
+    log = run(sys.executable, ROOT / "train" / "train.py", *common, "--out", parts, "--stop-after-epoch", "1")
+    assert "stopped after epoch 1 of 2" in log and not (parts / "summary.json").exists()
+    assert torch.load(parts / "last.pt", weights_only=False)["epoch"] == 1
+    failed = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), *map(str, common), "--seed", "1",
+                             "--out", str(parts), "--resume", str(parts / "last.pt")], capture_output=True, text=True)
+    assert failed.returncode != 0 and "--seed 0 -> 1" in failed.stderr, failed.stderr
+    log = run(sys.executable, ROOT / "train" / "train.py", *common, "--out", parts, "--resume", parts / "last.pt")
+    assert "resumed after epoch 1 (iteration 3)" in log
+    a, b = (torch.load(d / "last.pt", weights_only=False) for d in (whole, parts))
+    assert a["epoch"] == b["epoch"] == 2 and a["iteration"] == b["iteration"] == 6
+    assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])
+    moments = [(s["exp_avg"], s["exp_avg_sq"]) for s in a["optimiser"]["state"].values()]
+    resumed = [(s["exp_avg"], s["exp_avg_sq"]) for s in b["optimiser"]["state"].values()]
+    assert all(torch.equal(x, y) for m, n in zip(moments, resumed) for x, y in zip(m, n))
+    drop = ("images_per_s",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in a["log_rows"]] == \
+        [{k: v for k, v in r.items() if k not in drop} for r in b["log_rows"]]
+    assert (parts / "summary.json").exists() and len((parts / "log.csv").read_text().splitlines()) == 3
