@@ -29,30 +29,32 @@ from pathlib import Path
 import numpy as np
 
 GRIDS = {
-    # The grid of the seed study: fixed offsets in pitch, roll and height.
+    # The grid of the seed study: fixed offsets in pitch, roll and height,
+    # each with its axis on the plot (the error's kind and size).
     "offsets": [
-        ("none", []),
-        ("pitch −10°", ["--pitch-error-deg", "-10"]),
-        ("pitch −5°", ["--pitch-error-deg", "-5"]),
-        ("pitch −2°", ["--pitch-error-deg", "-2"]),
-        ("pitch +2°", ["--pitch-error-deg", "2"]),
-        ("pitch +5°", ["--pitch-error-deg", "5"]),
-        ("pitch +10°", ["--pitch-error-deg", "10"]),
-        ("roll −5°", ["--roll-error-deg", "-5"]),
-        ("roll +5°", ["--roll-error-deg", "5"]),
-        ("height −10 %", ["--height-scale", "0.9"]),
-        ("height +10 %", ["--height-scale", "1.1"]),
+        ("none", [], None),
+        ("pitch −10°", ["--pitch-error-deg", "-10"], ("pitch error (°)", -10)),
+        ("pitch −5°", ["--pitch-error-deg", "-5"], ("pitch error (°)", -5)),
+        ("pitch −2°", ["--pitch-error-deg", "-2"], ("pitch error (°)", -2)),
+        ("pitch +2°", ["--pitch-error-deg", "2"], ("pitch error (°)", 2)),
+        ("pitch +5°", ["--pitch-error-deg", "5"], ("pitch error (°)", 5)),
+        ("pitch +10°", ["--pitch-error-deg", "10"], ("pitch error (°)", 10)),
+        ("roll −5°", ["--roll-error-deg", "-5"], ("roll error (°)", -5)),
+        ("roll +5°", ["--roll-error-deg", "5"], ("roll error (°)", 5)),
+        ("height −10 %", ["--height-scale", "0.9"], ("height error (%)", -10)),
+        ("height +10 %", ["--height-scale", "1.1"], ("height error (%)", 10)),
     ],
-    # The first study, on the shipped models.
+    # The first study, on the shipped models (noise and offsets mixed: one
+    # category axis).
     "shipped": [
-        ("none", []),
-        ("pitch +2°", ["--pitch-error-deg", "2"]),
-        ("pitch +5°", ["--pitch-error-deg", "5"]),
-        ("pitch −5°", ["--pitch-error-deg", "-5"]),
-        ("pitch +15°", ["--pitch-error-deg", "15"]),
-        ("pitch noise σ 2°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "2"]),
-        ("pitch noise σ 5°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "5"]),
-        ("height × 2", ["--height-scale", "2"]),
+        ("none", [], None),
+        ("pitch +2°", ["--pitch-error-deg", "2"], None),
+        ("pitch +5°", ["--pitch-error-deg", "5"], None),
+        ("pitch −5°", ["--pitch-error-deg", "-5"], None),
+        ("pitch +15°", ["--pitch-error-deg", "15"], None),
+        ("pitch noise σ 2°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "2"], None),
+        ("pitch noise σ 5°", ["--pose-noise-seed", "1", "--pitch-sigma-deg", "5"], None),
+        ("height × 2", ["--height-scale", "2"], None),
     ],
 }
 SHIPPED = ["RGB=fixtures/models/yolov3_tiny_rgb.onnx", "RGB-S=fixtures/models/yolov3_tiny_rgbs.onnx"]
@@ -77,22 +79,44 @@ def evaluate(binary, model, dataset, split, flags):
 
 
 def plot(path, grid, results, dataset):
+    """mAP@0.5 and @0.7 against the error: one panel per kind of error (the
+    error-free figure at 0 on each) where the grid gives axes, else one
+    category axis."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [label for label, _ in grid]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharex=True)
-    for axis, k in zip(axes, (0, 1)):
-        for name, rows in results.items():
-            means = [np.mean([run[label][k] for run in rows]) for label in labels]
-            axis.plot(range(len(labels)), means, marker="o", label=name)
-        axis.set_title(f"mAP@{THRESHOLDS[k]} under pose errors ({dataset})")
-        axis.set_xticks(range(len(labels)))
-        axis.set_xticklabels(labels, rotation=45, ha="right")
-        axis.grid(alpha=0.3)
-    axes[0].legend()
+    def mean(name, label, k):
+        return np.mean([run[label][k] for run in results[name]])
+
+    kinds = list(dict.fromkeys(axis[0] for _, _, axis in grid if axis))
+    if not kinds:
+        labels = [label for label, _, _ in grid]
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharex=True)
+        for axis, k in zip(axes, (0, 1)):
+            for name in results:
+                axis.plot(range(len(labels)), [mean(name, label, k) for label in labels], marker="o", label=name)
+            axis.set_title(f"mAP@{THRESHOLDS[k]} under pose errors ({dataset})")
+            axis.set_xticks(range(len(labels)))
+            axis.set_xticklabels(labels, rotation=45, ha="right")
+            axis.grid(alpha=0.3)
+        axes[0].legend()
+    else:
+        fig, axes = plt.subplots(2, len(kinds), figsize=(4.2 * len(kinds), 7), sharey="row", squeeze=False)
+        for row, k in enumerate((0, 1)):
+            for column, kind in enumerate(kinds):
+                axis = axes[row][column]
+                points = sorted([(0, "none")] + [(a[1], label) for label, _, a in grid if a and a[0] == kind])
+                for name in results:
+                    axis.plot([x for x, _ in points], [mean(name, label, k) for _, label in points],
+                              marker="o", label=name)
+                axis.set_xticks([x for x, _ in points])
+                axis.set_xlabel(kind)
+                axis.grid(alpha=0.3)
+            axes[row][0].set_ylabel(f"mAP@{THRESHOLDS[k]}")
+        axes[0][0].legend()
+        fig.suptitle(f"Detection under camera-pose errors ({dataset}; the mean over each variant's seeds)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -126,16 +150,16 @@ def main():
     for name, paths in variants.items():
         rows = []
         for model in paths:
-            if model in earlier and set(earlier[model]) == {label for label, _ in grid}:
+            if model in earlier and set(earlier[model]) == {label for label, _, _ in grid}:
                 run = earlier[model]
             elif has_s(model):
-                run = {label: evaluate(args.binary, model, args.dataset, args.split, flags) for label, flags in grid}
+                run = {label: evaluate(args.binary, model, args.dataset, args.split, flags) for label, flags, _ in grid}
             else:
                 base = evaluate(args.binary, model, args.dataset, args.split, [])
-                check_flags = dict(grid)[CHECK[args.grid]]
+                check_flags = next(f for label, f, _ in grid if label == CHECK[args.grid])
                 if evaluate(args.binary, model, args.dataset, args.split, check_flags) != base:
                     raise SystemExit(f"{model}: no S, yet its mAP changed with the pose")
-                run = {label: base for label, _ in grid}
+                run = {label: base for label, _, _ in grid}
             rows.append(run)
             per_model[model] = run
             print(name, model, json.dumps(run), flush=True)
@@ -149,7 +173,7 @@ def main():
         "| pose error | " + " | ".join(f"{n} @{t}" for n in variants for t in THRESHOLDS[:2]) + " |",
         "|---|" + "---|" * (2 * len(variants)),
     ]
-    for label, _ in grid:
+    for label, _, _ in grid:
         cells = [f"{np.mean([run[label][k] for run in results[n]]):.3f}" for n in variants for k in (0, 1)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
