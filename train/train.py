@@ -99,7 +99,7 @@ def parse():
                    help="stop after this epoch, leaving OUT/last.pt for --resume (0: train to the end)")
     p.add_argument("--max-minutes", type=float, default=0,
                    help="stop after the last epoch expected to end within this many minutes of this "
-                   "invocation, leaving OUT/last.pt for --resume (0: no limit)")
+                   "invocation (data loading included), leaving OUT/last.pt for --resume (0: no limit)")
     p.add_argument("--out", required=True)
     p.add_argument("--export", help="ONNX file to write")
     args = p.parse_args()
@@ -329,7 +329,7 @@ def main():
         return args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress)))
 
     epochs = math.ceil(total / per_epoch)
-    invocation_start, stopped = time.time(), False
+    loop_start, stopped = time.time(), False
     for epoch in range(first_epoch, epochs + 1):
         order = train.epoch_order(rng, args.weights)
         sums, seen, epoch_start = {"total": 0.0, "box": 0.0, "obj": 0.0, "cls": 0.0}, 0, time.time()
@@ -364,12 +364,15 @@ def main():
             writer.writeheader()
             writer.writerows(log_rows)
         wall = earlier_wall + time.time() - started
+        # Written whole, then renamed: a run killed while saving keeps the
+        # previous epoch's state.
         torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args), "epoch": epoch,
                     "iteration": iteration, "optimiser": optimiser.state_dict(), "rng": rng.bit_generator.state,
                     "pose_rng": train.pose_rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                    "log_rows": log_rows, "wall_s": wall}, out / "last.pt")
-        spent = time.time() - invocation_start
-        expected_next = spent + spent / (epoch - first_epoch + 1)
+                    "log_rows": log_rows, "wall_s": wall}, out / "last.pt.partial")
+        (out / "last.pt.partial").replace(out / "last.pt")
+        per_epoch_s = (time.time() - loop_start) / (epoch - first_epoch + 1)
+        expected_next = time.time() - started + per_epoch_s
         if epoch < epochs and (epoch == args.stop_after_epoch
                                or (args.max_minutes and expected_next > args.max_minutes * 60)):
             stopped = True
