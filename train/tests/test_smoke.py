@@ -21,11 +21,16 @@ def run(*args):
     return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
 
 
-def test_a_few_iterations_train_export_and_load(tmp_path):
-    data = tmp_path / "data"
-    for split, count, seed in (("train", 6, 11), ("val", 2, 12)):
+def render(data, splits):
+    """A few small frames with S per (split, count, seed)."""
+    for split, count, seed in splits:
         run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
             "--size", "160x128", "--s-channel", "--supersample", "1")
+
+
+def test_a_few_iterations_train_export_and_load(tmp_path):
+    data = tmp_path / "data"
+    render(data, (("train", 6, 11), ("val", 2, 12)))
     frame = sorted((data / "images" / "val").glob("*.png"))[0]
     sidecar = data / "meta" / "val" / (frame.stem + ".json")
     # Input channels, the input layout and the S plane per variant.
@@ -58,9 +63,7 @@ def test_s_planes_of_perturbed_poses_train(tmp_path):
     # Two pose-error copies of every training frame's S, from the core, and
     # an RGB-S run that draws one per sample; without them it names the file.
     data = tmp_path / "data"
-    for split, count, seed in (("train", 4, 31), ("val", 2, 32)):
-        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
-            "--size", "160x128", "--s-channel", "--supersample", "1")
+    render(data, (("train", 4, 31), ("val", 2, 32)))
     common = ["--data", data, "--variant", "rgbs", "--width", "0.125", "--batch", "2", "--iterations", "2",
               "--threads", "1", "--s-pose-copies", "2"]
     failed = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), *map(str, common),
@@ -85,9 +88,7 @@ def test_a_team_folder_mixes_with_a_rendered_set(tmp_path):
     # another camera size, flat (image, YOLO labels, sidecar side by side),
     # one frame without a pose.
     data, team = tmp_path / "data", tmp_path / "team"
-    for split, count, seed in (("train", 4, 21), ("val", 2, 22)):
-        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
-            "--size", "160x128", "--s-channel", "--supersample", "1")
+    render(data, (("train", 4, 21), ("val", 2, 22)))
     other = tmp_path / "other"
     run(BINARY, "synth", "--out", other, "--count", 3, "--seed", 23, "--split", "train", "--size", "200x150",
         "--supersample", "1")
@@ -136,9 +137,7 @@ def test_a_stopped_run_resumes_to_the_weights_of_an_uninterrupted_one(tmp_path):
     # changed option is refused and names it.
     import torch
     data = tmp_path / "data"
-    for split, count, seed in (("train", 6, 41), ("val", 2, 42)):
-        run(BINARY, "synth", "--out", data, "--count", count, "--seed", seed, "--split", split,
-            "--size", "160x128", "--s-channel", "--supersample", "1")
+    render(data, (("train", 6, 41), ("val", 2, 42)))
     common = ["--data", data, "--variant", "rgbs", "--width", "0.125", "--batch", "2", "--epochs", "2",
               "--threads", "1"]
     whole, parts = tmp_path / "whole", tmp_path / "parts"
