@@ -291,19 +291,17 @@ def main():
     height, width = train.rgb[0].shape[:2]
     model = build_model(args.variant, args.width)
     resumed = resumed_state(args.resume, args) if args.resume else None
-    if resumed is not None:
-        model.load_state_dict(resumed["model"])
-        anchors = resumed["anchors"]
-        if not (out / "anchors.json").exists():
-            (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(args.resume)}) + "\n")
-    elif args.init:
-        checkpoint = torch.load(args.init, weights_only=False)
+    source = args.resume or args.init
+    if source:
+        checkpoint = resumed if resumed is not None else torch.load(args.init, weights_only=False)
         try:
             model.load_state_dict(checkpoint["model"])
         except RuntimeError as error:
-            raise SystemExit(f"{args.init}: not a checkpoint of this model (--channels, --width): {error}")
+            raise SystemExit(f"{source}: not a checkpoint of this model (--channels, --width): {error}")
         anchors = checkpoint["anchors"]
-        (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(args.init)}) + "\n")
+        # A resumed run keeps the anchors file its first sitting wrote.
+        if args.init or not (out / "anchors.json").exists():
+            (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(source)}) + "\n")
     else:
         anchors = anchors_for(train, out, args.seed if args.anchor_seed is None else args.anchor_seed)
     decay = [p for n, p in model.named_parameters() if p.ndim == 4]
