@@ -5,8 +5,8 @@
     pitchvision eval --model B.onnx --dataset DIR --split test --predictions-out b.json
     python3 train/paired_bootstrap.py --dataset DIR --split test --a a.json --b b.json \
         [--names RGB RGB-S] [--resamples 10000] [--seed 0] [--out result.md]
-    python3 train/paired_bootstrap.py --dataset DIR --a rgb-seed*/predictions_test.json.gz \
-        --b rgbs-seed*/predictions_test.json.gz --names RGB RGB-S
+    python3 train/paired_bootstrap.py --dataset DIR --a rgb-seed?/predictions_test.json.gz \
+        --b rgbs-seed?/predictions_test.json.gz --names RGB RGB-S
 
 For each IoU threshold of the paper's table (0.5 to 0.9), darknet's mAP of
 both detectors (all-point AP per class, the mean over classes with boxes;

@@ -2,8 +2,8 @@
 """mAP of detectors under camera-pose errors.
 
     python3 train/pose_error_study.py --dataset data/synth_nd --split test \
-        --models "RGB=fixtures/models/study/seeds/synth_nd/rgb-seed*/model.onnx" \
-                 "RGB-S=fixtures/models/study/seeds/synth_nd/rgbs-seed*/model.onnx" \
+        --models "RGB=fixtures/models/study/seeds/synth_nd/rgb-seed?/model.onnx" \
+                 "RGB-S=fixtures/models/study/seeds/synth_nd/rgbs-seed?/model.onnx" \
         --out fixtures/models/study/seeds/synth_nd/pose_error.md
     python3 train/pose_error_study.py --grid shipped --dataset data/synth \
         --out fixtures/models/study/pose_error_test.md     # the shipped models' first table
