@@ -5,9 +5,10 @@ randomised.
     python3 scripts/contact_sheet.py                 # docs/contact_sheet_randomised.jpg (KidSize)
     python3 scripts/contact_sheet.py --league spl    # docs/contact_sheet_spl.jpg
 
-Renders 16 frames with `pitchvision synth --randomise --league L` at 320x240
-(the default camera scaled) into a temporary folder and tiles them 4 x 4, in
-name order.
+Renders 16 frames with `pitchvision synth --randomise --league L` at the
+training size, 416x320, through the league's default camera (SPL: without
+distractor balls, as its models train) into a temporary folder, shrinks
+each to 320x246 and tiles them 4 x 4, in name order.
 """
 import argparse
 import pathlib
@@ -32,11 +33,11 @@ def main():
     binary = ROOT / "target/release/pitchvision"
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run([str(binary), "synth", "--out", tmp, "--count", "16", "--seed", str(args.seed),
-                        "--split", "train", "--size", "320x240", "--randomise", "--threads", "2",
-                        "--league", args.league],
+                        "--split", "train", "--size", "416x320", "--randomise", "--threads", "2",
+                        "--league", args.league] + (["--distractors", "0"] if args.league == "spl" else []),
                        check=True, capture_output=True)
         frames = sorted((pathlib.Path(tmp) / "images" / "train").glob("*.png"))
-        tiles = [cv2.imread(str(f)) for f in frames]
+        tiles = [cv2.resize(cv2.imread(str(f)), (320, 246), interpolation=cv2.INTER_AREA) for f in frames]
     rows = [np.hstack(tiles[r * 4:(r + 1) * 4]) for r in range(4)]
     sheet = np.vstack(rows)
     cv2.imwrite(args.out, sheet, [cv2.IMWRITE_JPEG_QUALITY, 80])

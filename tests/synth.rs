@@ -456,3 +456,67 @@ fn the_spl_preset_draws_its_ball_goals_and_robots() {
         "{balls} {posts} {robots}"
     );
 }
+
+#[test]
+fn the_spl_camera_sees_a_nao_frame_as_the_letterbox_does() {
+    use pitchvision_core::tensor::Letterbox;
+    use pitchvision_core::{Camera, Point3};
+    use pitchvision_host::camera_info::load_camera;
+    use pitchvision_host::synth::default_camera_for;
+    use pitchvision_host::synth::scene::League;
+    let nao = load_camera(&pitchvision_testkit::fixture("cameras/nao_640x480.yaml")).unwrap();
+    let spl = default_camera_for(League::Spl).unwrap();
+    assert_eq!(
+        default_camera_for(League::KidSize).unwrap(),
+        default_camera().unwrap()
+    );
+    let (w, h) = (spl.intrinsics().width, spl.intrinsics().height);
+    assert_eq!((w, h), (416, 320));
+    let letterbox = Letterbox::new(640, 480, w, h).unwrap();
+    // Points across the NAO frame and beyond its top and bottom edges: each
+    // lands where the letterbox puts the NAO camera's pixel.
+    for (x, y) in [
+        (0.0, 0.0),
+        (-0.5, 0.3),
+        (0.5, -0.37),
+        (0.53, 0.4),
+        (0.1, -0.41),
+    ] {
+        let point: Point3<Camera> = Point3::new(x, y, 1.0);
+        let (a, b) = (nao.project(point).unwrap(), spl.project(point).unwrap());
+        let net_x = (a.x() + 0.5) * letterbox.scale - 0.5 + letterbox.pad_x as f32;
+        let net_y = (a.y() + 0.5) * letterbox.scale - 0.5 + letterbox.pad_y as f32;
+        assert!(
+            (b.x() - net_x).abs() < 1e-3 && (b.y() - net_y).abs() < 1e-3,
+            "{a:?} {b:?}"
+        );
+    }
+    // The NAO camera's horizontal field of view: 2 atan(320 / 600).
+    let half = (spl.intrinsics().width as f32 / 2.0) / spl.intrinsics().fx;
+    assert!((2.0 * half.atan().to_degrees() - 56.145).abs() < 0.01);
+}
+
+#[test]
+fn spl_frames_through_the_nao_camera_keep_the_ball_in_view() {
+    use pitchvision_host::synth::default_camera_for;
+    use pitchvision_host::synth::scene::League;
+    // The NAO head camera sees 56° across: objects scattered as for the
+    // wide-angle camera (σ 1.2 m around the look-at point) leave the ball in
+    // 11 of these 60 frames; scattered by the SPL preset, in 21.
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = options(dir.path(), 21);
+    opts.count = 60;
+    opts.league = League::Spl;
+    opts.camera = default_camera_for(League::Spl).unwrap();
+    opts.size = Some((208, 160));
+    opts.distractors = 0;
+    run_synth(&opts, &mut std::io::sink()).unwrap();
+    let with_ball = std::fs::read_dir(dir.path().join("labels/val"))
+        .unwrap()
+        .filter(|entry| {
+            let text = std::fs::read_to_string(entry.as_ref().unwrap().path()).unwrap();
+            text.lines().any(|line| line.starts_with("0 "))
+        })
+        .count();
+    assert!(with_ball >= 18, "{with_ball} of 60 frames hold a ball");
+}

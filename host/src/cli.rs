@@ -208,7 +208,9 @@ struct SynthArgs {
     /// Output size WxH (the camera's intrinsics are scaled to it).
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
-    /// ROS camera_info file (default: the bundled Blackfly wide-angle camera).
+    /// ROS camera_info file (default: the league's head camera: for KidSize
+    /// the bundled Blackfly wide-angle camera, for SPL a NAO head camera's
+    /// 640x480 frame letterboxed to 416x320, fixtures/cameras/nao_416x320.yaml).
     #[arg(long)]
     camera: Option<PathBuf>,
     /// Dataset split the frames belong to.
@@ -810,7 +812,7 @@ fn synth(args: &SynthArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(path) => {
             load_camera(path).with_context(|| format!("camera file {}", path.display()))?
         }
-        None => synth::default_camera()?,
+        None => synth::default_camera_for(args.league)?,
     };
     let threads = args
         .threads

@@ -48,6 +48,11 @@ const RANDOMISE_STREAM: u64 = 0x6c6f_6f6b;
 /// The default camera: the Blackfly 1440×1088 with its wide-angle lens.
 pub const DEFAULT_CAMERA_YAML: &str = include_str!("../../../fixtures/cameras/blackfly_wide.yaml");
 
+/// The SPL default camera: a NAO head camera's 640×480 frame (f 600 px) as
+/// the detector's letterbox puts it into the 416×320 input (f 390 px, 4 more
+/// rows above and below).
+pub const NAO_CAMERA_YAML: &str = include_str!("../../../fixtures/cameras/nao_416x320.yaml");
+
 /// Options of one run.
 #[derive(Clone, Debug)]
 pub struct SynthOptions {
@@ -268,7 +273,11 @@ pub fn synth_frame(
         .map(|g| {
             let field =
                 Mat3::from_rotation_z(robot.2) * g.coords + Vec3::new(robot.0, robot.1, 0.0);
-            (field.x, field.y)
+            scene::LookAt {
+                x: field.x,
+                y: field.y,
+                distance_m: g.coords.truncate().length(),
+            }
         });
     let mut scene = sample_scene(&mut rng, look_at, distractors, league);
     if randomise {
@@ -619,7 +628,17 @@ fn encode_look(frame: &SynthFrame) -> anyhow::Result<Vec<u8>> {
     )
 }
 
-/// The default camera model.
+/// The default camera model (KidSize's).
 pub fn default_camera() -> anyhow::Result<CameraModel> {
-    Ok(CameraInfo::from_yaml(DEFAULT_CAMERA_YAML)?.to_model()?)
+    default_camera_for(scene::League::KidSize)
+}
+
+/// A league's default camera model: KidSize the Blackfly wide-angle camera
+/// ([`DEFAULT_CAMERA_YAML`]), SPL a NAO head camera ([`NAO_CAMERA_YAML`]).
+pub fn default_camera_for(league: scene::League) -> anyhow::Result<CameraModel> {
+    let yaml = match league {
+        scene::League::KidSize => DEFAULT_CAMERA_YAML,
+        scene::League::Spl => NAO_CAMERA_YAML,
+    };
+    Ok(CameraInfo::from_yaml(yaml)?.to_model()?)
 }

@@ -232,6 +232,9 @@ pub struct LeagueSpec {
     pub camera_height_m: (f32, f32),
     /// Head camera pitch, degrees down.
     pub camera_pitch_deg: (f32, f32),
+    /// How far objects spread around the point the camera looks at, fitted
+    /// to the league's default camera.
+    pub scatter: Scatter,
 }
 
 impl League {
@@ -250,6 +253,12 @@ impl League {
                 robot_height_m: (0.4, 1.0),
                 camera_height_m: (0.35, 0.9),
                 camera_pitch_deg: (0.0, 75.0),
+                // The wide-angle camera sees metres to either side.
+                scatter: Scatter {
+                    share: 0.0,
+                    min_m: 1.2,
+                    max_m: 1.2,
+                },
             },
             Self::Spl => LeagueSpec {
                 name: "spl",
@@ -262,6 +271,13 @@ impl League {
                 robot_height_m: (0.55, 0.6),
                 camera_height_m: (0.42, 0.56),
                 camera_pitch_deg: (-5.0, 65.0),
+                // A NAO head camera is 56° across: at its feet (0.5 m ahead)
+                // it sees ±0.27 m to either side, at 2.4 m ±1.3 m.
+                scatter: Scatter {
+                    share: 0.5,
+                    min_m: 0.25,
+                    max_m: 1.2,
+                },
             },
         }
     }
@@ -520,14 +536,48 @@ fn humanoid(rng: &mut Rng, spec: Humanoid) -> Vec<Part> {
         .collect()
 }
 
+/// The field point at the image centre, where most objects are placed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LookAt {
+    /// Field x, metres.
+    pub x: f32,
+    /// Field y, metres.
+    pub y: f32,
+    /// Its distance from the point under the camera, metres.
+    pub distance_m: f32,
+}
+
+/// How far objects are spread around the [`LookAt`] point: a normal
+/// distribution whose σ is a share of the point's distance, within bounds,
+/// so that a narrow camera looking down at its feet gets its objects in view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scatter {
+    /// σ per metre of the look-at point's distance.
+    pub share: f32,
+    /// Smallest σ, metres.
+    pub min_m: f32,
+    /// Largest σ, metres.
+    pub max_m: f32,
+}
+
+impl Scatter {
+    /// σ, metres, around a look-at point `distance_m` away.
+    pub fn sigma(&self, distance_m: f32) -> f32 {
+        (self.share * distance_m).clamp(self.min_m, self.max_m)
+    }
+}
+
 /// A point on the field near where the camera looks, or anywhere on it.
-fn place(rng: &mut Rng, look_at: Option<(f32, f32)>) -> (f32, f32) {
+fn place(rng: &mut Rng, look_at: Option<LookAt>, scatter: Scatter) -> (f32, f32) {
     let (hx, hy) = (FIELD_LENGTH_M / 2.0, FIELD_WIDTH_M / 2.0);
     match look_at {
-        Some((x, y)) if rng.chance(0.7) => (
-            (x + rng.normal() * 1.2).clamp(-hx - 0.5, hx + 0.5),
-            (y + rng.normal() * 1.2).clamp(-hy - 0.5, hy + 0.5),
-        ),
+        Some(at) if rng.chance(0.7) => {
+            let sigma = scatter.sigma(at.distance_m);
+            (
+                (at.x + rng.normal() * sigma).clamp(-hx - 0.5, hx + 0.5),
+                (at.y + rng.normal() * sigma).clamp(-hy - 0.5, hy + 0.5),
+            )
+        }
         _ => (rng.range(-hx, hx), rng.range(-hy, hy)),
     }
 }
@@ -689,14 +739,14 @@ pub const MAX_DISTRACTORS: u32 = 2;
 /// them). The `league` sets the ball, goals, markings and robots.
 pub fn sample_scene(
     rng: &mut Rng,
-    look_at: Option<(f32, f32)>,
+    look_at: Option<LookAt>,
     distractors: u32,
     league: League,
 ) -> Scene {
     let spec = league.spec();
     let mut objects = goals_for(league);
     if rng.chance(0.85) {
-        let (x, y) = place(rng, look_at);
+        let (x, y) = place(rng, look_at, spec.scatter);
         let ball = Part {
             shape: Shape::Sphere {
                 centre: Vec3::new(x, y, spec.ball_radius_m),
@@ -713,7 +763,7 @@ pub fn sample_scene(
         ));
     }
     for k in 0..rng.below(MAX_DISTRACTORS + 1) {
-        let (x, y) = place(rng, look_at);
+        let (x, y) = place(rng, look_at, spec.scatter);
         // Sizes away from the real ball's, some with the same pattern: size is
         // the cue that tells them apart.
         let [(small_low, small_high), (large_low, large_high)] = spec.distractor_radius_m;
@@ -769,7 +819,7 @@ pub fn sample_scene(
         colour(235, 235, 235),
     ];
     for _ in 0..rng.below(5) {
-        let (x, y) = place(rng, look_at);
+        let (x, y) = place(rng, look_at, spec.scatter);
         let height = rng.range(spec.robot_height_m.0, spec.robot_height_m.1);
         let state = match rng.below(10) {
             0 | 1 => 2,
@@ -788,7 +838,7 @@ pub fn sample_scene(
         objects.push(robot(rng, (x, y, heading), height, (body, jersey), state));
     }
     if rng.chance(0.3) {
-        let (x, y) = place(rng, look_at);
+        let (x, y) = place(rng, look_at, spec.scatter);
         let height = rng.range(1.6, 1.9);
         let clothes = if rng.chance(0.5) {
             colour(20, 20, 20)
