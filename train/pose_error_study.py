@@ -17,8 +17,8 @@ boxes on the field, so its mAP cannot change: it is evaluated without error
 and at the grid's largest error, the two must agree, and that value is its
 line. Writes a markdown table (darknet mAP @0.5 and @0.7, mean over seeds),
 a plot beside it (same name, .png) and the raw figures (.json, per model and
-error: @0.5, @0.7, @0.9); a model already in that file for the same grid
-and dataset is not evaluated again.
+error: @0.5, @0.7, @0.9, written after each model); a model already in
+that file for the same grid and dataset is not evaluated again.
 """
 import argparse
 import glob
@@ -147,6 +147,12 @@ def main():
         if previous.get("grid") == args.grid and previous.get("dataset") == args.dataset:
             earlier = previous.get("per_model", {})
     results, per_model = {}, {}
+
+    def save(figures):
+        out.with_suffix(".json").write_text(json.dumps(
+            {"dataset": args.dataset, "split": args.split, "grid": args.grid, "thresholds": THRESHOLDS,
+             "models": variants, "per_model": figures}, indent=1) + "\n")
+
     for name, paths in variants.items():
         rows = []
         for model in paths:
@@ -163,6 +169,9 @@ def main():
             rows.append(run)
             per_model[model] = run
             print(name, model, json.dumps(run), flush=True)
+            # Each model's figures are kept as they come, so a cut-off run
+            # loses at most the model it was on.
+            save({**earlier, **per_model})
         results[name] = rows
     seeds = ", ".join(f"{name} {len(paths)}" for name, paths in variants.items())
     lines = [
@@ -178,9 +187,7 @@ def main():
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     out.write_text(text)
-    out.with_suffix(".json").write_text(json.dumps(
-        {"dataset": args.dataset, "split": args.split, "grid": args.grid, "thresholds": THRESHOLDS,
-         "models": variants, "per_model": per_model}, indent=1) + "\n")
+    save(per_model)
     plot(out.with_suffix(".png"), grid, results, args.dataset)
     print(text)
 
