@@ -4,6 +4,8 @@ one rendered plain and one with `synth --randomise`, scored on the rendered
 test split and on the real HULKs NAO frames.
 
     python3 train/randomisation_study.py --render --train --out fixtures/models/study/randomisation.md
+    python3 train/randomisation_study.py --league spl --render --train --jobs 1 \
+        --out fixtures/models/study/randomisation_spl.md
 
 --render draws the two training sets (2 000 frames, seed 101, and 300
 validation frames, seed 202, at 416x320, no distractor balls: a real field
@@ -16,6 +18,13 @@ logs. Then both are scored with `pitchvision eval` on the no-distractor test
 split (data/synth_nd, seed 303, plain look) and on fixtures/real/hulks
 (`--coco boxes.coco.json`, boxes derived from the masks), and the table goes
 to --out.
+
+--league spl does the same with SPL scenes through the preset's NAO camera
+(data/rand_study_spl, models yolov3_tiny_rgb_spl_{plain,randomised}.onnx),
+scores them on an SPL test split of its own (300 frames, seed 313, plain
+look) and adds, where ../shared/real/spl_rome_bottom_ball.png exists (a real
+SPL frame that may not be copied here), what each model detects on it.
+--jobs 1 trains the two one after the other.
 """
 import argparse
 import json
@@ -24,40 +33,78 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-STUDY = ROOT / "data/rand_study"
 VARIANTS = ["plain", "randomised"]
+ROME = ROOT.parent / "shared/real/spl_rome_bottom_ball.png"
+
+
+class Study:
+    """Where a league's study keeps its data and models."""
+
+    def __init__(self, league):
+        self.league = league
+        self.data = ROOT / ("data/rand_study" if league == "kidsize" else f"data/rand_study_{league}")
+        self.tag = "" if league == "kidsize" else f"_{league}"
+
+    def model(self, variant):
+        return ROOT / f"fixtures/models/study/yolov3_tiny_rgb{self.tag}_{variant}.onnx"
+
+    def kept(self, variant):
+        return ROOT / f"fixtures/models/study/train_rgb{self.tag}_{variant}"
+
+    def test_split(self):
+        """The synthetic test set: (dataset, split)."""
+        if self.league == "kidsize":
+            return "data/synth_nd", "test"
+        return str(self.data / "plain"), "test"
 
 
 def run(*args, **kwargs):
     return subprocess.run([str(a) for a in args], check=True, cwd=ROOT, **kwargs)
 
 
-def render(binary):
+def render(binary, study, threads):
     for variant in VARIANTS:
         flag = ["--randomise"] if variant == "randomised" else []
-        for split, count, seed in (("train", 2000, 101), ("val", 300, 202)):
-            run(binary, "synth", "--out", STUDY / variant, "--count", count, "--seed", seed, "--split", split,
-                "--size", "416x320", "--distractors", "0", "--threads", "2", *flag)
+        splits = [("train", 2000, 101), ("val", 300, 202)]
+        if study.league != "kidsize" and variant == "plain":
+            splits.append(("test", 300, 313))
+        for split, count, seed in splits:
+            run(binary, "synth", "--out", study.data / variant, "--count", count, "--seed", seed, "--split", split,
+                "--size", "416x320", "--distractors", "0", "--threads", threads, "--league", study.league, *flag)
 
 
-def train(epochs):
-    jobs = []
+def train(study, epochs, jobs):
+    running = []
     for variant in VARIANTS:
-        out = STUDY / f"run_{variant}"
-        log = open(STUDY / f"train_{variant}.log", "w")
-        jobs.append(subprocess.Popen(
-            ["python3", "train/train.py", "--data", str(STUDY / variant), "--channels", "3", "--width", "0.25",
+        out = study.data / f"run_{variant}"
+        log = open(study.data / f"train_{variant}.log", "w")
+        running.append(subprocess.Popen(
+            ["python3", "train/train.py", "--data", str(study.data / variant), "--channels", "3", "--width", "0.25",
              "--epochs", str(epochs), "--seed", "0", "--threads", "1", "--out", str(out),
-             "--export", str(ROOT / f"fixtures/models/study/yolov3_tiny_rgb_{variant}.onnx")],
+             "--export", str(study.model(variant))],
             cwd=ROOT, stdout=log, stderr=subprocess.STDOUT))
-    for job in jobs:
+        if jobs == 1 and running[-1].wait() != 0:
+            raise SystemExit(f"a training run failed: see {study.data}/train_{variant}.log")
+    for job in running:
         if job.wait() != 0:
-            raise SystemExit("a training run failed: see data/rand_study/train_*.log")
+            raise SystemExit(f"a training run failed: see {study.data}/train_*.log")
     for variant in VARIANTS:
-        keep = ROOT / f"fixtures/models/study/train_rgb_{variant}"
+        keep = study.kept(variant)
         keep.mkdir(parents=True, exist_ok=True)
         for name in ("log.csv", "summary.json", "anchors.json"):
-            shutil.copy(STUDY / f"run_{variant}" / name, keep / name)
+            shutil.copy(study.data / f"run_{variant}" / name, keep / name)
+
+
+def rome(binary, model):
+    """What a model detects at 0.25 on the real Rome SPL frame (no labels: a
+    ball about 80 px wide in the lower half), or None without the frame."""
+    if not ROME.exists():
+        return None
+    out = run(binary, "detect", "--model", model, "--camera", "fixtures/cameras/nao_640x480.yaml",
+              "--pose", "fixtures/poses/looking_down.json", "--threads", "2", "--json", ROME,
+              capture_output=True, text=True).stdout
+    found = json.loads(out)["detections"]
+    return ", ".join(f"{d['class']} {d['score']:.2f}" for d in found) or "nothing"
 
 
 def evaluate(binary, model, extra):
@@ -79,39 +126,52 @@ def main():
     parser.add_argument("--render", action="store_true")
     parser.add_argument("--train", action="store_true")
     parser.add_argument("--epochs", type=int, default=8)
+    parser.add_argument("--league", default="kidsize", choices=("kidsize", "spl"))
+    parser.add_argument("--jobs", type=int, default=2, choices=(1, 2),
+                        help="training runs at a time (one thread each)")
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
+    study = Study(args.league)
     if args.render:
-        render(args.binary)
+        render(args.binary, study, args.jobs)
     if args.train:
-        train(args.epochs)
+        train(study, args.epochs, args.jobs)
     rows = []
+    dataset, split = study.test_split()
     for variant in VARIANTS:
-        model = f"fixtures/models/study/yolov3_tiny_rgb_{variant}.onnx"
-        synthetic = evaluate(args.binary, model, ["--dataset", "data/synth_nd", "--split", "test"])
+        model = study.model(variant)
+        synthetic = evaluate(args.binary, model, ["--dataset", dataset, "--split", split])
         real = evaluate(args.binary, model, ["--dataset", "fixtures/real/hulks",
                                              "--coco", "fixtures/real/hulks/boxes.coco.json"])
-        summary = json.loads((ROOT / f"fixtures/models/study/train_rgb_{variant}/summary.json").read_text())
-        rows.append((variant, synthetic, real, summary))
+        summary = json.loads((study.kept(variant) / "summary.json").read_text())
+        rows.append((variant, synthetic, real, summary, rome(args.binary, model)))
+    with_rome = any(row[4] is not None for row in rows)
+    scenes = "KidSize scenes" if args.league == "kidsize" else "SPL scenes through the NAO camera"
+    test = ("the no-distractor test split (1 000 frames, plain look)" if args.league == "kidsize"
+            else "an SPL test split (300 frames, seed 313, plain look)")
     lines = [
-        "# Look randomisation: plain against randomised renders",
+        "# Look randomisation: plain against randomised renders" + ("" if args.league == "kidsize" else " (SPL)"),
         "",
-        "`python3 train/randomisation_study.py` (see its docstring). Two quarter-width RGB YOLOv3-tiny",
-        f"models, {args.epochs} epochs on 2 000 frames (the same scenes, poses and labels; only the look",
-        "differs), seed 0, one thread each. Synthetic: the no-distractor test split (1 000 frames, plain",
-        "look). Real: the eight HULKs NAO frames, boxes derived from their masks (5 balls, 12 robots;",
-        "the 3 whole goals are no class of the model), detections at 0.25 that overlap no labelled box.",
+        f"`python3 train/randomisation_study.py{'' if args.league == 'kidsize' else ' --league ' + args.league}` "
+        "(see its docstring). Two quarter-width RGB YOLOv3-tiny",
+        f"models, {args.epochs} epochs on 2 000 frames of {scenes} (the same scenes, poses and labels; only the look",
+        f"differs), seed 0, one thread each. Synthetic: {test}. Real: the eight HULKs NAO frames, boxes",
+        "derived from their masks (5 balls, 12 robots; the 3 whole goals are no class of the model),",
+        "detections at 0.25 that overlap no labelled box."
+        + (" Rome: what the model detects at 0.25 on the real SPL frame `spl_rome_bottom_ball.png`"
+           " (one ball, about 80 px wide)." if with_rome else ""),
         "",
-        "| training look | synthetic mAP@0.5 | synthetic ball AP@0.5 | real ball AP@0.5 | real robot AP@0.5 | real detections at 0.25 | on no labelled object | training time |",
-        "|---|---|---|---|---|---|---|---|",
+        "| training look | synthetic mAP@0.5 | synthetic ball AP@0.5 | real ball AP@0.5 | real robot AP@0.5 "
+        "| real detections at 0.25 | on no labelled object | training time |" + (" Rome |" if with_rome else ""),
+        "|---|---|---|---|---|---|---|---|" + ("---|" if with_rome else ""),
     ]
-    for variant, synthetic, real, summary in rows:
+    for variant, synthetic, real, summary, on_rome in rows:
         unmatched = real["unmatched"]
         lines.append(
             f"| {variant} | {ap(synthetic, 0.5, None):.3f} | {ap(synthetic, 0.5, 'ball'):.3f} "
             f"| {ap(real, 0.5, 'ball'):.3f} | {ap(real, 0.5, 'robot'):.3f} | {unmatched['detections']} "
             f"| {unmatched['overlapping_nothing']} ({unmatched['per_frame']:.2f} a frame) "
-            f"| {summary['wall_s'] / 60:.0f} min |")
+            f"| {summary['wall_s'] / 60:.0f} min |" + (f" {on_rome} |" if with_rome else ""))
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
