@@ -1,0 +1,40 @@
+#!/usr/bin/env python3
+"""Exports the weights of a checkpoint (a stopped run's last.pt) as an ONNX
+model with the pitchvision metadata, to score a run between sittings.
+
+    python3 train/export_checkpoint.py fixtures/models/study/spl/rgb-seed0/last.pt \
+        /tmp/spl_partial.onnx
+
+The variant, width, anchors and data (for the ball radius and the
+distractor count in the metadata) come from the checkpoint; the run itself
+is untouched and resumes as before. The input size is the rendered sets'
+416x320.
+"""
+import argparse
+import sys
+
+import torch
+
+import train
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint")
+    parser.add_argument("out")
+    args = parser.parse_args()
+    try:
+        checkpoint = torch.load(args.checkpoint, weights_only=False)
+    except (OSError, RuntimeError, EOFError) as error:
+        raise SystemExit(f"{args.checkpoint}: cannot read the checkpoint: {error}")
+    if "args" not in checkpoint:
+        raise SystemExit(f"{args.checkpoint}: no run options in it (written before --resume existed)")
+    run = checkpoint["args"]
+    model = train.build_model(run["variant"], run["width"])
+    model.load_state_dict(checkpoint["model"])
+    train.export(model, run["variant"], checkpoint["anchors"], 320, 416, args.out, data=run["data"])
+    print(f"{args.out}: weights after epoch {checkpoint.get('epoch')} of {run['epochs']}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
