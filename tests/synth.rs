@@ -473,8 +473,10 @@ fn the_spl_camera_sees_a_nao_frame_as_the_letterbox_does() {
     let (w, h) = (spl.intrinsics().width, spl.intrinsics().height);
     assert_eq!((w, h), (416, 320));
     let letterbox = Letterbox::new(640, 480, w, h).unwrap();
-    // Points across the NAO frame and beyond its top and bottom edges: each
-    // lands where the letterbox puts the NAO camera's pixel.
+    // Points across the NAO frame and beyond its top and bottom edges: the
+    // letterbox maps each one's pixel in the SPL camera back onto its pixel
+    // in the NAO camera (to 1e-3 network px).
+    let tolerance = 1e-3 / letterbox.scale;
     for (x, y) in [
         (0.0, 0.0),
         (-0.5, 0.3),
@@ -484,10 +486,9 @@ fn the_spl_camera_sees_a_nao_frame_as_the_letterbox_does() {
     ] {
         let point: Point3<Camera> = Point3::new(x, y, 1.0);
         let (a, b) = (nao.project(point).unwrap(), spl.project(point).unwrap());
-        let net_x = (a.x() + 0.5) * letterbox.scale - 0.5 + letterbox.pad_x as f32;
-        let net_y = (a.y() + 0.5) * letterbox.scale - 0.5 + letterbox.pad_y as f32;
+        let (camera_x, camera_y) = letterbox.to_camera(b.x(), b.y());
         assert!(
-            (b.x() - net_x).abs() < 1e-3 && (b.y() - net_y).abs() < 1e-3,
+            (camera_x - a.x()).abs() < tolerance && (camera_y - a.y()).abs() < tolerance,
             "{a:?} {b:?}"
         );
     }
