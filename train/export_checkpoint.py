@@ -13,8 +13,6 @@ is untouched and resumes as before. The input size is the rendered sets'
 import argparse
 import sys
 
-import torch
-
 import train
 
 
@@ -23,10 +21,7 @@ def main():
     parser.add_argument("checkpoint")
     parser.add_argument("out")
     args = parser.parse_args()
-    try:
-        checkpoint = torch.load(args.checkpoint, weights_only=False)
-    except (OSError, RuntimeError, EOFError) as error:
-        raise SystemExit(f"{args.checkpoint}: cannot read the checkpoint: {error}")
+    checkpoint = train.read_checkpoint(args.checkpoint, "checkpoint")
     if "args" not in checkpoint:
         raise SystemExit(f"{args.checkpoint}: no run options in it (written before --resume existed)")
     run = checkpoint["args"]

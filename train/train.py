@@ -121,13 +121,18 @@ RUN_OPTIONS = ("data", "weights", "val", "variant", "channels", "width", "epochs
                "anchor_seed", "limit", "iterations", "s_pose_copies", "init")
 
 
+def read_checkpoint(path, option):
+    """A checkpoint file, or an error naming `option` and the file."""
+    try:
+        return torch.load(path, weights_only=False)
+    except (OSError, RuntimeError, EOFError) as error:
+        raise SystemExit(f"{option} {path}: cannot read the checkpoint: {error}")
+
+
 def resumed_state(path, args):
     """The checkpoint of a stopped run, after checking that `args` repeat the
     options it was started with."""
-    try:
-        checkpoint = torch.load(path, weights_only=False)
-    except (OSError, RuntimeError, EOFError) as error:
-        raise SystemExit(f"--resume {path}: cannot read the checkpoint: {error}")
+    checkpoint = read_checkpoint(path, "--resume")
     if "optimiser" not in checkpoint:
         raise SystemExit(f"--resume {path}: the checkpoint has no training state (written before --resume "
                          "existed); start it with --init instead")
@@ -293,7 +298,7 @@ def main():
     resumed = resumed_state(args.resume, args) if args.resume else None
     source = args.resume or args.init
     if source:
-        checkpoint = resumed if resumed is not None else torch.load(args.init, weights_only=False)
+        checkpoint = resumed if resumed is not None else read_checkpoint(args.init, "--init")
         try:
             model.load_state_dict(checkpoint["model"])
         except RuntimeError as error:
