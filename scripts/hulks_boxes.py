@@ -6,7 +6,10 @@ pixel masks, as COCO ground truth for `pitchvision eval --coco`.
 
 Boxes are the connected components (8-connectivity, OpenCV) of the ball,
 robot and goal colours of each mask, pixel-edge coordinates; components
-below 20 (ball) or 150 (robot, goal) pixels are dropped. They are derived,
+below 20 (ball) or 150 (robot, goal) pixels are dropped, and ball boxes of
+one frame less than 8 px apart merge into one (a ball the mask splits with
+line or uncertain pixels: 00136's ball is labelled ball on its left part
+and line on its right, with a 6 x 6 px ball island beyond). They are derived,
 not upstream annotations: touching robots merge into one box, a robot split
 by uncertain (black) pixels may give several, and a goal is the whole goal
 (posts, crossbar and what is seen through it), so it is the category `goal`,
@@ -23,7 +26,28 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 HULKS = ROOT / "fixtures/real/hulks"
 COLOURS = {"ball": (199, 92, 10), "robot": (10, 193, 199), "goal": (199, 10, 193)}
 MIN_PIXELS = {"ball": 20, "robot": 150, "goal": 150}
+BALL_MERGE_GAP = 8
 CATEGORIES = ["ball", "goalpost", "robot", "goal"]
+
+
+def merge_close(boxes, gap):
+    """`boxes` (x0, y0, x1, y1) with every pair less than `gap` px apart on
+    both axes replaced by their union, until no such pair is left."""
+    boxes = [list(b) for b in boxes]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if max(a[0], b[0]) - min(a[2], b[2]) < gap and max(a[1], b[1]) - min(a[3], b[3]) < gap:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return boxes
 
 
 def main():
@@ -35,11 +59,15 @@ def main():
         for name, colour in COLOURS.items():
             pixels = np.all(mask == colour, axis=2).astype(np.uint8)
             count, _, stats, _ = cv2.connectedComponentsWithStats(pixels, connectivity=8)
-            for x, y, w, h, area in stats[1:count]:
-                if area >= MIN_PIXELS[name]:
-                    annotations.append({"id": len(annotations) + 1, "image_id": k + 1,
-                                        "category_id": CATEGORIES.index(name) + 1,
-                                        "bbox": [int(x), int(y), int(w), int(h)], "area": int(w * h), "iscrowd": 0})
+            boxes = [[int(x), int(y), int(x + w), int(y + h)]
+                     for x, y, w, h, area in stats[1:count] if area >= MIN_PIXELS[name]]
+            if name == "ball":
+                boxes = merge_close(boxes, BALL_MERGE_GAP)
+            for x0, y0, x1, y1 in boxes:
+                annotations.append({"id": len(annotations) + 1, "image_id": k + 1,
+                                    "category_id": CATEGORIES.index(name) + 1,
+                                    "bbox": [x0, y0, x1 - x0, y1 - y0], "area": (x1 - x0) * (y1 - y0),
+                                    "iscrowd": 0})
     coco = {"info": {"description": __doc__.strip().splitlines()[0],
                      "licence": "CC BY 4.0, Göttsch & Schmidt, Nao Robot Soccer Image Segmentation Dataset"},
             "images": images, "annotations": annotations,

@@ -1,6 +1,6 @@
 //! `pitchvision eval` on real frames without poses: the HULKs NAO frames of
 //! `fixtures/real/hulks/` with the boxes `scripts/hulks_boxes.py` derives from
-//! their masks (5 balls, 12 robots, 3 whole goals). The RGB model evaluates
+//! their masks (4 balls, 12 robots, 3 whole goals). The RGB model evaluates
 //! with a nominal camera (its boxes do not depend on the geometry); the
 //! RGB-S model needs each frame's pose and says which frame lacks one.
 
@@ -34,7 +34,7 @@ fn eval(model: &str) -> anyhow::Result<serde_json::Value> {
 fn the_rgb_model_is_scored_on_real_frames_without_poses() {
     let report = eval("yolov3_tiny_rgb.onnx").unwrap();
     assert_eq!(report["images"], 8);
-    assert_eq!(report["truths"], 20);
+    assert_eq!(report["truths"], 19);
     // AP for the model's classes that have boxes: ball and robot, not the
     // whole goals (no such class) nor goal posts (no such boxes).
     let classes: Vec<&str> = report["darknet"][0]["per_class"]

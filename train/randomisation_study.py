@@ -35,6 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 VARIANTS = ["plain", "randomised"]
 ROME = ROOT.parent / "shared/real/spl_rome_bottom_ball.png"
+HULKS_BOXES = ROOT / "fixtures/real/hulks/boxes.coco.json"
 
 
 class Study:
@@ -120,6 +121,15 @@ def ap(report, iou, name):
     return dict(at["per_class"]).get(name, float("nan"))
 
 
+def real_truths():
+    """'N balls, M robots, K whole goals' of the HULKs boxes."""
+    coco = json.loads(HULKS_BOXES.read_text())
+    names = {c["id"]: c["name"] for c in coco["categories"]}
+    count = {name: sum(names[a["category_id"]] == name for a in coco["annotations"])
+             for name in ("ball", "robot", "goal")}
+    return f"{count['ball']} balls, {count['robot']} robots; the {count['goal']} whole goals"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--binary", default="target/release/pitchvision")
@@ -142,7 +152,7 @@ def main():
         model = study.model(variant)
         synthetic = evaluate(args.binary, model, ["--dataset", dataset, "--split", split])
         real = evaluate(args.binary, model, ["--dataset", "fixtures/real/hulks",
-                                             "--coco", "fixtures/real/hulks/boxes.coco.json"])
+                                             "--coco", HULKS_BOXES])
         summary = json.loads((study.kept(variant) / "summary.json").read_text())
         rows.append((variant, synthetic, real, summary, rome(args.binary, model)))
     with_rome = any(row[4] is not None for row in rows)
@@ -156,7 +166,7 @@ def main():
         "(see its docstring). Two quarter-width RGB YOLOv3-tiny",
         f"models, {args.epochs} epochs on 2 000 frames of {scenes} (the same scenes, poses and labels; only the look",
         f"differs), seed 0, one thread each. Synthetic: {test}. Real: the eight HULKs NAO frames, boxes",
-        "derived from their masks (5 balls, 12 robots; the 3 whole goals are no class of the model),",
+        f"derived from their masks ({real_truths()} are no class of the model),",
         "detections at 0.25 that overlap no labelled box."
         + (" Rome: what the model detects at 0.25 on the real SPL frame `spl_rome_bottom_ball.png`"
            " (one ball, about 80 px wide)." if with_rome else ""),
