@@ -47,6 +47,23 @@ fn the_rgb_model_is_scored_on_real_frames_without_poses() {
     let unmatched = &report["unmatched"];
     assert_eq!(unmatched["confidence"], 0.25);
     assert!(unmatched["overlapping_nothing"].as_u64() <= unmatched["detections"].as_u64());
+    // The labelled boxes found at the default confidence, per scored class.
+    let found: Vec<(&str, u64, u64)> = report["found"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            (
+                f["class"].as_str().unwrap(),
+                f["truths"].as_u64().unwrap(),
+                f["found"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(found.len(), 2);
+    assert_eq!((found[0].0, found[0].1), ("ball", 4));
+    assert_eq!((found[1].0, found[1].1), ("robot", 12));
+    assert!(found.iter().all(|f| f.2 <= f.1));
 }
 
 #[test]

@@ -167,19 +167,21 @@ def main():
         f"models, {args.epochs} epochs on 2 000 frames of {scenes} (the same scenes, poses and labels; only the look",
         f"differs), seed 0, one thread each. Synthetic: {test}. Real: the eight HULKs NAO frames, boxes",
         f"derived from their masks ({real_truths()} are no class of the model),",
-        "detections at 0.25 that overlap no labelled box."
+        "balls found at 0.25 (IoU ≥ 0.5), detections at 0.25 that overlap no labelled box."
         + (" Rome: what the model detects at 0.25 on the real SPL frame `spl_rome_bottom_ball.png`"
            " (one ball, about 80 px wide)." if with_rome else ""),
         "",
         "| training look | synthetic mAP@0.5 | synthetic ball AP@0.5 | real ball AP@0.5 | real robot AP@0.5 "
-        "| real detections at 0.25 | on no labelled object | training time |" + (" Rome |" if with_rome else ""),
-        "|---|---|---|---|---|---|---|---|" + ("---|" if with_rome else ""),
+        "| real balls found at 0.25 | real detections at 0.25 | on no labelled object | training time |" + (" Rome |" if with_rome else ""),
+        "|---|---|---|---|---|---|---|---|---|" + ("---|" if with_rome else ""),
     ]
     for variant, synthetic, real, summary, on_rome in rows:
         unmatched = real["unmatched"]
+        balls = next(f for f in real["found"] if f["class"] == "ball")
         lines.append(
             f"| {variant} | {ap(synthetic, 0.5, None):.3f} | {ap(synthetic, 0.5, 'ball'):.3f} "
-            f"| {ap(real, 0.5, 'ball'):.3f} | {ap(real, 0.5, 'robot'):.3f} | {unmatched['detections']} "
+            f"| {ap(real, 0.5, 'ball'):.3f} | {ap(real, 0.5, 'robot'):.3f} | {balls['found']} of {balls['truths']} "
+            f"| {unmatched['detections']} "
             f"| {unmatched['overlapping_nothing']} ({unmatched['per_frame']:.2f} a frame) "
             f"| {summary['wall_s'] / 60:.0f} min |" + (f" {on_rome} |" if with_rome else ""))
     Path(args.out).write_text("\n".join(lines) + "\n")

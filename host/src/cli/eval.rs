@@ -149,5 +149,16 @@ pub(super) fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<(
         unmatched.overlapping_nothing,
         unmatched.per_frame
     )?;
+    let found: Vec<String> = report
+        .found
+        .iter()
+        .map(|f| format!("{} {} of {}", f.class, f.found, f.truths))
+        .collect();
+    writeln!(
+        out,
+        "at score ≥ {}, found at IoU ≥ 0.5: {}",
+        unmatched.confidence,
+        found.join(", ")
+    )?;
     Ok(())
 }

@@ -15,7 +15,8 @@
 //! geometry only places detections on the field, which eval does not score:
 //! a nominal camera stands in); for an RGB-S model they are an error naming
 //! the frame. The report also counts, at `detect`'s default confidence, the
-//! detections that overlap no labelled object.
+//! detections that overlap no labelled object and, per class, the labelled
+//! boxes found at IoU ≥ 0.5.
 
 pub mod metrics;
 pub mod plot;
@@ -130,6 +131,41 @@ pub struct EvalReport {
     /// Detections at `detect`'s default confidence that overlap no
     /// labelled box of any class.
     pub unmatched: Unmatched,
+    /// Per scored class, the labelled boxes that detections at `detect`'s
+    /// default confidence find at IoU ≥ 0.5.
+    pub found: Vec<Found>,
+}
+
+/// A class's labelled boxes found by the detections at a confidence.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Found {
+    /// The class.
+    pub class: String,
+    /// Its labelled boxes.
+    pub truths: usize,
+    /// Of those, the ones a detection of the class at or above the
+    /// confidence matches at IoU ≥ 0.5 (darknet's matching, as the AP).
+    pub found: usize,
+}
+
+/// The boxes of class `class` that the predictions at or above
+/// `confidence` find at IoU ≥ `threshold`: the true positives of darknet's
+/// curve cut at that score.
+pub fn found(
+    truths: &[Truth],
+    predictions: &[Prediction],
+    class: usize,
+    threshold: f64,
+    confidence: f64,
+) -> usize {
+    let kept: Vec<Prediction> = predictions
+        .iter()
+        .filter(|p| p.score >= confidence)
+        .copied()
+        .collect();
+    let curve = darknet_curve(truths, &kept, class, threshold);
+    let recall = curve.recall.last().copied().unwrap_or(0.0);
+    (recall * curve.truths as f64).round() as usize
 }
 
 /// Detections at a confidence that overlap no labelled object.
@@ -262,6 +298,14 @@ pub fn score_classes(
         .collect();
     let coco_map_50_95 = coco.iter().map(|a| a.map).sum::<f64>() / coco.len() as f64;
     let confidence = DetectorConfig::default().confidence as f64;
+    let found = with_truth
+        .iter()
+        .map(|&c| Found {
+            class: dataset.categories[c].name.clone(),
+            truths: truths.iter().filter(|t| t.class == c).count(),
+            found: found(&truths, &predictions, c, 0.5, confidence),
+        })
+        .collect();
     Ok(EvalReport {
         images: dataset.images.len(),
         truths: truths.len(),
@@ -270,6 +314,7 @@ pub fn score_classes(
         coco,
         coco_map_50_95,
         unmatched: unmatched(&truths, &predictions, dataset.images.len(), confidence),
+        found,
     })
 }
 
@@ -471,6 +516,45 @@ mod tests {
                 per_frame: 1.0
             }
         );
+    }
+
+    #[test]
+    fn boxes_found_count_matches_at_the_confidence_and_iou() {
+        let truth = |image, bbox| Truth {
+            image,
+            class: 0,
+            bbox,
+        };
+        let prediction = |class, score, bbox| Prediction {
+            image: 0,
+            class,
+            score,
+            bbox,
+        };
+        let truths = [
+            truth(0, [0.0, 0.0, 10.0, 10.0]),
+            truth(0, [100.0, 100.0, 110.0, 110.0]),
+            truth(0, [200.0, 200.0, 210.0, 210.0]),
+            truth(1, [300.0, 300.0, 310.0, 310.0]),
+        ];
+        let predictions = [
+            // Found: IoU 1.
+            prediction(0, 0.9, [0.0, 0.0, 10.0, 10.0]),
+            // A second box on the same truth finds nothing more.
+            prediction(0, 0.8, [0.0, 0.0, 10.0, 9.0]),
+            // IoU 50/100 = 0.5 exactly: found.
+            prediction(0, 0.5, [100.0, 100.0, 105.0, 110.0]),
+            // IoU 40/100 < 0.5: not found.
+            prediction(0, 0.5, [200.0, 200.0, 204.0, 210.0]),
+            // Below the confidence.
+            prediction(0, 0.2, [200.0, 200.0, 210.0, 210.0]),
+            // Another class.
+            prediction(1, 0.9, [200.0, 200.0, 210.0, 210.0]),
+        ];
+        assert_eq!(found(&truths, &predictions, 0, 0.5, 0.25), 2);
+        assert_eq!(found(&truths, &predictions, 0, 0.5, 0.1), 3);
+        assert_eq!(found(&truths, &predictions, 1, 0.5, 0.25), 0);
+        assert_eq!(found(&truths, &[], 0, 0.5, 0.25), 0);
     }
 
     #[test]
