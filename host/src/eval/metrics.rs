@@ -93,10 +93,24 @@ pub fn darknet_curve(
     class: usize,
     threshold: f64,
 ) -> Curve {
+    let count = truths.iter().filter(|t| t.class == class).count();
+    curve_from_hits(&darknet_hits(truths, predictions, class, threshold), count)
+}
+
+/// darknet's matching of one class at IoU `threshold`: for each prediction
+/// of the class, in score order, whether it is a true positive (its
+/// best-overlapping box of the image reaches the threshold and was not
+/// matched before).
+pub fn darknet_hits(
+    truths: &[Truth],
+    predictions: &[Prediction],
+    class: usize,
+    threshold: f64,
+) -> Vec<bool> {
     let truths: Vec<&Truth> = truths.iter().filter(|t| t.class == class).collect();
     let predictions: Vec<&Prediction> = predictions.iter().filter(|p| p.class == class).collect();
     let mut matched = vec![false; truths.len()];
-    let hits: Vec<bool> = by_score(&predictions)
+    by_score(&predictions)
         .into_iter()
         .map(|index| {
             let p = predictions[index];
@@ -114,8 +128,7 @@ pub fn darknet_curve(
                 _ => false,
             }
         })
-        .collect();
-    curve_from_hits(&hits, truths.len())
+        .collect()
 }
 
 /// All-point interpolated AP of a curve (the area under its precision envelope).

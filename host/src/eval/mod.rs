@@ -34,7 +34,8 @@ use crate::detector::{Detector, DetectorConfig};
 use crate::image_file::load_rgb;
 use crate::pose_file::load_pose;
 use metrics::{
-    all_point_ap, coco_ap, coco_curve, coco_thresholds, darknet_curve, Prediction, Truth,
+    all_point_ap, coco_ap, coco_curve, coco_thresholds, darknet_curve, darknet_hits, Prediction,
+    Truth,
 };
 
 /// IoU thresholds of the paper's table.
@@ -150,7 +151,7 @@ pub struct Found {
 
 /// The boxes of class `class` that the predictions at or above
 /// `confidence` find at IoU ≥ `threshold`: the true positives of darknet's
-/// curve cut at that score.
+/// matching among those predictions.
 pub fn found(
     truths: &[Truth],
     predictions: &[Prediction],
@@ -163,9 +164,10 @@ pub fn found(
         .filter(|p| p.score >= confidence)
         .copied()
         .collect();
-    let curve = darknet_curve(truths, &kept, class, threshold);
-    let recall = curve.recall.last().copied().unwrap_or(0.0);
-    (recall * curve.truths as f64).round() as usize
+    darknet_hits(truths, &kept, class, threshold)
+        .into_iter()
+        .filter(|&hit| hit)
+        .count()
 }
 
 /// Detections at a confidence that overlap no labelled object.
@@ -470,6 +472,19 @@ fn nominal_geometry(width: u32, height: u32) -> anyhow::Result<CameraGeometry> {
 mod tests {
     use super::*;
 
+    fn truth(image: usize, class: usize, bbox: [f64; 4]) -> Truth {
+        Truth { image, class, bbox }
+    }
+
+    fn prediction(image: usize, class: usize, score: f64, bbox: [f64; 4]) -> Prediction {
+        Prediction {
+            image,
+            class,
+            score,
+            bbox,
+        }
+    }
+
     #[test]
     fn sidecars_sit_under_meta() {
         assert_eq!(
@@ -484,27 +499,16 @@ mod tests {
 
     #[test]
     fn detections_meeting_no_box_are_counted_at_the_confidence() {
-        let truth = |image, bbox| Truth {
-            image,
-            class: 0,
-            bbox,
-        };
-        let prediction = |image, score, bbox| Prediction {
-            image,
-            class: 1,
-            score,
-            bbox,
-        };
-        let truths = [truth(0, [10.0, 10.0, 20.0, 20.0])];
+        let truths = [truth(0, 0, [10.0, 10.0, 20.0, 20.0])];
         let predictions = [
             // Overlaps the box (another class still counts as labelled).
-            prediction(0, 0.9, [15.0, 15.0, 30.0, 30.0]),
+            prediction(0, 1, 0.9, [15.0, 15.0, 30.0, 30.0]),
             // Touches its edge only: no overlap.
-            prediction(0, 0.8, [20.0, 10.0, 30.0, 20.0]),
+            prediction(0, 1, 0.8, [20.0, 10.0, 30.0, 20.0]),
             // Same place, another image.
-            prediction(1, 0.7, [10.0, 10.0, 20.0, 20.0]),
+            prediction(1, 1, 0.7, [10.0, 10.0, 20.0, 20.0]),
             // Below the confidence.
-            prediction(0, 0.1, [50.0, 50.0, 60.0, 60.0]),
+            prediction(0, 1, 0.1, [50.0, 50.0, 60.0, 60.0]),
         ];
         let found = unmatched(&truths, &predictions, 2, 0.25);
         assert_eq!(
@@ -520,41 +524,35 @@ mod tests {
 
     #[test]
     fn boxes_found_count_matches_at_the_confidence_and_iou() {
-        let truth = |image, bbox| Truth {
-            image,
-            class: 0,
-            bbox,
-        };
-        let prediction = |class, score, bbox| Prediction {
-            image: 0,
-            class,
-            score,
-            bbox,
-        };
         let truths = [
-            truth(0, [0.0, 0.0, 10.0, 10.0]),
-            truth(0, [100.0, 100.0, 110.0, 110.0]),
-            truth(0, [200.0, 200.0, 210.0, 210.0]),
-            truth(1, [300.0, 300.0, 310.0, 310.0]),
+            truth(0, 0, [0.0, 0.0, 10.0, 10.0]),
+            truth(0, 0, [100.0, 100.0, 110.0, 110.0]),
+            truth(0, 0, [200.0, 200.0, 210.0, 210.0]),
+            // Of class 1, beside the third; in another image, the first.
+            truth(0, 1, [300.0, 300.0, 310.0, 310.0]),
+            truth(1, 0, [0.0, 0.0, 10.0, 10.0]),
         ];
         let predictions = [
             // Found: IoU 1.
-            prediction(0, 0.9, [0.0, 0.0, 10.0, 10.0]),
+            prediction(0, 0, 0.9, [0.0, 0.0, 10.0, 10.0]),
             // A second box on the same truth finds nothing more.
-            prediction(0, 0.8, [0.0, 0.0, 10.0, 9.0]),
+            prediction(0, 0, 0.8, [0.0, 0.0, 10.0, 9.0]),
             // IoU 50/100 = 0.5 exactly: found.
-            prediction(0, 0.5, [100.0, 100.0, 105.0, 110.0]),
+            prediction(0, 0, 0.5, [100.0, 100.0, 105.0, 110.0]),
             // IoU 40/100 < 0.5: not found.
-            prediction(0, 0.5, [200.0, 200.0, 204.0, 210.0]),
+            prediction(0, 0, 0.5, [200.0, 200.0, 204.0, 210.0]),
             // Below the confidence.
-            prediction(0, 0.2, [200.0, 200.0, 210.0, 210.0]),
-            // Another class.
-            prediction(1, 0.9, [200.0, 200.0, 210.0, 210.0]),
+            prediction(0, 0, 0.2, [200.0, 200.0, 210.0, 210.0]),
+            // Class 1 on class 0's box finds neither class's box.
+            prediction(0, 1, 0.9, [200.0, 200.0, 210.0, 210.0]),
         ];
         assert_eq!(found(&truths, &predictions, 0, 0.5, 0.25), 2);
         assert_eq!(found(&truths, &predictions, 0, 0.5, 0.1), 3);
         assert_eq!(found(&truths, &predictions, 1, 0.5, 0.25), 0);
         assert_eq!(found(&truths, &[], 0, 0.5, 0.25), 0);
+        // Class 1's box, found.
+        let on_class_1 = [prediction(0, 1, 0.9, [300.0, 300.0, 310.0, 310.0])];
+        assert_eq!(found(&truths, &on_class_1, 1, 0.5, 0.25), 1);
     }
 
     #[test]
