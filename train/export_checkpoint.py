@@ -16,19 +16,25 @@ import sys
 import train
 
 
+def export_checkpoint(path, out):
+    """Writes the checkpoint at `path` to `out`; returns (epoch, epochs) of its run."""
+    checkpoint = train.read_checkpoint(path, "checkpoint")
+    if "args" not in checkpoint:
+        raise SystemExit(f"{path}: no run options in it (written before --resume existed)")
+    run = checkpoint["args"]
+    model = train.build_model(run["variant"], run["width"])
+    model.load_state_dict(checkpoint["model"])
+    train.export(model, run["variant"], checkpoint["anchors"], 320, 416, out, data=run["data"])
+    return checkpoint.get("epoch"), run["epochs"]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint")
     parser.add_argument("out")
     args = parser.parse_args()
-    checkpoint = train.read_checkpoint(args.checkpoint, "checkpoint")
-    if "args" not in checkpoint:
-        raise SystemExit(f"{args.checkpoint}: no run options in it (written before --resume existed)")
-    run = checkpoint["args"]
-    model = train.build_model(run["variant"], run["width"])
-    model.load_state_dict(checkpoint["model"])
-    train.export(model, run["variant"], checkpoint["anchors"], 320, 416, args.out, data=run["data"])
-    print(f"{args.out}: weights after epoch {checkpoint.get('epoch')} of {run['epochs']}", file=sys.stderr)
+    epoch, epochs = export_checkpoint(args.checkpoint, args.out)
+    print(f"{args.out}: weights after epoch {epoch} of {epochs}", file=sys.stderr)
 
 
 if __name__ == "__main__":

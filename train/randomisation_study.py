@@ -96,16 +96,28 @@ def train(study, epochs, jobs):
             shutil.copy(study.data / f"run_{variant}" / name, keep / name)
 
 
-def rome(binary, model):
-    """What a model detects at 0.25 on the real Rome SPL frame (no labels: a
-    ball about 80 px wide in the lower half), or None without the frame."""
+def rome_detections(binary, model):
+    """`pitchvision detect --json` of a model at 0.25 on the real Rome SPL
+    frame (no labels: a ball about 80 px wide in the lower half), as text,
+    or None without the frame."""
     if not ROME.exists():
         return None
-    out = run(binary, "detect", "--model", model, "--camera", "fixtures/cameras/nao_640x480.yaml",
-              "--pose", "fixtures/poses/looking_down.json", "--threads", "2", "--json", ROME,
-              capture_output=True, text=True).stdout
-    found = json.loads(out)["detections"]
+    return run(binary, "detect", "--model", model, "--camera", "fixtures/cameras/nao_640x480.yaml",
+               "--pose", "fixtures/poses/looking_down.json", "--threads", "2", "--json", ROME,
+               capture_output=True, text=True).stdout
+
+
+def describe(detect_json):
+    """'ball 0.38, robot 0.25' of `detect --json` text ('nothing' when empty)."""
+    found = json.loads(detect_json)["detections"]
     return ", ".join(f"{d['class']} {d['score']:.2f}" for d in found) or "nothing"
+
+
+def rome(binary, model):
+    """What a model detects at 0.25 on the Rome frame, described, or None
+    without the frame."""
+    text = rome_detections(binary, model)
+    return None if text is None else describe(text)
 
 
 def evaluate(binary, model, extra):

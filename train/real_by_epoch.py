@@ -6,7 +6,7 @@ on the rendered test split, the eight HULKs NAO frames and the Rome frame.
     python3 train/real_by_epoch.py --test data/spl_nao \
         --out fixtures/models/study/spl/real_by_epoch data/spl_epochs/ep*.pt
 
-For each checkpoint: `train/export_checkpoint.py` into a temporary model,
+For each checkpoint: exported (`train/export_checkpoint.py`) into a temporary model,
 `pitchvision eval` on the test split of --test (when given) and on
 fixtures/real/hulks (the detections go to OUT/hulks_epN.json, COCO results,
 so the real figures can be scored again with `eval --predictions`), and
@@ -15,20 +15,12 @@ exists (OUT/rome_epN.json). The table goes to OUT/README.md. The
 checkpoints themselves (6.6 MB each) are not kept.
 """
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-import torch
-
-from randomisation_study import HULKS_BOXES, ROME, ROOT, ap, evaluate, real_truths, run
-
-
-def epoch_of(checkpoint):
-    state = torch.load(checkpoint, weights_only=False, map_location="cpu")
-    return state["epoch"], state["args"]["epochs"]
+from export_checkpoint import export_checkpoint
+from randomisation_study import HULKS_BOXES, ap, describe, evaluate, real_truths, rome_detections
 
 
 def main():
@@ -42,21 +34,17 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for checkpoint in args.checkpoints:
-        epoch, epochs = epoch_of(checkpoint)
         with tempfile.TemporaryDirectory() as tmp:
             model = Path(tmp) / "model.onnx"
-            run(sys.executable, ROOT / "train/export_checkpoint.py", checkpoint, model, capture_output=True)
+            epoch, epochs = export_checkpoint(checkpoint, model)
             synthetic = (evaluate(args.binary, model, ["--dataset", args.test, "--split", "test"])
                          if args.test else None)
             real = evaluate(args.binary, model, ["--dataset", "fixtures/real/hulks", "--coco", HULKS_BOXES,
                                                  "--predictions-out", out / f"hulks_ep{epoch}.json"])
-            rome = None
-            if ROME.exists():
-                text = run(args.binary, "detect", "--model", model, "--camera", "fixtures/cameras/nao_640x480.yaml",
-                           "--pose", "fixtures/poses/looking_down.json", "--threads", "2", "--json", ROME,
-                           capture_output=True, text=True).stdout
+            text = rome_detections(args.binary, model)
+            if text is not None:
                 (out / f"rome_ep{epoch}.json").write_text(text)
-                rome = ", ".join(f"{d['class']} {d['score']:.2f}" for d in json.loads(text)["detections"]) or "nothing"
+            rome = None if text is None else describe(text)
         rows.append((epoch, synthetic, real, rome))
         print(f"epoch {epoch}: done", file=sys.stderr)
     rows.sort(key=lambda row: row[0])
