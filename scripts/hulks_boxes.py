@@ -33,20 +33,15 @@ CATEGORIES = ["ball", "goalpost", "robot", "goal"]
 def merge_close(boxes, gap):
     """`boxes` (x0, y0, x1, y1) with every pair less than `gap` px apart on
     both axes replaced by their union, until no such pair is left."""
-    boxes = [list(b) for b in boxes]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(boxes)):
-            for j in range(i + 1, len(boxes)):
-                a, b = boxes[i], boxes[j]
-                if max(a[0], b[0]) - min(a[2], b[2]) < gap and max(a[1], b[1]) - min(a[3], b[3]) < gap:
-                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
-                    del boxes[j]
-                    merged = True
-                    break
-            if merged:
-                break
+    def close(a, b):
+        return max(a[0], b[0]) - min(a[2], b[2]) < gap and max(a[1], b[1]) - min(a[3], b[3]) < gap
+
+    boxes = list(boxes)
+    while pair := next(((i, j) for i in range(len(boxes)) for j in range(i + 1, len(boxes))
+                        if close(boxes[i], boxes[j])), None):
+        i, j = pair
+        a, b = boxes[i], boxes.pop(j)
+        boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])]
     return boxes
 
 
