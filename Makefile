@@ -67,4 +67,4 @@ accuracy:
 # Regenerates fixtures/frames and the golden outputs (read the diff after).
 fixtures:
 	cargo run --release --example make_fixture_frames
-	REGENERATE=1 cargo test --test obstacles_cli golden_outputs_are_reproduced
+	REGENERATE=1 cargo test --test it obstacles_cli::golden_outputs_are_reproduced

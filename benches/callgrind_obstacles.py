@@ -34,18 +34,18 @@ FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
     "fixtures/frames/robots_near_1440x1088.json",
 )
 STAGES = {
-    "field colour estimate": ["obstacle::field_colour::estimate"],
-    "green filter": ["obstacle::hsv::green_mask"],
-    "opening": ["obstacle::morphology::open"],
-    "distance transform": ["obstacle::distance::distance_transform"],
+    "field colour estimate": ["obstacle::stages::field_colour::estimate"],
+    "green filter": ["obstacle::stages::colour::green_mask"],
+    "opening": ["obstacle::stages::opening::open"],
+    "distance transform": ["obstacle::stages::distance::distance_transform"],
     "scale grid": ["scale_map::grid::ScaleGrid<_>::compute"],
     "line removal spans": ["ScaleGrid<_>>::visit_line_width"],
-    "clusters": ["obstacle::clusters::label_clusters"],
-    "boundary scan": ["obstacle::boundary::scan_boundaries"],
-    "objects": ["obstacle::objects::find_objects"],
+    "clusters": ["obstacle::stages::clusters::label_clusters"],
+    "boundary scan": ["obstacle::stages::points::scan_boundaries"],
+    "objects": ["obstacle::stages::objects::find_objects"],
     # With --threads above 1: the green filter, opening and distance
     # transform of every strip, summed over the threads.
-    "pixel stages in strips": ["obstacle::strip_pixel_stages::{{closure}}"],
+    "pixel stages in strips": ["obstacle::drivers::strips::strip_pixel_stages::{{closure}}"],
 }
 PIXEL_STAGES = ("green filter", "opening", "distance transform")
 

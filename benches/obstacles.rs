@@ -4,10 +4,10 @@
 //! 320×240 also row by row, as the co-processor runs it.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pitchvision_core::obstacle::distance::distance_transform;
-use pitchvision_core::obstacle::hsv::{green_mask, GreenThresholds};
-use pitchvision_core::obstacle::morphology::{open, Element, MorphologyScratch};
-use pitchvision_core::obstacle::stream::{ImageRows, StreamWorkspace320x240};
+use pitchvision_core::obstacle::drivers::rows::{ImageRows, RowsWorkspace320x240};
+use pitchvision_core::obstacle::stages::colour::{green_mask, GreenThresholds};
+use pitchvision_core::obstacle::stages::distance::distance_transform;
+use pitchvision_core::obstacle::stages::opening::{open, Element, MorphologyScratch};
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig};
 use pitchvision_core::{CameraGeometry, Image};
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
@@ -82,7 +82,7 @@ fn obstacles(c: &mut Criterion) {
         // on the co-processor), beside `pipeline`: the cost of the guard
         // rows each strip recomputes.
         if name == "320x240" {
-            let mut workspace = Box::new(StreamWorkspace320x240::new());
+            let mut workspace = Box::new(RowsWorkspace320x240::new());
             let mut grid = Box::new(Grid320x240::new());
             let mut out = Box::new(HostObstacles::default());
             group.bench_function("pipeline_streamed", |b| {

@@ -4,7 +4,7 @@
 //! co-processor's frame), each with its sidecar (camera, pose,
 //! objects, footprints), per-pixel labels and YOLO labels. Run on purpose and
 //! read the diff: `cargo run --release --example make_fixture_frames`, then
-//! `REGENERATE=1 cargo test --test obstacles_cli` for the golden outputs.
+//! `REGENERATE=1 cargo test --test it obstacles_cli::` for the golden outputs.
 
 use pitchvision_core::CameraGeometry;
 use pitchvision_host::synth::render::RenderSetup;

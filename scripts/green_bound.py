@@ -4,7 +4,7 @@
     python3 scripts/green_bound.py fixtures/real/hulks/images/00159.png fixtures/real/hulks/masks/00159.png
 
 Prints, at obstacle rejection of at least 0.80 (the goal of
-tests/real_frames.rs), the best field recall of
+tests/it/real_frames.rs), the best field recall of
 - any single OpenCV HSV box (hue 0..180 in steps of 5, saturation floor in
   steps of 8, value floor in steps of 16, no upper bounds), fitted to the
   frame's own mask, and

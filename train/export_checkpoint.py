@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Exports the weights of a checkpoint (a stopped run's last.pt) as an ONNX
-model with the pitchvision metadata, to score a run between sittings.
+model with the pitchvision metadata, to score a run between parts.
 
     python3 train/export_checkpoint.py fixtures/models/study/spl/rgb-seed0/last.pt \
         /tmp/spl_partial.onnx

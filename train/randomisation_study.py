@@ -10,7 +10,7 @@ test split and on the real HULKs NAO frames.
 --render draws the two training sets (2 000 frames, seed 101, and 300
 validation frames, seed 202, at 416x320, no distractor balls: a real field
 has one ball) into data/rand_study/{plain,randomised}; the scenes, poses and
-labels of the two are identical (tests/synth.rs), only the look differs.
+labels of the two are identical (tests/it/synth.rs), only the look differs.
 --train trains the quarter-width RGB model on each, side by side with one
 thread each, same seed and schedule (--epochs), and exports
 fixtures/models/study/yolov3_tiny_rgb_{plain,randomised}.onnx with their

@@ -18,7 +18,7 @@
 # (its detections, for train/paired_bootstrap.py and train/seed_report.py).
 # One thread each, so two runs go side by side on a 2-core machine.
 #
-# A run longer than one sitting: MINUTES=N stops it after the last epoch
+# A run too long for one go: MINUTES=N stops it after the last epoch
 # expected to end within N minutes and leaves its state in the results
 # folder (last.pt, with train.log and log.csv so far); commit them, and the
 # same command later resumes from there (train.py --resume) until the run

@@ -14,7 +14,7 @@ is the val split of the first rendered set (or --val). --init starts from an
 earlier run's checkpoint (weights and anchors): pretrain on renders, then
 fine-tune on a team's frames.
 
-A run longer than one sitting goes in parts: --max-minutes M (or
+A run too long for one go runs in parts: --max-minutes M (or
 --stop-after-epoch K) ends it after an epoch, leaving OUT/last.pt with the
 weights, the optimiser, the schedule position, the log and the random
 generators' state; the same command with --resume OUT/last.pt goes on from
@@ -304,7 +304,7 @@ def main():
         except RuntimeError as error:
             raise SystemExit(f"{source}: not a checkpoint of this model (--channels, --width): {error}")
         anchors = checkpoint["anchors"]
-        # A resumed run keeps the anchors file its first sitting wrote.
+        # A resumed run keeps the anchors file its first part wrote.
         if args.init or not (out / "anchors.json").exists():
             (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(source)}) + "\n")
     else:

@@ -5,7 +5,7 @@
 //! here the fill is a copy from the frame in flash.
 
 #[cfg(not(feature = "whole-frame"))]
-use pitchvision_core::obstacle::stream::LineSource;
+use pitchvision_core::obstacle::drivers::rows::LineSource;
 
 use super::{HEIGHT, WIDTH};
 

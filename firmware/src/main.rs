@@ -1,6 +1,6 @@
 //! The obstacle pipeline on the co-processor, no heap, every buffer static.
 //!
-//! By default the streaming pipeline ([`pitchvision_core::obstacle::stream`]):
+//! By default the row-by-row pipeline ([`pitchvision_core::obstacle::drivers::rows`]):
 //! the camera interface delivers the frame row by row into two row buffers
 //! ([`camera::FlashCamera`], DCMI-style: one row is read while the next is
 //! filled), and the detector keeps only windows of rows, the labelling's
@@ -64,7 +64,7 @@ const PITCH_RAD: f32 = 30.0 * core::f32::consts::PI / 180.0;
 
 #[cfg(not(feature = "whole-frame"))]
 mod pipeline {
-    use pitchvision_core::obstacle::stream::StreamWorkspace320x240;
+    use pitchvision_core::obstacle::drivers::rows::RowsWorkspace320x240;
     use pitchvision_core::obstacle::ObstacleConfig;
     use static_cell::ConstStaticCell;
 
@@ -73,8 +73,8 @@ mod pipeline {
 
     // Const-initialised cells: the buffers are zeroed .bss, never built on
     // the stack.
-    static WORKSPACE: ConstStaticCell<StreamWorkspace320x240> =
-        ConstStaticCell::new(StreamWorkspace320x240::new());
+    static WORKSPACE: ConstStaticCell<RowsWorkspace320x240> =
+        ConstStaticCell::new(RowsWorkspace320x240::new());
     static ROWS: ConstStaticCell<RowBuffers> = ConstStaticCell::new(RowBuffers::new());
 
     pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {

@@ -13,8 +13,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use pitchvision_core::obstacle::field_colour::{self, FieldColour, GreenSource};
-use pitchvision_core::obstacle::hsv::{green_share, GreenThresholds};
+use pitchvision_core::obstacle::stages::colour::{green_share, GreenThresholds};
+use pitchvision_core::obstacle::stages::field_colour::{self, FieldColour, GreenSource};
 use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, ChannelOrder, MapTransform};
 

@@ -24,8 +24,8 @@
 use std::path::Path;
 
 use anyhow::Context;
-use pitchvision_core::obstacle::hsv::GreenThresholds;
-use pitchvision_core::obstacle::morphology::Element;
+use pitchvision_core::obstacle::stages::colour::GreenThresholds;
+use pitchvision_core::obstacle::stages::opening::Element;
 use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
 use pitchvision_core::ChannelOrder;
 use serde::Deserialize;

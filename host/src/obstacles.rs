@@ -5,14 +5,14 @@
 
 use std::sync::OnceLock;
 
-use pitchvision_core::obstacle::field_colour::FieldColourTracker;
-use pitchvision_core::obstacle::hsv::{
-    GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
-};
-use pitchvision_core::obstacle::strips::{
+use pitchvision_core::obstacle::drivers::strips::{
     strip_scratch_bytes, strip_scratch_words, StripJob, StripRunner, StripScratch, StripTask,
     MAX_STRIPS,
 };
+use pitchvision_core::obstacle::stages::colour::{
+    GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
+};
+use pitchvision_core::obstacle::stages::field_colour::FieldColourTracker;
 use pitchvision_core::obstacle::{
     detect_in_strips, detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig,
     ObstacleError, ObstacleWorkspace, Obstacles, Stage, Strips,

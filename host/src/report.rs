@@ -1,6 +1,6 @@
 //! JSON and text forms of the detector's results.
 
-use pitchvision_core::obstacle::field_colour::{Fallback, FieldColour, GreenSource};
+use pitchvision_core::obstacle::stages::field_colour::{Fallback, FieldColour, GreenSource};
 use pitchvision_core::obstacle::{FreeSpace, Obstacles};
 use serde::Serialize;
 

@@ -4,8 +4,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use pitchvision_core::obstacle::field_colour::GreenSource;
-use pitchvision_core::obstacle::hsv::GreenThresholds;
+use pitchvision_core::obstacle::stages::colour::GreenThresholds;
+use pitchvision_core::obstacle::stages::field_colour::GreenSource;
 use pitchvision_core::ChannelOrder;
 
 use super::load_geometry;

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use pitchvision_core::obstacle::distance::UNITS_PER_PX;
-use pitchvision_core::obstacle::hsv::green_mask;
+use pitchvision_core::obstacle::stages::colour::green_mask;
+use pitchvision_core::obstacle::stages::distance::UNITS_PER_PX;
 use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, HorizonCrossing, Image, ScaleGridConfig};
 

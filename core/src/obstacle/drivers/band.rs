@@ -1,8 +1,8 @@
 //! The band of rows the pixel stages process, and the proof that it gives
 //! the whole frame's survivors.
 
-use super::distance::UNITS_PER_PX;
-use super::ObstacleConfig;
+use crate::obstacle::stages::distance::UNITS_PER_PX;
+use crate::obstacle::ObstacleConfig;
 
 /// Rows of the guard band above the first ground row that the distance
 /// transform covers: a source of green up to this far above the ground still

@@ -16,10 +16,10 @@
 //! sampling. The green mask is then the filter over the whole frame with the
 //! thresholds the detector used (the `green.png` of `--dump-stages`).
 //!
-//! `cargo test --test real_frames -- --nocapture` prints the table.
+//! `cargo test --test it real_frames:: -- --nocapture` prints the table.
 
-use pitchvision_core::obstacle::field_colour::GreenSource;
-use pitchvision_core::obstacle::hsv::{green_mask, GREEN};
+use pitchvision_core::obstacle::stages::colour::{green_mask, GREEN};
+use pitchvision_core::obstacle::stages::field_colour::GreenSource;
 use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
 use pitchvision_core::{
     CameraGeometry, CameraModel, CameraPose, ChannelOrder, Distortion, Image, Intrinsics,

@@ -13,8 +13,37 @@
 //! "no green pixel reachable"). Green pixels are 0. Pixels outside the image
 //! are not green: the border is no source, so an object that touches the
 //! border keeps large distances there and is not eroded away from that side.
+//!
+//! **Bounded distance**, for the drivers that keep no whole-frame distance
+//! buffer (strips, rows):
+//! The survivor test only asks whether a pixel's distance exceeds its dead
+//! threshold (the largest distance that does not survive, at most
+//! the survivor test's value for the widest line of the frame). So the
+//! distance may saturate at a `bound` above every dead threshold:
+//! `min(d, bound) > dead ⟺ d > dead`.
+//!
+//! The saturated distance of a pixel depends only on the mask rows within
+//! [`guard_rows`]`(bound)` of it. The chamfer distance to a green pixel is the
+//! cost of the cheapest path of mask steps, and every step costs at least
+//! [`UNITS_PER_PX`] per row it crosses (axial 5 per row, diagonal 7, knight's
+//! moves 11 per two rows or per one), so a green pixel `k` rows away is at
+//! least `5k` away; beyond `bound / 5` rows it is beyond the bound. The
+//! cheapest path to a nearer green pixel can be taken monotone, inside the
+//! two pixels' bounding box, so the two-pass transform of a window of rows
+//! finds it as the whole frame's transform does.
+//!
+//! [`bounded_distance`] runs the unchanged two-pass transform
+//! ([`distance_transform`]) on each strip's window, rows `start − guard` to
+//! `end + guard`, and keeps the strip's rows saturated at the bound; the
+//! result equals the whole frame's transform saturated at the bound, for
+//! any strip height (tested against it on random masks). The distance stays
+//! `u16`: a bound in 1/5 px above 255 (lines wider than about 70 px, which
+//! the 1440×1088 camera sees close up) does not fit a byte.
+
+use core::ops::Range;
 
 use crate::image::Image;
+use crate::obstacle::{Buffer, ObstacleError};
 
 /// Distance units per pixel (the axial weight).
 pub const UNITS_PER_PX: u16 = 5;
@@ -34,33 +63,12 @@ const FORWARD: [(i32, i32, u16); 8] = [
     (1, -2, KNIGHT),
 ];
 
-/// Why the distance transform was refused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum DistanceError {
-    /// Mask and output differ in size, or are not single-channel.
-    SizeMismatch,
-}
-
-impl core::fmt::Display for DistanceError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::SizeMismatch => write!(
-                f,
-                "mask and output must be single-channel images of one size"
-            ),
-        }
-    }
-}
-
-impl core::error::Error for DistanceError {}
-
 /// Distance from every pixel to the nearest pixel where `mask` is non-zero
 /// (green), in units of 1/5 px.
 ///
 /// ```
 /// use pitchvision_core::Image;
-/// use pitchvision_core::obstacle::distance::{distance_transform, UNITS_PER_PX};
+/// use pitchvision_core::obstacle::stages::distance::{distance_transform, UNITS_PER_PX};
 /// // One green pixel at the left end of a 4×1 strip.
 /// let mask = [255, 0, 0, 0u8];
 /// let mut out = [0u16; 4];
@@ -70,7 +78,7 @@ impl core::error::Error for DistanceError {}
 pub fn distance_transform<CM, CD>(
     mask: &Image<CM, u8>,
     out: &mut Image<CD, u16>,
-) -> Result<(), DistanceError>
+) -> Result<(), ObstacleError>
 where
     CM: AsRef<[u8]>,
     CD: AsRef<[u16]> + AsMut<[u16]>,
@@ -78,7 +86,7 @@ where
     let (width, height) = (mask.width(), mask.height());
     if out.width() != width || out.height() != height || mask.channels() != 1 || out.channels() != 1
     {
-        return Err(DistanceError::SizeMismatch);
+        return Err(ObstacleError::SizeMismatch { width, height });
     }
     let (w, h) = (width as i32, height as i32);
     let stride = out.stride();
@@ -291,6 +299,88 @@ fn out_data<CD: AsRef<[u16]> + AsMut<[u16]>>(out: &mut Image<CD, u16>) -> &mut [
     &mut all[..end]
 }
 
+/// Rows above and below a strip whose mask a distance saturated at `bound`
+/// (1/5 px) can depend on: a green pixel farther away in rows is at least
+/// `bound + 1` away.
+pub const fn guard_rows(bound: u16) -> u32 {
+    bound as u32 / UNITS_PER_PX as u32
+}
+
+/// Elements of the window buffer [`bounded_distance`] needs for strips of
+/// `strip_rows` rows of a `width`-pixel mask saturated at `bound`
+/// (saturating, so a size that cannot exist fails the buffer check).
+pub const fn window_len(width: u32, strip_rows: u32, bound: u16) -> usize {
+    let rows = strip_rows.saturating_add(guard_rows(bound).saturating_mul(2));
+    (width as usize).saturating_mul(rows as usize)
+}
+
+/// The distance transform of `mask` (non-zero: green) for its rows `rows`,
+/// saturated at `bound`, written to `out` (`rows.len()` rows of the mask's
+/// width), from the mask rows within [`guard_rows`]`(bound)` of them only;
+/// `window` is scratch of at least [`window_len`]`(width, rows.len(), bound)`.
+/// Equals `min(distance_transform(mask), bound)` on those rows.
+///
+/// ```
+/// use pitchvision_core::Image;
+/// use pitchvision_core::obstacle::stages::distance::{bounded_distance, window_len};
+/// // A green column at x = 0 of a 6×4 mask; rows 1..3, bound 12 (2.4 px).
+/// let mask: Vec<u8> = (0..24).map(|i| if i % 6 == 0 { 255 } else { 0 }).collect();
+/// let mask = Image::new(&mask[..], 6, 4).unwrap();
+/// let mut out = [0u16; 12];
+/// let mut window = vec![0u16; window_len(6, 2, 12)];
+/// bounded_distance(&mask, 1..3, 12, &mut window, &mut Image::new(&mut out[..], 6, 2).unwrap()).unwrap();
+/// assert_eq!(out[..6], [0, 5, 10, 12, 12, 12]);
+/// ```
+pub fn bounded_distance<CM, CD>(
+    mask: &Image<CM, u8>,
+    rows: Range<u32>,
+    bound: u16,
+    window: &mut [u16],
+    out: &mut Image<CD, u16>,
+) -> Result<(), ObstacleError>
+where
+    CM: AsRef<[u8]>,
+    CD: AsRef<[u16]> + AsMut<[u16]>,
+{
+    if rows.start >= rows.end || rows.end > mask.height() {
+        return Err(ObstacleError::RowsOutsideMask);
+    }
+    let width = mask.width();
+    if out.width() != width || out.height() != rows.end - rows.start || out.channels() != 1 {
+        return Err(ObstacleError::SizeMismatch {
+            width,
+            height: rows.end - rows.start,
+        });
+    }
+    let guard = guard_rows(bound);
+    let first = rows.start.saturating_sub(guard);
+    let last = rows.end.saturating_add(guard).min(mask.height());
+    let needed = window_len(width, rows.end - rows.start, bound);
+    let window_rows = last - first;
+    let short = ObstacleError::BuffersTooSmall {
+        buffer: Buffer::DistanceWindow,
+        needed,
+    };
+    if window.len() < needed {
+        return Err(short);
+    }
+    let window = window
+        .get_mut(..width as usize * window_rows as usize)
+        .ok_or(short)?;
+    let source = mask
+        .row_range(first..last)
+        .ok_or(ObstacleError::RowsOutsideMask)?;
+    let mut distances = Image::new(&mut *window, width, window_rows)?;
+    distance_transform(&source, &mut distances)?;
+    for y in rows.clone() {
+        let from = distances.row(y - first);
+        for (d, &value) in out.row_mut(y - rows.start).iter_mut().zip(from) {
+            *d = value.min(bound);
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use std::vec;
@@ -368,5 +458,95 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The whole frame's transform, saturated.
+    fn whole_saturated(mask: &[u8], width: u32, height: u32, bound: u16) -> Vec<u16> {
+        let mut out = vec![0u16; (width * height) as usize];
+        distance_transform(
+            &Image::new(mask, width, height).unwrap(),
+            &mut Image::new(&mut out[..], width, height).unwrap(),
+        )
+        .unwrap();
+        out.iter().map(|&d| d.min(bound)).collect()
+    }
+
+    fn in_strips(mask: &[u8], width: u32, height: u32, bound: u16, strip: u32) -> Vec<u16> {
+        let mask = Image::new(mask, width, height).unwrap();
+        let mut out = vec![0u16; (width * height) as usize];
+        let mut window = vec![0u16; window_len(width, strip, bound)];
+        let mut start = 0;
+        while start < height {
+            let end = (start + strip).min(height);
+            let rows = &mut out[(start * width) as usize..(end * width) as usize];
+            let mut rows = Image::new(rows, width, end - start).unwrap();
+            bounded_distance(&mask, start..end, bound, &mut window, &mut rows).unwrap();
+            start = end;
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        /// Strips of any height give the whole frame's saturated transform,
+        /// on masks from sparse green (large distances) to dense.
+        #[test]
+        fn strips_equal_the_whole_frame(
+            width in 1u32..48,
+            height in 1u32..64,
+            bound in 1u16..400,
+            strip in 1u32..70,
+            green_permille in 0u32..300,
+            seed in proptest::collection::vec(0u32..1000, 48 * 64),
+        ) {
+            let mask: Vec<u8> = seed[..(width * height) as usize]
+                .iter()
+                .map(|&v| if v < green_permille { 255 } else { 0 })
+                .collect();
+            let expected = whole_saturated(&mask, width, height, bound);
+            let got = in_strips(&mask, width, height, bound, strip.min(height));
+            proptest::prop_assert_eq!(got, expected);
+        }
+    }
+
+    #[test]
+    fn one_row_of_guard_fewer_would_be_wrong() {
+        // One green pixel 4 rows above the strip; bound 21 (4.2 px): the
+        // distance 20 is below the bound, so the guard must reach it.
+        let (width, height) = (3, 8);
+        let mut mask = vec![0u8; 24];
+        mask[1] = 255;
+        assert_eq!(guard_rows(21), 4);
+        let expected = whole_saturated(&mask, width, height, 21);
+        assert_eq!(expected[4 * 3 + 1], 20);
+        assert_eq!(in_strips(&mask, width, height, 21, 1), expected);
+    }
+
+    #[test]
+    fn bad_strips_are_refused() {
+        let mask = [0u8; 12];
+        let mask = Image::new(&mask[..], 4, 3).unwrap();
+        let mut out = [0u16; 8];
+        let mut window = vec![0u16; window_len(4, 2, 10)];
+        let mut out2 = Image::new(&mut out[..], 4, 2).unwrap();
+        assert_eq!(
+            bounded_distance(&mask, 2..4, 10, &mut window, &mut out2),
+            Err(ObstacleError::RowsOutsideMask)
+        );
+        assert_eq!(
+            bounded_distance(&mask, 0..1, 10, &mut window, &mut out2),
+            Err(ObstacleError::SizeMismatch {
+                width: 4,
+                height: 1
+            })
+        );
+        assert_eq!(
+            bounded_distance(&mask, 0..2, 10, &mut window[..3], &mut out2),
+            Err(ObstacleError::BuffersTooSmall {
+                buffer: Buffer::DistanceWindow,
+                needed: window_len(4, 2, 10)
+            })
+        );
     }
 }

@@ -36,10 +36,10 @@
 //!    to 1.2 · its 99 % quantile + 10.
 //!
 //! The constants were set on the eight HULKs frames in `fixtures/real/`
-//! (`tests/real_frames.rs` measures every one) and are few and round on
+//! (`tests/it/real_frames.rs` measures every one) and are few and round on
 //! purpose: eight frames do not support more.
 
-use super::hsv::{rgb_to_hsv, GreenThresholds, Hsv};
+use super::colour::{rgb_to_hsv, GreenThresholds, Hsv};
 use crate::image::{ChannelOrder, Image};
 
 /// Samples per row of the estimate (the column step, and the row step, is
@@ -218,8 +218,8 @@ impl<const BINS: usize> Histogram<BINS> {
 /// allocates nothing.
 ///
 /// ```
-/// use pitchvision_core::obstacle::field_colour::{estimate, GreenSource};
-/// use pitchvision_core::obstacle::hsv::GreenThresholds;
+/// use pitchvision_core::obstacle::stages::field_colour::{estimate, GreenSource};
+/// use pitchvision_core::obstacle::stages::colour::GreenThresholds;
 /// use pitchvision_core::{ChannelOrder, Image};
 /// // A carpet under a strong green-yellow cast: hue 40 (OpenCV units).
 /// let frame: Vec<u8> = [120u8, 160, 40].repeat(64 * 48);

@@ -8,8 +8,8 @@
 use core::ops::Range;
 
 use super::distance::UNITS_PER_PX;
-use super::ObstacleConfig;
 use crate::image::Image;
+use crate::obstacle::ObstacleConfig;
 use crate::scale_map::{LineWidthRow, GRID_STRIDE_PX, NO_GROUND_LINE_WIDTH};
 
 /// The bitwise or of a row piece: 0 when all of it is 0. Most pieces are one
@@ -94,7 +94,7 @@ impl SurvivorTest {
 
     /// Writes 1 for the survivors of one span, 0 for the rest; returns the
     /// largest distance in the span that does not survive (`None`: the span
-    /// sees no ground or is all green), which [`super::band::Band::decides`] needs.
+    /// sees no ground or is all green), which a driver needs to tell whether its band decides.
     #[inline(always)]
     pub(crate) fn apply(
         &self,

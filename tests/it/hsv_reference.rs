@@ -2,7 +2,7 @@
 //! on a dense sample of the colour cube (values written once by
 //! `fixtures/reference/make_hsv_reference.py`).
 
-use pitchvision_core::obstacle::hsv::{rgb_to_hsv, Hsv};
+use pitchvision_core::obstacle::stages::colour::{rgb_to_hsv, Hsv};
 use pitchvision_testkit::{fixture, read_npy_u8};
 
 #[test]

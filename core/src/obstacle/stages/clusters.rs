@@ -4,32 +4,10 @@
 //! Two-pass labelling with union-find over a bounded equivalence table:
 //! provisional labels in a raster pass, resolved to their roots in a second.
 //! A frame with more provisional labels than the table holds is an error
-//! ([`ClusterError::TooManyLabels`]), never a silent merge.
+//! ([`ObstacleError::TooManyClusters`]), never a silent merge.
 
 use crate::image::Image;
-
-/// Why labelling failed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum ClusterError {
-    /// More provisional labels than the equivalence table holds.
-    TooManyLabels {
-        /// Entries of the table.
-        capacity: usize,
-    },
-}
-
-impl core::fmt::Display for ClusterError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::TooManyLabels { capacity } => {
-                write!(f, "more than {capacity} provisional labels")
-            }
-        }
-    }
-}
-
-impl core::error::Error for ClusterError {}
+use crate::obstacle::ObstacleError;
 
 /// The root of `label` in the union-find table `parents`.
 pub(crate) fn find(parents: &[u16], mut label: u16) -> u16 {
@@ -76,7 +54,7 @@ pub struct Labelling {
 ///
 /// ```
 /// use pitchvision_core::Image;
-/// use pitchvision_core::obstacle::clusters::label_clusters;
+/// use pitchvision_core::obstacle::stages::clusters::label_clusters;
 ///
 /// // Diagonal neighbours join: (0, 0) and (1, 1) are one cluster.
 /// let mut pixels = [1, 0, 0, 1, 0, 1, 0, 0, 0, 0, 0, 1];
@@ -89,7 +67,7 @@ pub struct Labelling {
 pub fn label_clusters<C>(
     labels: &mut Image<C, u16>,
     parents: &mut [u16],
-) -> Result<Labelling, ClusterError>
+) -> Result<Labelling, ObstacleError>
 where
     C: AsRef<[u16]> + AsMut<[u16]>,
 {
@@ -139,7 +117,7 @@ where
             }
             if label == 0 {
                 if next as usize >= capacity {
-                    return Err(ClusterError::TooManyLabels { capacity });
+                    return Err(ObstacleError::TooManyClusters { capacity });
                 }
                 parents[next as usize] = next;
                 label = next;
@@ -296,7 +274,7 @@ mod tests {
                 &mut Image::new(&mut labels[..], width, height).unwrap(),
                 &mut parents
             ),
-            Err(ClusterError::TooManyLabels { capacity: 4 })
+            Err(ObstacleError::TooManyClusters { capacity: 4 })
         );
     }
 

@@ -40,12 +40,14 @@ fn bare_lines_circle_and_penalty_mark_give_no_obstacle() {
 
 #[test]
 fn robots_are_found_and_their_feet_are_where_they_stand() {
-    for camera in [CAMERA, "blackfly_wide.yaml"] {
-        robots_found_with(camera);
+    // The median foot-point error the README states (5.2 mm at 640×480,
+    // 2.3 mm at 1440×1088), held with a millimetre or so of room.
+    for (camera, median_bound_m) in [(CAMERA, 0.006), ("blackfly_wide.yaml", 0.003)] {
+        robots_found_with(camera, median_bound_m);
     }
 }
 
-fn robots_found_with(camera: &str) {
+fn robots_found_with(camera: &str, median_bound_m: f32) {
     let blocks = vec![
         robot(1.1, 0.15, 0.3, 0.6, [25, 25, 30]),
         robot(1.9, -0.7, 0.25, 0.5, [210, 210, 215]),
@@ -141,7 +143,10 @@ fn robots_found_with(camera: &str) {
         median,
         errors.len()
     );
-    assert!(median <= 0.05, "median foot error {median} m");
+    assert!(
+        median <= median_bound_m,
+        "{camera}: median foot error {median} m, above {median_bound_m} m"
+    );
     // Free space: the nearest obstacle straight ahead is the dark robot's front face.
     let ahead = found.free_space.nearest_m[HostObstacles::default().free_space.nearest_m.len() / 2];
     assert!((ahead - 0.95).abs() < 0.1, "{ahead}");

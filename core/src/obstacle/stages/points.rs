@@ -4,9 +4,9 @@
 //! ground and the range filter into the bounded point list.
 
 use super::distance::UNITS_PER_PX;
-use super::{ObstacleConfig, ObstaclePoint, Obstacles};
 use crate::coords::{Ground, Point2, Polar};
 use crate::image::Image;
+use crate::obstacle::{ObstacleConfig, ObstaclePoint, Obstacles};
 use crate::projection::CameraGeometry;
 
 /// Scanned columns a group of the boundary scan reads side by side.
@@ -251,5 +251,65 @@ pub(crate) fn add_foot<const N: usize, const K: usize>(
     };
     if out.points.push(point).is_err() {
         out.dropped_points += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::vec::Vec;
+
+    use super::*;
+
+    /// Each column's clusters bottom to top, brute force: `(row, label)` of
+    /// the first pixel of each label met.
+    fn column_events(
+        labels: &[u16],
+        width: usize,
+        rows: core::ops::Range<u32>,
+        x: usize,
+    ) -> Vec<(u32, u16)> {
+        let mut events: Vec<(u32, u16)> = Vec::new();
+        for y in rows.rev() {
+            let label = labels[y as usize * width + x];
+            if label != 0 && events.iter().all(|&(_, met)| met != label) {
+                events.push((y, label));
+            }
+        }
+        events
+    }
+
+    proptest::proptest! {
+        /// A group's lanes hold each column's clusters in the order a column
+        /// scan meets them, or the group gives up (a column with more than
+        /// `SCAN_LANE_EVENTS` clusters).
+        #[test]
+        fn group_scan_meets_what_each_column_meets(
+            labels in proptest::collection::vec(0u16..40, 16 * 48),
+            sparse in proptest::bool::ANY,
+            start in 0u32..24,
+        ) {
+            // Sparse: mostly background, in runs, as real labels are.
+            let labels: Vec<u16> = labels
+                .iter()
+                .enumerate()
+                .map(|(i, &l)| if sparse && (l % 5 != 0 || (i / 16) % 3 == 0) { 0 } else { l / 2 })
+                .collect();
+            let rows = start..48;
+            for first in [0u32, 8] {
+                let expected: Vec<Vec<(u32, u16)>> = (0..SCAN_LANES)
+                    .map(|lane| column_events(&labels, 16, rows.clone(), first as usize + lane))
+                    .collect();
+                match group_events(&labels, 16, rows.clone(), first) {
+                    Some(lanes) => {
+                        for (lane, events) in lanes.iter().enumerate() {
+                            proptest::prop_assert_eq!(&events[..], &expected[lane][..]);
+                        }
+                    }
+                    None => proptest::prop_assert!(
+                        expected.iter().any(|events| events.len() > SCAN_LANE_EVENTS)
+                    ),
+                }
+            }
+        }
     }
 }

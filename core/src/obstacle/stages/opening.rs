@@ -16,6 +16,7 @@
 //! dilation does not grow in from it.
 
 use crate::image::Image;
+use crate::obstacle::{Buffer, ObstacleError};
 
 /// Shape of the structuring element.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -195,41 +196,12 @@ fn vertical<CS, CD>(
     }
 }
 
-/// Why a morphology call was refused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum MorphologyError {
-    /// Source and destination differ in size, or are not single-channel.
-    SizeMismatch,
-    /// The scratch is shorter than the image width.
-    ScratchTooSmall {
-        /// Entries needed in each scratch buffer.
-        needed: usize,
-    },
-}
-
-impl core::fmt::Display for MorphologyError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::SizeMismatch => write!(
-                f,
-                "source and output must be single-channel images of one size"
-            ),
-            Self::ScratchTooSmall { needed } => {
-                write!(f, "the morphology scratch needs {needed} entries")
-            }
-        }
-    }
-}
-
-impl core::error::Error for MorphologyError {}
-
 /// One erosion or dilation from `source` into `out`. Set pixels are written
 /// as `set`, others as 0.
 ///
 /// ```
 /// use pitchvision_core::Image;
-/// use pitchvision_core::obstacle::morphology::*;
+/// use pitchvision_core::obstacle::stages::opening::*;
 /// let source = [0, 0, 0, 0, 255, 0, 0, 0, 0u8];
 /// let mut out = [0u8; 9];
 /// let (mut counts, mut row) = ([0u16; 3], [0u8; 3]);
@@ -246,7 +218,7 @@ pub fn apply<CS, CD>(
     operation: Operation,
     set: u8,
     scratch: MorphologyScratch<'_>,
-) -> Result<(), MorphologyError>
+) -> Result<(), ObstacleError>
 where
     CS: AsRef<[u8]>,
     CD: AsRef<[u8]> + AsMut<[u8]>,
@@ -257,11 +229,16 @@ where
         || source.channels() != 1
         || out.channels() != 1
     {
-        return Err(MorphologyError::SizeMismatch);
+        return Err(ObstacleError::SizeMismatch { width, height });
     }
     let needed = width as usize;
-    if scratch.counts.len() < needed || scratch.row.len() < needed {
-        return Err(MorphologyError::ScratchTooSmall { needed });
+    for (buffer, len) in [
+        (Buffer::Counts, scratch.counts.len()),
+        (Buffer::Row, scratch.row.len()),
+    ] {
+        if len < needed {
+            return Err(ObstacleError::BuffersTooSmall { buffer, needed });
+        }
     }
     let radius = radius as usize;
     let row = &mut scratch.row[..needed];
@@ -317,7 +294,7 @@ pub fn open<CM, CT>(
     radius: u32,
     set: u8,
     scratch: MorphologyScratch<'_>,
-) -> Result<(), MorphologyError>
+) -> Result<(), ObstacleError>
 where
     CM: AsRef<[u8]> + AsMut<[u8]>,
     CT: AsRef<[u8]> + AsMut<[u8]>,

@@ -4,10 +4,10 @@
 //! heights; and with the firmware's buffers (320×240) on the frame it
 //! streams.
 
-use pitchvision_core::obstacle::stream::{
-    detect_streamed, ImageRows, StreamBuffers, StreamLayout, StreamWorkspace320x240,
+use pitchvision_core::obstacle::drivers::rows::{
+    detect_rows, ImageRows, RowsBuffers, RowsLayout, RowsWorkspace320x240,
 };
-use pitchvision_core::obstacle::streaming::ColumnEnds;
+use pitchvision_core::obstacle::stages::row_clusters::ColumnEnds;
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig, Obstacles};
 use pitchvision_core::scale_map::ScaleGrid;
 use pitchvision_core::CameraGeometry;
@@ -39,14 +39,14 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
         // 80 px: above the dead threshold of the widest line a fixture
         // camera sees.
         for strip_rows in [1, 16, 64] {
-            let layout = StreamLayout {
+            let layout = RowsLayout {
                 strip_rows,
                 bound: 400,
             };
             let mut bytes = vec![0u8; layout.bytes(width, config.opening_radius)];
             let mut words = vec![0u16; layout.words(width, LABELS)];
             let mut ends: Vec<ColumnEnds> = vec![ColumnEnds::new(); width as usize];
-            let buffers = StreamBuffers::split(
+            let buffers = RowsBuffers::split(
                 &layout,
                 width,
                 config.opening_radius,
@@ -56,7 +56,7 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
             )
             .unwrap();
             let mut streamed = Box::new(HostObstacles::default());
-            detect_streamed(
+            detect_rows(
                 &mut ImageRows::new(&frame),
                 &geometry,
                 &config,
@@ -91,7 +91,7 @@ fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
     let whole = ObstacleRunner::new(320, 240)
         .detect(&frame, &geometry, &config)
         .unwrap();
-    let mut workspace = Box::new(StreamWorkspace320x240::new());
+    let mut workspace = Box::new(RowsWorkspace320x240::new());
     let mut grid = Box::new(Grid320x240::new());
     let mut streamed = Obstacles::<256, 36>::new();
     workspace

@@ -26,8 +26,8 @@
 //! as the limit of what is seen to be free: the ground up to them is seen.
 //! They are left out of an object's nearest point and width.
 
-use super::{ObstacleConfig, ObstaclePoint, Obstacles};
 use crate::coords::{Ground, Point2};
+use crate::obstacle::{ObstacleConfig, ObstaclePoint, Obstacles};
 
 /// Rise of the foot row between adjacent scanned columns of one cluster,
 /// pixels, beyond which the higher column may start a shadow.

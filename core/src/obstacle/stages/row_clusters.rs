@@ -16,14 +16,15 @@
 //!
 //! Each run end carries a tag the caller computes when the end is recorded
 //! ([`RowLabeller::push_with`]), while the rows below it are still at hand:
-//! the streaming detector ([`super::stream`]) tags an end with its foot
+//! the row driver ([`crate::obstacle::drivers::rows`]) tags an end with its foot
 //! walk.
 //!
 //! Memory: the union-find table, one row of labels, and per column at most
 //! [`MAX_COLUMN_ENDS`] run ends (a column's ends of one cluster are merged
 //! as they arrive).
 
-use super::clusters::{find, union, ClusterError};
+use super::clusters::{find, union};
+use crate::obstacle::ObstacleError;
 
 /// Run ends one column holds by default (clusters it meets, after
 /// merging); [`ColumnEnds`] takes another capacity where memory is short.
@@ -55,58 +56,6 @@ pub struct ColumnEvent {
     pub tag: u16,
 }
 
-/// Why a row was refused.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum StreamError {
-    /// More provisional labels than the table holds.
-    Labels(ClusterError),
-    /// A column met more clusters than its [`ColumnEnds`] hold.
-    TooManyEnds {
-        /// The column.
-        column: u32,
-        /// Clusters a column holds.
-        capacity: u32,
-    },
-    /// A row of another width, or buffers shorter than the width.
-    Width,
-    /// More rows than a `u16` counts.
-    TooManyRows,
-    /// The streaming detector's distance reached its bound at a cluster's
-    /// lowest pixel above the last row (a line wider than the bound allows).
-    Saturated {
-        /// The pixel's column.
-        column: u32,
-        /// Its row.
-        row: u32,
-    },
-    /// The streaming detector takes fixed thresholds only.
-    FixedGreenOnly,
-}
-
-impl core::fmt::Display for StreamError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::Labels(error) => write!(f, "labelling: {error}"),
-            Self::TooManyEnds { column, capacity } => {
-                write!(f, "column {column} meets more than {capacity} clusters")
-            }
-            Self::Width => write!(f, "rows and buffers must have the labeller's width"),
-            Self::TooManyRows => write!(f, "more than 65 535 rows"),
-            Self::Saturated { column, row } => write!(
-                f,
-                "the distance at ({column}, {row}) reached the streaming bound: raise it"
-            ),
-            Self::FixedGreenOnly => write!(
-                f,
-                "the streaming detector needs [green] mode = \"fixed\" (auto needs the whole frame)"
-            ),
-        }
-    }
-}
-
-impl core::error::Error for StreamError {}
-
 /// Notes that a run of `label` ends at `row` of `column`; an earlier end of
 /// the same cluster (as joined so far) gives way to it.
 fn record_end<const E: usize>(
@@ -114,7 +63,7 @@ fn record_end<const E: usize>(
     ends: &mut ColumnEnds<E>,
     column: usize,
     end: RunEnd,
-) -> Result<(), StreamError> {
+) -> Result<(), ObstacleError> {
     let root = find(parents, end.label);
     if let Some(earlier) = ends
         .iter_mut()
@@ -123,7 +72,7 @@ fn record_end<const E: usize>(
         *earlier = end;
         return Ok(());
     }
-    ends.push(end).map_err(|_| StreamError::TooManyEnds {
+    ends.push(end).map_err(|_| ObstacleError::TooManyEnds {
         column: column as u32,
         capacity: E as u32,
     })
@@ -147,9 +96,9 @@ impl<'a, const E: usize> RowLabeller<'a, E> {
         parents: &'a mut [u16],
         above: &'a mut [u16],
         ends: &'a mut [ColumnEnds<E>],
-    ) -> Result<Self, StreamError> {
+    ) -> Result<Self, ObstacleError> {
         if ends.len() < above.len() {
-            return Err(StreamError::Width);
+            return Err(ObstacleError::RowWidth);
         }
         above.fill(0);
         ends.iter_mut().for_each(|column| column.clear());
@@ -167,7 +116,7 @@ impl<'a, const E: usize> RowLabeller<'a, E> {
 
     /// Labels the next row: `survivors` non-zero where a pixel survives;
     /// its provisional labels go to `out`. Run ends are tagged 0.
-    pub fn push(&mut self, survivors: &[u16], out: &mut [u16]) -> Result<(), StreamError> {
+    pub fn push(&mut self, survivors: &[u16], out: &mut [u16]) -> Result<(), ObstacleError> {
         self.push_with(survivors, out, |_, _| Ok(0))
     }
 
@@ -177,13 +126,13 @@ impl<'a, const E: usize> RowLabeller<'a, E> {
         &mut self,
         survivors: &[u16],
         out: &mut [u16],
-        mut tag: impl FnMut(u32, u32) -> Result<u16, StreamError>,
-    ) -> Result<(), StreamError> {
+        mut tag: impl FnMut(u32, u32) -> Result<u16, ObstacleError>,
+    ) -> Result<(), ObstacleError> {
         let width = self.above.len();
         if survivors.len() != width || out.len() < width {
-            return Err(StreamError::Width);
+            return Err(ObstacleError::RowWidth);
         }
-        let y = u16::try_from(self.row).map_err(|_| StreamError::TooManyRows)?;
+        let y = u16::try_from(self.row).map_err(|_| ObstacleError::TooManyRows)?;
         let capacity = self.parents.len().min(0x8000);
         let mut x = 0;
         while x < width {
@@ -209,9 +158,7 @@ impl<'a, const E: usize> RowLabeller<'a, E> {
             }
             if label == 0 {
                 if self.next as usize >= capacity {
-                    return Err(StreamError::Labels(ClusterError::TooManyLabels {
-                        capacity,
-                    }));
+                    return Err(ObstacleError::TooManyClusters { capacity });
                 }
                 label = self.next;
                 if let Some(slot) = self.parents.get_mut(label as usize) {
@@ -250,7 +197,7 @@ impl<'a, const E: usize> RowLabeller<'a, E> {
         self,
         numbers: &mut [u16],
         mut events: impl FnMut(u32, &mut dyn Iterator<Item = ColumnEvent>),
-    ) -> Result<u16, StreamError> {
+    ) -> Result<u16, ObstacleError> {
         // The last row's runs end at the frame's bottom.
         if self.row > 0 {
             let last = (self.row - 1) as u16;
@@ -382,7 +329,7 @@ mod tests {
             }) {
                 Ok(clusters) => clusters,
                 // A column with more clusters than it holds: refused, not wrong.
-                Err(StreamError::TooManyEnds { .. }) => return Ok(()),
+                Err(ObstacleError::TooManyEnds { .. }) => return Ok(()),
                 Err(error) => panic!("{error}"),
             };
             proptest::prop_assert_eq!(clusters, labelling.clusters);
@@ -437,14 +384,17 @@ mod tests {
         );
         let mut labeller = RowLabeller::new(&mut table, &mut above, &mut ends).unwrap();
         let mut out = [0u16; 4];
-        assert_eq!(labeller.push(&[1, 0], &mut out), Err(StreamError::Width));
+        assert_eq!(
+            labeller.push(&[1, 0], &mut out),
+            Err(ObstacleError::RowWidth)
+        );
         // Labels 1 and 2 fit a table of 3 entries; a third run does not.
         assert!(matches!(
             labeller
                 .push(&[1, 0, 1, 0], &mut out)
                 .and_then(|()| labeller.push(&[0, 0, 0, 0], &mut out))
                 .and_then(|()| labeller.push(&[1, 0, 0, 0], &mut out)),
-            Err(StreamError::Labels(_))
+            Err(ObstacleError::TooManyClusters { .. })
         ));
         let (mut table, mut above, mut ends) = (
             vec![0u16; 3],

@@ -1,0 +1,410 @@
+//! The back half the frame and strips drivers share, and their retry
+//! policy.
+//!
+//! [`run`] checks the inputs, computes the scale grid (the first ground
+//! row, so the band, and the line-width map) and the field colour, then runs
+//! passes. A pass is the pixel stages on a [`Schedule`] (serially here, or
+//! a driver's own [`BandStages`]), the line removal, the labelling and the
+//! boundary scan. Each pass ends in an [`Outcome`]; [`next_schedule`], the
+//! one place that decides, says whether the result stands or which
+//! schedule runs next. Every chain of schedules ends on the serial whole
+//! frame, whose result always stands, so the result is always the whole
+//! frame's.
+
+use super::band::Band;
+use super::Buffers;
+use crate::image::{Image, ImageError};
+use crate::obstacle::stages::colour::{GreenLut, HsTable, NOT_GREEN};
+use crate::obstacle::stages::distance::distance_transform;
+use crate::obstacle::stages::field_colour::{self, FieldColour};
+use crate::obstacle::stages::opening::MorphologyScratch;
+use crate::obstacle::stages::points::scan_boundaries;
+use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
+use crate::obstacle::stages::{clusters::label_clusters, green_filter, objects, open};
+use crate::obstacle::{Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles, Stage};
+use crate::projection::CameraGeometry;
+use crate::scale_map::{MapTransform, ScaleGrid};
+
+/// Where a pass runs the pixel stages.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Schedule {
+    /// In the driver's [`BandStages`], on the band.
+    Strips(Band),
+    /// Serially, on the band (or the whole frame).
+    Serial(Band),
+}
+
+impl Schedule {
+    fn band(self) -> Band {
+        match self {
+            Self::Strips(band) | Self::Serial(band) => band,
+        }
+    }
+}
+
+/// How a pass ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Outcome {
+    /// Every survivor and foot is the whole frame's.
+    Exact,
+    /// The line removal met a dead threshold that the band's first row or
+    /// the bounded distance could have changed.
+    Undecided,
+    /// A cluster's lowest pixel had the bounded distance: its foot walk
+    /// needs the true one.
+    FootSaturated,
+}
+
+/// The retry policy: after a pass on `schedule` ended in `outcome`, the
+/// schedule to run next, or `None` where the result stands. Strips fall
+/// back to the serial band, the serial band to the whole frame; the serial
+/// whole frame is the reference and always stands.
+pub(super) fn next_schedule(schedule: Schedule, outcome: Outcome, first: Band) -> Option<Schedule> {
+    match (schedule, outcome) {
+        (_, Outcome::Exact) => None,
+        (Schedule::Strips(_), _) => Some(Schedule::Serial(first)),
+        (Schedule::Serial(band), Outcome::Undecided) if band != Band::WHOLE_FRAME => {
+            Some(Schedule::Serial(Band::WHOLE_FRAME))
+        }
+        (Schedule::Serial(_), _) => None,
+    }
+}
+
+/// What the pixel stages read: the frame, the settings, the field colour
+/// of this frame and the green filter's tables.
+pub(super) struct PixelInputs<'a, CF> {
+    pub(super) frame: &'a Image<CF, u8>,
+    pub(super) config: &'a ObstacleConfig,
+    pub(super) green: &'a FieldColour,
+    pub(super) green_lut: Option<&'a GreenLut<&'a [u32]>>,
+    pub(super) hs_table: Option<&'a HsTable<&'a [u16]>>,
+}
+
+/// Pixel stages that a driver schedules itself (the strips): the green
+/// filter, the opening and the distance over the band, into the frame's
+/// mask and distance buffers, the distance saturated at [`Self::saturation`].
+pub(super) trait BandStages<CF> {
+    /// Where the distance saturates, 1/5 px.
+    fn saturation(&self) -> u16;
+
+    /// Runs the stages over `band`: above it the mask is [`NOT_GREEN`] and
+    /// the distance `u16::MAX`.
+    fn run(
+        &mut self,
+        inputs: &PixelInputs<'_, CF>,
+        band: Band,
+        mask: &mut [u8],
+        distance: &mut [u16],
+    ) -> Result<(), ObstacleError>;
+}
+
+/// Runs the whole pipeline on one frame, with the pixel stages first in
+/// `band_stages` where given; see the module documentation.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run<CF, const NODES: usize, const N: usize, const K: usize>(
+    frame: &Image<CF, u8>,
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    grid: &mut ScaleGrid<NODES>,
+    buffers: Buffers<'_>,
+    mut band_stages: Option<&mut dyn BandStages<CF>>,
+    out: &mut Obstacles<N, K>,
+    mut stage_done: impl FnMut(Stage),
+) -> Result<(), ObstacleError>
+where
+    CF: AsRef<[u8]> + Sync,
+{
+    *out = Obstacles::default();
+    if !config.is_valid() {
+        return Err(ObstacleError::InvalidConfig);
+    }
+    let intrinsics = geometry.model().intrinsics();
+    let (width, height) = (intrinsics.width, intrinsics.height);
+    if frame.width() != width || frame.height() != height || frame.channels() != 3 {
+        return Err(ObstacleError::FrameMismatch { width, height });
+    }
+    // Saturating: a size that does not fit `usize` (a 32-bit board) fails
+    // the buffer check below instead of wrapping.
+    let pixels = (width as usize).saturating_mul(height as usize);
+    let Buffers {
+        mask,
+        temp,
+        distance,
+        labels,
+        counts,
+        row,
+        parents,
+        seen,
+        green_lut,
+        hs_table,
+        rays,
+        field_colour,
+    } = buffers;
+    let row_len = width as usize;
+    let sizes = [
+        (Buffer::Mask, mask.len(), pixels),
+        (Buffer::Temp, temp.len(), pixels),
+        (Buffer::Distance, distance.len(), pixels),
+        (Buffer::Labels, labels.len(), pixels),
+        (Buffer::Counts, counts.len(), row_len),
+        (Buffer::Row, row.len(), row_len),
+        (Buffer::Seen, seen.len(), parents.len()),
+    ];
+    if let Some(&(buffer, _, needed)) = sizes.iter().find(|(_, len, needed)| len < needed) {
+        return Err(ObstacleError::BuffersTooSmall { buffer, needed });
+    }
+    let (mask, temp) = (&mut mask[..pixels], &mut temp[..pixels]);
+    let distance = &mut distance[..pixels];
+    let mut labels = Image::new(&mut labels[..pixels], width, height)?;
+
+    // The scale grid: where the ground starts, and the line-width map.
+    grid.compute(
+        geometry,
+        width,
+        height,
+        MapTransform::IDENTITY,
+        config.grid_config(),
+    )?;
+    stage_done(Stage::ScaleGrid);
+    // The band of rows the pixel stages process (see `Band`): a guess from
+    // the first ground row, proved by the line removal, else the whole frame.
+    let first_band = Band::below(grid.first_ground_row(), height, config);
+    // The green filter's thresholds: configured, or estimated below the
+    // horizon.
+    let green = match config.green_mode {
+        GreenMode::Fixed => FieldColour::fixed(config.thresholds),
+        GreenMode::Auto => {
+            let estimate = field_colour::estimate(
+                frame,
+                config.channel_order,
+                grid.first_ground_row().unwrap_or(height),
+                &config.thresholds,
+            );
+            match field_colour {
+                Some(tracker) => tracker.update(estimate),
+                None => estimate,
+            }
+        }
+    };
+    out.green = green;
+    let inputs = PixelInputs {
+        frame,
+        config,
+        green: &green,
+        green_lut: green_lut.as_ref(),
+        hs_table: hs_table.as_ref(),
+    };
+    let test = SurvivorTest::new(config);
+    let mut schedule = match band_stages {
+        Some(_) => Schedule::Strips(first_band),
+        None => Schedule::Serial(first_band),
+    };
+    loop {
+        let band = schedule.band();
+        // 1 to 3. The pixel stages.
+        let saturation = match (schedule, band_stages.as_deref_mut()) {
+            (Schedule::Strips(_), Some(stages)) => {
+                stages.run(&inputs, band, mask, distance)?;
+                stage_done(Stage::GreenFilter);
+                stage_done(Stage::Opening);
+                stage_done(Stage::DistanceTransform);
+                Some(stages.saturation())
+            }
+            _ => {
+                let scratch = MorphologyScratch {
+                    counts: &mut *counts,
+                    row: &mut *row,
+                };
+                let buffers = (&mut *mask, &mut *temp, &mut *distance);
+                serial_pixel_stages(&inputs, band, buffers, scratch, &mut stage_done)?;
+                None
+            }
+        };
+        // 4. Line removal: the survivor test against the line-width map span
+        // by span, into the label buffer (survivors 1, the rest 0). Plain
+        // spans are never stored: the test needs only two distance
+        // thresholds per span.
+        let distance = Image::new(&*distance, width, height)?;
+        let mut proved = true;
+        // A cell with no distance above 0 (all green, most of the field)
+        // has no survivors whatever L: it is written without its L.
+        let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
+                               columns: core::ops::Range<u32>,
+                               rows: core::ops::Range<u32>| {
+            take_green_cell(&distance, labels, 0, columns, rows)
+        };
+        grid.visit_line_width(
+            &mut labels,
+            rays.as_ref(),
+            take_green_cell,
+            |span, y, x_start, line| {
+                let x_start = x_start as usize;
+                let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
+                    span.fill(0);
+                    return;
+                };
+                let largest_dead = test.apply(span, distances, line);
+                proved &= band.decides(y, largest_dead)
+                    & saturation.is_none_or(|bound| largest_dead.is_none_or(|d| d < bound as u32));
+            },
+        )?;
+        stage_done(Stage::LineRemoval);
+        let outcome = if proved {
+            Outcome::Exact
+        } else {
+            Outcome::Undecided
+        };
+        if let Some(next) = next_schedule(schedule, outcome, first_band) {
+            log::debug!("obstacles: {outcome:?} on {schedule:?}; again on {next:?}");
+            schedule = next;
+            continue;
+        }
+        // 5. Clusters.
+        out.band_start_row = band.distance_start;
+        let labelling = label_clusters(&mut labels, parents)?;
+        out.clusters = labelling.clusters;
+        stage_done(Stage::Clusters);
+        // 6. Boundary scan, foot walk, projection, range filter.
+        let saturated = scan_boundaries(
+            &labels,
+            labelling.rows,
+            &distance,
+            saturation,
+            geometry,
+            config,
+            seen,
+            out,
+        );
+        let outcome = if saturated {
+            Outcome::FootSaturated
+        } else {
+            Outcome::Exact
+        };
+        if let Some(next) = next_schedule(schedule, outcome, first_band) {
+            log::debug!("obstacles: {outcome:?} on {schedule:?}; again on {next:?}");
+            *out = Obstacles::default();
+            out.green = green;
+            schedule = next;
+            continue;
+        }
+        objects::find_objects(config, seen, out);
+        stage_done(Stage::BoundaryScan);
+        return Ok(());
+    }
+}
+
+/// Stages 1 to 3 over the band on one thread: green filter, opening,
+/// distance transform. Above the band the mask is [`NOT_GREEN`] and the
+/// distance `u16::MAX` (not computed).
+fn serial_pixel_stages<CF: AsRef<[u8]>>(
+    inputs: &PixelInputs<'_, CF>,
+    band: Band,
+    (mask, temp, distance): (&mut [u8], &mut [u8], &mut [u16]),
+    scratch: MorphologyScratch<'_>,
+    stage_done: &mut impl FnMut(Stage),
+) -> Result<(), ObstacleError> {
+    let PixelInputs {
+        frame,
+        config,
+        green,
+        green_lut,
+        hs_table,
+    } = *inputs;
+    let (width, height) = (frame.width(), frame.height());
+    let pixels = mask.len().min(distance.len());
+    let row_start = |y: u32| (y as usize * width as usize).min(pixels);
+    let (mask_above, mask) = mask.split_at_mut(row_start(band.mask_start));
+    mask_above.fill(NOT_GREEN);
+    let (distance_above, distance) = distance.split_at_mut(row_start(band.distance_start));
+    distance_above.fill(u16::MAX);
+    let Some(frame) = frame.rows_from(band.mask_start) else {
+        // No ground in the frame: nothing to process.
+        stage_done(Stage::GreenFilter);
+        stage_done(Stage::Opening);
+        stage_done(Stage::DistanceTransform);
+        return Ok(());
+    };
+    let rows = frame.height();
+    let mut mask = Image::new(mask, width, rows)?;
+    // 1. Green filter.
+    green_filter(&frame, config, green, green_lut, hs_table, &mut mask)?;
+    stage_done(Stage::GreenFilter);
+    // 2. Opening.
+    if config.opening_radius > 0 {
+        let band_pixels = mask.as_slice().len();
+        let temp = temp
+            .get_mut(..band_pixels)
+            .ok_or(ObstacleError::BuffersTooSmall {
+                buffer: Buffer::Temp,
+                needed: band_pixels,
+            })?;
+        let mut temp = Image::new(temp, width, rows)?;
+        open(config, &mut mask, &mut temp, scratch)?;
+    }
+    stage_done(Stage::Opening);
+    // 3. Distance transform, from the band's distance start.
+    let opened = mask.as_slice();
+    let offset = (band.distance_start - band.mask_start) as usize * width as usize;
+    if let Some(opened) = opened.get(offset..).filter(|rest| !rest.is_empty()) {
+        let rows = height - band.distance_start;
+        let opened = Image::new(opened, width, rows)?;
+        let mut distance = Image::new(distance, width, rows)?;
+        distance_transform(&opened, &mut distance)?;
+    }
+    stage_done(Stage::DistanceTransform);
+    Ok(())
+}
+
+/// An image error of a buffer the driver cut itself.
+pub(super) fn image(error: ImageError) -> ObstacleError {
+    ObstacleError::Image(error)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_chain_of_schedules_ends_on_one_that_stands() {
+        let first = Band {
+            mask_start: 10,
+            distance_start: 12,
+        };
+        let outcomes = [Outcome::Exact, Outcome::Undecided, Outcome::FootSaturated];
+        for start in [Schedule::Strips(first), Schedule::Serial(first)] {
+            // Any sequence of outcomes: at most two retries, never back to
+            // strips, and the serial whole frame always stands.
+            for a in outcomes {
+                for b in outcomes {
+                    for c in outcomes {
+                        let mut schedule = start;
+                        let mut retries = 0;
+                        for outcome in [a, b, c] {
+                            match next_schedule(schedule, outcome, first) {
+                                Some(next) => {
+                                    assert!(matches!(next, Schedule::Serial(_)));
+                                    schedule = next;
+                                    retries += 1;
+                                }
+                                None => break,
+                            }
+                        }
+                        assert!(retries <= 2, "{start:?} {a:?} {b:?} {c:?}");
+                    }
+                }
+            }
+        }
+        let whole = Schedule::Serial(Band::WHOLE_FRAME);
+        for outcome in outcomes {
+            assert_eq!(next_schedule(whole, outcome, first), None);
+        }
+        assert_eq!(
+            next_schedule(Schedule::Serial(first), Outcome::Undecided, first),
+            Some(whole)
+        );
+        assert_eq!(
+            next_schedule(Schedule::Strips(first), Outcome::FootSaturated, first),
+            Some(Schedule::Serial(first))
+        );
+    }
+}

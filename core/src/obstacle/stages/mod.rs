@@ -1,0 +1,87 @@
+//! The paper's stages, each a pure kernel over rows or an image view, with
+//! its own tests, in pipeline order:
+//! 1. [`colour`]: RGB → HSV (OpenCV's 8-bit convention) → inclusive
+//!    thresholds → green mask; [`field_colour`] estimates the thresholds
+//!    per frame where the configured ones fail;
+//! 2. [`opening`]: erode, then dilate the green mask, which removes specks
+//!    of fake green on objects;
+//! 3. [`distance`]: two-pass 5-7-11 chamfer distance from every non-green
+//!    pixel to the nearest green one, whole or bounded to a window of rows;
+//! 4. [`threshold`], line removal: a pixel survives where its distance
+//!    exceeds `√2 · L/2 + margin`, against the scale grid's line-width map;
+//! 5. [`clusters`]: 8-connected clusters of the survivors, over the whole
+//!    label image, or row by row ([`row_clusters`]) where no label image
+//!    is kept;
+//! 6. [`points`]: each cluster's lowest pixel per column, walked down to the
+//!    object's boundary and projected to the ground; then [`objects`]:
+//!    shadow points and one object per cluster.
+//!
+//! A stage knows nothing of how it is scheduled: the drivers
+//! ([`super::drivers`]) call these kernels on a whole frame, on strips or
+//! on a stream of rows. Every kernel returns [`super::ObstacleError`] and
+//! never panics or allocates.
+
+pub mod clusters;
+pub mod colour;
+pub mod distance;
+pub mod field_colour;
+pub mod objects;
+pub mod opening;
+pub mod points;
+pub mod row_clusters;
+pub mod threshold;
+
+use colour::{GreenLut, HsTable, GREEN};
+use field_colour::{FieldColour, GreenSource};
+use opening::MorphologyScratch;
+
+use super::{ObstacleConfig, ObstacleError};
+use crate::image::Image;
+
+/// Stage 1 with the config's settings on some rows of the frame. The lookup
+/// table serves the thresholds it was built for; estimated ones that differ
+/// take the hue–saturation table, else the direct conversion (all three
+/// give the same mask). A lookup table built for other thresholds than the
+/// configured fixed ones is an error.
+pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
+    frame: &Image<CF, u8>,
+    config: &ObstacleConfig,
+    green: &FieldColour,
+    green_lut: Option<&GreenLut<&[u32]>>,
+    hs_table: Option<&HsTable<&[u16]>>,
+    mask: &mut Image<CM, u8>,
+) -> Result<(), ObstacleError> {
+    let thresholds = green.thresholds;
+    match (green_lut, hs_table) {
+        (Some(lut), _) if *lut.thresholds() == thresholds => {
+            colour::green_mask_lut(frame, lut, config.channel_order, mask)
+        }
+        (Some(_), _) if green.source == GreenSource::Fixed => Err(ObstacleError::LutMismatch),
+        (_, Some(table)) => {
+            colour::green_mask_hs(frame, table, &thresholds, config.channel_order, mask)
+        }
+        _ => colour::green_mask(frame, &thresholds, config.channel_order, mask),
+    }
+}
+
+/// Stage 2 with the config's element and radius on a mask, with `temp` as
+/// its second mask.
+pub(crate) fn open<CM, CT>(
+    config: &ObstacleConfig,
+    mask: &mut Image<CM, u8>,
+    temp: &mut Image<CT, u8>,
+    scratch: MorphologyScratch<'_>,
+) -> Result<(), ObstacleError>
+where
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+    CT: AsRef<[u8]> + AsMut<[u8]>,
+{
+    opening::open(
+        mask,
+        temp,
+        config.opening_element,
+        config.opening_radius,
+        GREEN,
+        scratch,
+    )
+}
