@@ -5,8 +5,11 @@
 //! here computes anything about pixels or geometry, except the renderer
 //! ([`synth`]), a tool of its own.
 //!
+//! - [`args`]: parsers of command-line values that several subcommands share;
 //! - [`calibrate`]: `pitchvision calibrate`, fixed green thresholds from sample frames;
+//! - [`coco`]: COCO ground-truth and results files;
 //! - [`camera_info`]: ROS `camera_info` YAML → [`pitchvision_core::CameraModel`];
+//! - [`pose_error`]: simulated kinematics error on a pose (`eval --pose-noise`, S planes of perturbed poses);
 //! - [`pose_file`]: `POSE.json` → [`pitchvision_core::CameraPose`];
 //! - [`npy`]: NumPy `.npy` output;
 //! - [`obstacles`]: the obstacle detector with host-sized buffers;
@@ -22,11 +25,13 @@
 //! - [`synth`]: the renderer of synthetic frames with exact ground truth;
 //! - [`cli`]: the `pitchvision` command line.
 
+pub mod args;
 pub mod calibrate;
 pub mod camera_info;
 pub mod canvas;
 pub mod capture;
 pub mod cli;
+pub mod coco;
 pub mod dataset;
 pub mod detector;
 pub mod eval;
@@ -36,6 +41,7 @@ pub mod npy;
 pub mod obstacle_config;
 pub mod obstacles;
 pub mod overlay;
+pub mod pose_error;
 pub mod pose_file;
 pub mod report;
 pub mod run;

@@ -37,7 +37,7 @@ pub(super) struct EvalArgs {
     #[arg(long, default_value_t = 1.0)]
     containment: f32,
     #[command(flatten)]
-    pose_error: crate::eval::pose_error::PoseErrorArgs,
+    pose_error: crate::pose_error::PoseErrorArgs,
     /// Write the detections in COCO results format.
     #[arg(long)]
     predictions_out: Option<PathBuf>,

@@ -68,25 +68,6 @@ enum Command {
     Dataset(crate::dataset::DatasetArgs),
 }
 
-/// A `WxH` size argument, 16 to 8192 pixels each way.
-pub(crate) fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text
-        .split_once(['x', 'X', '×'])
-        .ok_or_else(|| format!("size must be WxH, not {text:?}"))?;
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|v| (16..=8192).contains(v))
-    };
-    match (parse(w), parse(h)) {
-        (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!(
-            "size must be WxH with 16 ≤ W, H ≤ 8192, not {text:?}"
-        )),
-    }
-}
-
 /// Installs the logger (`RUST_LOG`, default `info`) once.
 pub fn init_logging() {
     let env = env_logger::Env::default().default_filter_or("info");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use super::parse_size;
+use crate::args::parse_size;
 use crate::camera_info::load_camera;
 use crate::synth::{self, run_synth, SynthOptions};
 

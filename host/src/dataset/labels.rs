@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::eval::load_ground_truth;
+use crate::coco::load_ground_truth;
 
 /// A frame's labels as YOLO lines.
 #[derive(Debug, Default, PartialEq)]

@@ -39,11 +39,11 @@ use clap::{Args, Subcommand};
 use pitchvision_core::tensor::{letterbox_rgb, Letterbox, LetterboxScratch};
 use pitchvision_core::{CameraGeometry, CameraModel, CameraPose, ChannelOrder};
 
+use crate::args::parse_size;
 use crate::camera_info::load_camera;
-use crate::cli::parse_size;
 use crate::detector::SChannelBuilder;
-use crate::eval::pose_error::{PoseError, PoseNoise};
 use crate::image_file::{load_rgb, save_rgb, RgbImage};
+use crate::pose_error::{PoseError, PoseNoise};
 use crate::pose_file::load_pose;
 use labels::LabelSource;
 
@@ -116,7 +116,7 @@ struct SPlanesArgs {
     #[arg(long)]
     pose_copies: Option<u32>,
     #[command(flatten)]
-    pose_error: crate::eval::pose_error::PoseErrorArgs,
+    pose_error: crate::pose_error::PoseErrorArgs,
 }
 
 /// Runs `pitchvision dataset`.

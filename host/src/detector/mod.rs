@@ -95,9 +95,9 @@ impl SChannelBuilder {
 /// (`fixtures/models/containment_test.md`).
 pub const DEFAULT_CONTAINMENT: f32 = 0.8;
 
-/// Radius of the RoboCup Humanoid KidSize ball the renderer draws, metres:
-/// where a model that does not say places balls.
-pub const KIDSIZE_BALL_RADIUS_M: f32 = crate::synth::scene::BALL_RADIUS_M;
+/// Radius of the RoboCup Humanoid KidSize ball, metres (the ball the
+/// renderer draws): where a model that does not say places balls.
+pub const KIDSIZE_BALL_RADIUS_M: f32 = 0.11;
 
 /// Settings of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -20,14 +20,17 @@
 
 pub mod metrics;
 pub mod plot;
-pub mod pose_error;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use pitchvision_core::CameraGeometry;
 use pitchvision_core::ChannelOrder;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
+
+pub use crate::coco::{
+    load_ground_truth, CocoAnnotation, CocoCategory, CocoDataset, CocoImage, CocoResult,
+};
 
 use crate::camera_info::load_camera;
 use crate::detector::{Detector, DetectorConfig};
@@ -40,68 +43,6 @@ use metrics::{
 
 /// IoU thresholds of the paper's table.
 pub const PAPER_THRESHOLDS: [f64; 5] = [0.5, 0.6, 0.7, 0.8, 0.9];
-
-/// A COCO ground-truth file (the parts used here).
-#[derive(Debug, Deserialize)]
-pub struct CocoDataset {
-    /// Images.
-    pub images: Vec<CocoImage>,
-    /// Boxes.
-    pub annotations: Vec<CocoAnnotation>,
-    /// Classes.
-    pub categories: Vec<CocoCategory>,
-}
-
-/// A COCO image.
-#[derive(Debug, Deserialize)]
-pub struct CocoImage {
-    /// Id.
-    pub id: u64,
-    /// Path relative to the dataset directory.
-    pub file_name: String,
-    /// Width, pixels, where the file says.
-    #[serde(default)]
-    pub width: Option<u32>,
-    /// Height, pixels, where the file says.
-    #[serde(default)]
-    pub height: Option<u32>,
-}
-
-/// A COCO box.
-#[derive(Debug, Deserialize)]
-pub struct CocoAnnotation {
-    /// Annotation id, where the file gives one.
-    #[serde(default)]
-    pub id: Option<u64>,
-    /// Image id.
-    pub image_id: u64,
-    /// Category id.
-    pub category_id: u64,
-    /// `[x, y, width, height]`, pixels.
-    pub bbox: [f64; 4],
-}
-
-/// A COCO category.
-#[derive(Debug, Deserialize)]
-pub struct CocoCategory {
-    /// Id.
-    pub id: u64,
-    /// Name.
-    pub name: String,
-}
-
-/// One detection in COCO results format.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct CocoResult {
-    /// Image id.
-    pub image_id: u64,
-    /// Category id.
-    pub category_id: u64,
-    /// `[x, y, width, height]`, pixels.
-    pub bbox: [f64; 4],
-    /// Score.
-    pub score: f64,
-}
 
 /// Per-class and mean AP at one IoU threshold.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -339,23 +280,7 @@ pub struct EvalOptions {
     /// Show a progress bar.
     pub progress: bool,
     /// Errors added to every frame's pose before S is built.
-    pub pose_error: pose_error::PoseError,
-}
-
-/// Reads `file`, or `DIR/coco_SPLIT.json` without one.
-pub fn load_ground_truth(
-    dataset: &Path,
-    split: &str,
-    file: Option<&Path>,
-) -> anyhow::Result<CocoDataset> {
-    let path = file.map_or_else(
-        || dataset.join(format!("coco_{split}.json")),
-        Path::to_owned,
-    );
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a COCO ground-truth file", path.display()))
+    pub pose_error: crate::pose_error::PoseError,
 }
 
 /// Runs the detector over the split; returns the ground truth, the
@@ -470,6 +395,8 @@ fn nominal_geometry(width: u32, height: u32) -> anyhow::Result<CameraGeometry> {
 
 #[cfg(test)]
 mod tests {
+    use std::path::Path;
+
     use super::*;
 
     fn truth(image: usize, class: usize, bbox: [f64; 4]) -> Truth {

@@ -190,8 +190,8 @@ pub const GOAL_WIDTH_M: f32 = 2.6;
 pub const GOAL_HEIGHT_M: f32 = 1.2;
 /// Post diameter.
 pub const POST_DIAMETER_M: f32 = 0.1;
-/// Ball radius (FIFA size 5: 0.11 m).
-pub const BALL_RADIUS_M: f32 = 0.11;
+/// Ball radius (FIFA size 5: 0.11 m, the detector's default).
+pub const BALL_RADIUS_M: f32 = crate::detector::KIDSIZE_BALL_RADIUS_M;
 
 /// The league a scene follows: its ball, goals, markings, robots and head
 /// cameras. The field (9 × 6 m, 5 cm lines, a centre circle of 1.5 m) is the
