@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use pitchvision_host::capture::{open_source, CaptureSettings};
-use pitchvision_host::run::source::{FrameSource, SourceError};
+use pitchvision_host::capture::{FrameSource, SourceError};
 
 fn fake_camera() -> aravis::GvFakeCamera {
     let camera = aravis::GvFakeCamera::new(Some("127.0.0.1"), Some("PV01"));
@@ -34,7 +34,7 @@ fn next_frame(
     source: &mut dyn FrameSource,
     timeout: Duration,
     bad: &mut u32,
-) -> pitchvision_host::run::source::Frame {
+) -> pitchvision_host::capture::Frame {
     let started = Instant::now();
     loop {
         assert!(started.elapsed() < timeout, "no frame within {timeout:?}");

@@ -174,7 +174,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
     use std::sync::atomic::AtomicBool;
 
     use pitchvision_core::obstacle::ObstacleConfig;
-    use pitchvision_host::run::source::ReplaySource;
+    use pitchvision_host::capture::ReplaySource;
     use pitchvision_host::run::udp_pose::PoseStream;
     use pitchvision_host::run::{run as run_frames, Emit, PoseSource, RunOptions};
 

@@ -9,8 +9,8 @@
 use std::sync::atomic::AtomicBool;
 
 use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_host::capture::{Frame, FrameSource, ReplaySource, SourceError};
 use pitchvision_host::image_file::{rgb_image, RgbImage};
-use pitchvision_host::run::source::{Frame, FrameSource, ReplaySource, SourceError};
 use pitchvision_host::run::{run, Emit, PoseSource, RunOptions};
 use pitchvision_testkit::{camera, fixture};
 

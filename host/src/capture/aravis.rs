@@ -24,8 +24,8 @@ use gio::prelude::{InetAddressExt, InetSocketAddressExt};
 use glib::prelude::Cast;
 use pitchvision_core::pixel_format::{BayerPattern, RawFormat};
 
+use super::source::{Frame, FrameSource, SourceError};
 use super::{raw_to_rgb, CaptureSettings};
-use crate::run::source::{Frame, FrameSource, SourceError};
 
 /// The pixel formats this backend converts, in order of preference.
 const FORMATS: [(&str, PixelFormat, RawFormat); 6] = [

@@ -1,4 +1,6 @@
-//! Live camera backends and the `--source` string that picks one.
+//! Where frames come from: the [`FrameSource`] trait ([`source`]), its
+//! backends, the live wrapper ([`live`]) and the `--source` string that
+//! picks one.
 //!
 //! | `--source`            | backend                         | cargo feature |
 //! |-----------------------|---------------------------------|---------------|
@@ -17,8 +19,10 @@
 
 #[cfg(feature = "aravis")]
 pub mod aravis;
+pub mod live;
 pub mod mjpeg;
 pub mod settings;
+pub mod source;
 #[cfg(feature = "v4l2")]
 pub mod v4l2;
 
@@ -33,8 +37,8 @@ use pitchvision_core::Image;
 pub use settings::CaptureSettings;
 
 use crate::image_file::{rgb_image, RgbImage};
-use crate::run::live::{LiveSource, Opener};
-use crate::run::source::{FrameSource, ReplaySource, SourceError};
+pub use live::{LiveSource, Opener};
+pub use source::{Frame, FrameSource, ReplaySource, SourceError, SourceStats};
 
 /// Opens the frame source a `--source` string names.
 pub fn open_source(

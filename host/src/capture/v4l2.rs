@@ -25,8 +25,8 @@ use v4l::io::traits::CaptureStream;
 use v4l::video::Capture;
 use v4l::{Device, FourCC};
 
+use super::source::{Frame, FrameSource, SourceError};
 use super::{mjpeg, raw_to_rgb, wall_clock_s, CaptureSettings};
-use crate::run::source::{Frame, FrameSource, SourceError};
 
 /// The FourCCs this backend converts, in order of preference.
 const FOURCCS: [&[u8; 4]; 3] = [b"YUYV", b"MJPG", b"RGB3"];

@@ -2,7 +2,7 @@
 //! robot runs it.
 //!
 //! - Frames: replay of a directory (deterministic, every frame), or a live
-//!   camera ([`crate::capture`]) behind [`live::LiveSource`] (newest frame
+//!   camera ([`crate::capture`]) behind [`crate::capture::LiveSource`] (newest frame
 //!   only, reconnection with backoff).
 //! - Poses: fixed, per-frame sidecars, or the live UDP stream
 //!   ([`udp_pose`]) matched by capture time within a maximum skew.
@@ -18,8 +18,6 @@
 //! made once per frame size and latencies go into a fixed histogram.
 
 pub mod latency;
-pub mod live;
-pub mod source;
 pub mod udp_pose;
 
 use std::io::Write;
@@ -34,12 +32,12 @@ use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, CameraModel, CameraPose};
 use serde::Serialize;
 
+use crate::capture::{Frame, FrameSource, SourceError};
 use crate::detector::{Detection, Detector, StageTimes};
 use crate::image_file::save_rgb_image;
 use crate::obstacles::ObstacleRunner;
 use crate::report::{GreenJson, ObstaclesJson};
 use latency::LatencyHistogram;
-use source::{Frame, FrameSource, SourceError};
 
 /// Where the JSON lines go.
 #[derive(Clone, Debug, PartialEq, Eq)]

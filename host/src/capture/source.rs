@@ -2,7 +2,7 @@
 //! PNG/JPEG frames in name order with their sidecars (`NAME.json`, as
 //! `pitchvision synth` writes them: the `pose` member, and `timestamp_s` when
 //! present; otherwise frames are 1/30 s apart). Live cameras
-//! ([`crate::capture`]) implement the same trait and run behind
+//! ([`super`]) implement the same trait and run behind
 //! [`super::live::LiveSource`] (latest-frame policy, reconnection).
 //!
 //! A source's error says whether only this frame is bad (the run skips and
