@@ -7,6 +7,7 @@
 //! (`host/tests/aravis_fake_camera.rs`): fake GigE cameras on one port must
 //! not run beside other tests.
 
+mod architecture;
 mod calibrate_cli;
 mod dataset_cli;
 mod detector;

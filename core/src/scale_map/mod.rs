@@ -27,7 +27,7 @@
 //!    the caller span by span instead of storing it.
 //!
 //! The files: `grid.rs` (nodes, cells, compute, refinement test),
-//! `expand.rs` (the expansion and its outputs), `rays.rs` (the ray table);
+//! `expand.rs` (the expansion), `sink.rs` (the map outputs it writes), `rays.rs` (the ray table);
 //! this one holds the formats, the errors and the settings.
 //!
 //! ## Fixed-point formats
@@ -51,6 +51,7 @@ mod expand;
 mod format;
 mod grid;
 mod rays;
+mod sink;
 #[cfg(test)]
 mod tests;
 
