@@ -68,3 +68,4 @@ accuracy:
 fixtures:
 	cargo run --release --example make_fixture_frames
 	REGENERATE=1 cargo test --test it obstacles_cli::golden_outputs_are_reproduced
+	REGENERATE=1 cargo test --test it obstacles_cli::stage_images_are_reproduced

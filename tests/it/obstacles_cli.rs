@@ -2,7 +2,7 @@
 //! (determinism), stage dumps, and clear errors on bad input.
 //!
 //! Golden files are rewritten only on purpose: `REGENERATE=1 cargo test
-//! --test obstacles_cli`, then read the diff before committing.
+//! --test it obstacles_cli::`, then read the diff before committing.
 
 use std::path::{Path, PathBuf};
 
@@ -114,18 +114,25 @@ fn golden_outputs_are_reproduced() {
         let value: serde_json::Value = serde_json::from_str(&json).unwrap();
         let stable = serde_json::to_string_pretty(&value["obstacles"]).unwrap() + "\n";
         let golden = fixture(&format!("golden/{frame}.obstacles.json"));
-        if std::env::var_os("REGENERATE").is_some() {
-            std::fs::write(&golden, &stable).unwrap();
-            continue;
-        }
-        let expected = std::fs::read_to_string(&golden)
-            .unwrap_or_else(|e| panic!("{}: {e} (REGENERATE=1 writes it)", golden.display()));
-        assert!(
-            stable == expected,
-            "{frame}: output differs from {}",
-            golden.display()
-        );
+        check_golden(&golden, stable.as_bytes(), &frame);
     }
+}
+
+/// Holds `written` to the golden file, byte for byte; with `REGENERATE`
+/// set, writes it there instead.
+fn check_golden(golden: &Path, written: &[u8], what: &str) {
+    if std::env::var_os("REGENERATE").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        std::fs::write(golden, written).unwrap();
+        return;
+    }
+    let expected = std::fs::read(golden)
+        .unwrap_or_else(|e| panic!("{}: {e} (REGENERATE=1 writes it)", golden.display()));
+    assert!(
+        written == expected,
+        "{what}: output differs from {}",
+        golden.display()
+    );
 }
 
 #[test]
@@ -185,22 +192,36 @@ fn fixture_frames_match_their_ground_truth() {
     }
 }
 
+/// Every stage's image of two fixture frames, byte for byte, against
+/// `fixtures/golden/stages/FRAME/`: a change to any stage shows up as a
+/// picture diff (`REGENERATE=1` rewrites them; look at both before
+/// committing).
 #[test]
-fn stages_are_dumped() {
-    let dir = tempfile::tempdir().unwrap();
-    let dir_arg = dir.path().to_str().unwrap().to_owned();
-    obstacles("robots_near_640x480", &["--dump-stages", &dir_arg]).unwrap();
-    for name in [
-        "green.png",
-        "opened.png",
-        "distance.npy",
-        "survivors.png",
-        "overlay.png",
-    ] {
-        assert!(dir.path().join(name).is_file(), "{name}");
+fn stage_images_are_reproduced() {
+    for frame in ["robots_near_320x240", "robots_near_640x480"] {
+        let dir = tempfile::tempdir().unwrap();
+        let dir_arg = dir.path().to_str().unwrap().to_owned();
+        obstacles(frame, &["--dump-stages", &dir_arg]).unwrap();
+        let (width, height) = if frame.ends_with("320x240") {
+            (320, 240)
+        } else {
+            (640, 480)
+        };
+        let npy = std::fs::read(dir.path().join("distance.npy")).unwrap();
+        assert_eq!(npy.len(), 128 + width * height * 4, "{frame}");
+        for name in [
+            "green.png",
+            "opened.png",
+            "distance.png",
+            "survivors.png",
+            "overlay.png",
+        ] {
+            let written = std::fs::read(dir.path().join(name))
+                .unwrap_or_else(|e| panic!("{frame}: {name} not written: {e}"));
+            let golden = fixture(&format!("golden/stages/{frame}/{name}"));
+            check_golden(&golden, &written, &format!("{frame}: {name}"));
+        }
     }
-    let npy = std::fs::read(dir.path().join("distance.npy")).unwrap();
-    assert_eq!(npy.len(), 128 + 640 * 480 * 4);
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

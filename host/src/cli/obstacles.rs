@@ -262,6 +262,19 @@ pub(super) fn dump_stages(
         height as usize,
         &distance,
     )?;
+    // The same distances to look at: four grey levels a pixel, white from
+    // 64 px; black above the band.
+    let distance_grey = distance
+        .iter()
+        .map(|d| {
+            if d.is_nan() {
+                0
+            } else {
+                (4.0 * d).round().min(255.0) as u8
+            }
+        })
+        .collect();
+    save_grey(&dir.join("distance.png"), width, height, distance_grey)?;
     let survivors = runner
         .workspace()
         .labels()
