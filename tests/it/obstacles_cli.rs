@@ -6,7 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
+use pitchvision_core::obstacle::stages::colour::{rgb_to_hsv, GreenThresholds};
 use pitchvision_host::cli::run_with_args;
+use pitchvision_host::image_file::load_rgb;
 use pitchvision_testkit::fixture;
 use serde::Deserialize;
 
@@ -222,6 +224,63 @@ fn stage_images_are_reproduced() {
             check_golden(&golden, &written, &format!("{frame}: {name}"));
         }
     }
+}
+
+/// In `[green] mode = "auto"`, `green.png` is the mask of the thresholds
+/// the frame used (the estimate the JSON reports), computed here pixel by
+/// pixel from the HSV conversion that is held to OpenCV's.
+#[test]
+fn the_dumped_green_mask_is_the_frames_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write(dir.path(), "auto.toml", "[green]\nmode = \"auto\"\n");
+    let stages = dir.path().join("stages");
+    let frame = "bad_lighting_640x480";
+    let json = obstacles(
+        frame,
+        &[
+            "--config",
+            &config,
+            "--json",
+            "--dump-stages",
+            stages.to_str().unwrap(),
+        ],
+    )
+    .unwrap();
+    let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(value["green"]["source"], "estimated", "{}", value["green"]);
+    let t: Vec<u8> = value["green"]["thresholds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u8)
+        .collect();
+    let fixed = GreenThresholds::default();
+    assert_ne!(
+        t,
+        [
+            fixed.h_min,
+            fixed.h_max,
+            fixed.s_min,
+            fixed.s_max,
+            fixed.v_min,
+            fixed.v_max
+        ],
+        "the estimate must differ from the fixed thresholds for this test to tell them apart"
+    );
+    let rgb = load_rgb(&fixture(&format!("frames/{frame}.png"))).unwrap();
+    let green = load_rgb(&stages.join("green.png")).unwrap();
+    let mut differ = 0;
+    for (pixel, grey) in rgb.as_slice().chunks(3).zip(green.as_slice().chunks(3)) {
+        let hsv = rgb_to_hsv(pixel[0], pixel[1], pixel[2]);
+        let inside = (t[0]..=t[1]).contains(&hsv.h)
+            && (t[2]..=t[3]).contains(&hsv.s)
+            && (t[4]..=t[5]).contains(&hsv.v);
+        differ += (inside != (grey[0] != 0)) as usize;
+    }
+    assert_eq!(
+        differ, 0,
+        "{differ} pixels of green.png disagree with the estimate"
+    );
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

@@ -226,9 +226,11 @@ pub(super) fn dump_stages(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (width, height) = (frame.width(), frame.height());
     let mut green = vec![0u8; width as usize * height as usize];
+    // The thresholds this frame used: in `[green] mode = "auto"` the
+    // estimate, not the configured ones.
     green_mask(
         &frame.view(),
-        &config.thresholds,
+        &found.green.thresholds,
         config.channel_order,
         &mut Image::new(&mut green[..], width, height)?,
     )?;
