@@ -32,16 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
+from common import iou
+
 THRESHOLDS = [0.5, 0.6, 0.7, 0.8, 0.9]
-
-
-def iou(a, b):
-    """IoU of two [x, y, w, h] boxes."""
-    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
-    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
-    inter = max(w, 0.0) * max(h, 0.0)
-    union = max(a[2], 0) * max(a[3], 0) + max(b[2], 0) * max(b[3], 0) - inter
-    return inter / union if union > 0 else 0.0
 
 
 def hits(predictions, truths, threshold):

@@ -13,24 +13,14 @@ does, counting a box as found when a detection of its class with score
 """
 import argparse
 import json
-import pathlib
 import statistics
 import subprocess
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-BINARY = ROOT / "target" / "release" / "pitchvision"
-MODELS = ROOT / "fixtures" / "models"
+from common import BINARY, MODELS, ROOT, iou
 
 
 def run(*args):
     return subprocess.run([str(a) for a in args], check=True, capture_output=True, text=True).stdout
-
-
-def iou(a, b):
-    w = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
-    h = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
-    inter = w * h
-    return inter / (a[2] * a[3] + b[2] * b[3] - inter)
 
 
 def found_per_image(gt, predictions, min_score=0.3, min_iou=0.7):

@@ -3,7 +3,7 @@
 checkpoint (a run's last.pt, copied after each epoch) exported and scored
 on the rendered test split, the eight HULKs NAO frames and the Rome frame.
 
-    python3 train/real_by_epoch.py --test data/spl_nao \
+    python3 train/studies/real_by_epoch.py --test data/spl_nao \
         --out fixtures/models/study/spl/real_by_epoch data/spl_epochs/ep*.pt
 
 For each checkpoint: exported (`train/export_checkpoint.py`) into a temporary model,
@@ -19,8 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from export_checkpoint import export_checkpoint
-from randomisation_study import HULKS_BOXES, ap, describe, evaluate, real_truths, rome_detections
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import HULKS_BOXES, ap, describe, evaluate, real_truths, rome_detections  # noqa: E402
+from export_checkpoint import export_checkpoint  # noqa: E402
 
 
 def main():
@@ -52,7 +53,7 @@ def main():
     lines = [
         "# Real-frame figures by epoch",
         "",
-        "`python3 train/real_by_epoch.py` (see its docstring): the run's weights after each epoch, "
+        "`python3 train/studies/real_by_epoch.py` (see its docstring): the run's weights after each epoch, "
         f"of {epochs}. HULKs: the eight NAO frames, boxes derived from their masks ({real_truths()} "
         "are no class of the model); balls found and detections on no labelled object at 0.25."
         + (f" Rendered: the test split of `{args.test}`." if with_test else "")

@@ -8,18 +8,20 @@ shows) and, on the same predictions cut at the detector's default confidence
 truth per detection, per image and class) and nested duplicates (a detection
 more than 80 % inside a stronger one of its class).
 
-    python3 train/containment_study.py --dataset data/synth --split val \
+    python3 train/studies/containment_study.py --dataset data/synth --split val \
         --out fixtures/models/containment_val.md
 """
 
 import argparse
 import json
 import subprocess
+import sys
 import tempfile
 from collections import defaultdict
 from pathlib import Path
 
-from paired_bootstrap import iou
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import iou  # noqa: E402
 
 MODELS = {
     "RGB": "fixtures/models/yolov3_tiny_rgb.onnx",
@@ -101,7 +103,7 @@ def main():
         f"NMS containment on `{args.dataset}` split `{args.split}` ({len(truth['images'])} images, "
         f"{n_truths} boxes); mAP from `pitchvision eval` (confidence 0.005), the rest at "
         f"confidence {OPERATING_CONFIDENCE}: TP at IoU 0.5, nested = more than 80 % inside a "
-        "stronger box of its class. `train/containment_study.py`.",
+        "stronger box of its class. `train/studies/containment_study.py`.",
         "",
         "| model | containment | mAP@0.5 | mAP@0.7 | mAP@0.9 | COCO | detections | TP@0.5 | recall | precision | nested |",
         "|---|---|---|---|---|---|---|---|---|---|---|",

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """mAP of detectors under camera-pose errors.
 
-    python3 train/pose_error_study.py --dataset data/synth_nd --split test \
+    python3 train/studies/pose_error_study.py --dataset data/synth_nd --split test \
         --models "RGB=fixtures/models/study/seeds/synth_nd/rgb-seed?/model.onnx" \
                  "RGB-S=fixtures/models/study/seeds/synth_nd/rgbs-seed?/model.onnx" \
         --out fixtures/models/study/seeds/synth_nd/pose_error.md
-    python3 train/pose_error_study.py --grid shipped --dataset data/synth \
+    python3 train/studies/pose_error_study.py --grid shipped --dataset data/synth \
         --out fixtures/models/study/pose_error_test.md     # the shipped models' first table
 
 Runs `pitchvision eval` on the split once per pose error and model; the
@@ -176,7 +176,7 @@ def main():
     seeds = ", ".join(f"{name} {len(paths)}" for name, paths in variants.items())
     lines = [
         f"Pose errors on `{args.dataset}` split `{args.split}`: darknet mAP, the mean over each variant's "
-        f"models (seeds: {seeds}; `train/pose_error_study.py --grid {args.grid}`). Models without S do not "
+        f"models (seeds: {seeds}; `train/studies/pose_error_study.py --grid {args.grid}`). Models without S do not "
         "depend on the pose (checked at the largest pitch error).",
         "",
         "| pose error | " + " | ".join(f"{n} @{t}" for n in variants for t in THRESHOLDS[:2]) + " |",

@@ -3,8 +3,8 @@
 one rendered plain and one with `synth --randomise`, scored on the rendered
 test split and on the real HULKs NAO frames.
 
-    python3 train/randomisation_study.py --render --train --out fixtures/models/study/randomisation.md
-    python3 train/randomisation_study.py --league spl --render --train --jobs 1 \
+    python3 train/studies/randomisation_study.py --render --train --out fixtures/models/study/randomisation.md
+    python3 train/studies/randomisation_study.py --league spl --render --train --jobs 1 \
         --out fixtures/models/study/randomisation_spl.md
 
 --render draws the two training sets (2 000 frames, seed 101, and 300
@@ -27,15 +27,15 @@ SPL frame that may not be copied here), what each model detects on it.
 --jobs 1 trains the two one after the other.
 """
 import argparse
-import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from common import HULKS_BOXES, ROOT, ROME, ap, describe, evaluate, real_truths, rome_detections, run  # noqa: E402
+
 VARIANTS = ["plain", "randomised"]
-ROME = ROOT.parent / "shared/real/spl_rome_bottom_ball.png"
-HULKS_BOXES = ROOT / "fixtures/real/hulks/boxes.coco.json"
 
 
 class Study:
@@ -57,10 +57,6 @@ class Study:
         if self.league == "kidsize":
             return "data/synth_nd", "test"
         return str(self.data / "plain"), "test"
-
-
-def run(*args, **kwargs):
-    return subprocess.run([str(a) for a in args], check=True, cwd=ROOT, **kwargs)
 
 
 def render(binary, study, threads):
@@ -96,50 +92,11 @@ def train(study, epochs, jobs):
             shutil.copy(study.data / f"run_{variant}" / name, keep / name)
 
 
-def rome_detections(binary, model):
-    """`pitchvision detect --json` of a model at 0.25 on the real Rome SPL
-    frame (no labels: a ball about 80 px wide in the lower half), as text,
-    or None without the frame."""
-    if not ROME.exists():
-        return None
-    return run(binary, "detect", "--model", model, "--camera", "fixtures/cameras/nao_640x480.yaml",
-               "--pose", "fixtures/poses/looking_down.json", "--threads", "2", "--json", ROME,
-               capture_output=True, text=True).stdout
-
-
-def describe(detect_json):
-    """'ball 0.38, robot 0.25' of `detect --json` text ('nothing' when empty)."""
-    found = json.loads(detect_json)["detections"]
-    return ", ".join(f"{d['class']} {d['score']:.2f}" for d in found) or "nothing"
-
-
 def rome(binary, model):
     """What a model detects at 0.25 on the Rome frame, described, or None
     without the frame."""
     text = rome_detections(binary, model)
     return None if text is None else describe(text)
-
-
-def evaluate(binary, model, extra):
-    out = run(binary, "eval", "--model", model, "--json", "--threads", "2", *extra,
-              capture_output=True, text=True).stdout
-    return json.loads(out)
-
-
-def ap(report, iou, name):
-    at = next(a for a in report["darknet"] if abs(a["iou"] - iou) < 1e-9)
-    if name is None:
-        return at["map"]
-    return dict(at["per_class"]).get(name, float("nan"))
-
-
-def real_truths():
-    """'N balls, M robots, K whole goals' of the HULKs boxes."""
-    coco = json.loads(HULKS_BOXES.read_text())
-    names = {c["id"]: c["name"] for c in coco["categories"]}
-    count = {name: sum(names[a["category_id"]] == name for a in coco["annotations"])
-             for name in ("ball", "robot", "goal")}
-    return f"{count['ball']} balls, {count['robot']} robots; the {count['goal']} whole goals"
 
 
 def main():
@@ -174,7 +131,7 @@ def main():
     lines = [
         "# Look randomisation: plain against randomised renders" + ("" if args.league == "kidsize" else " (SPL)"),
         "",
-        f"`python3 train/randomisation_study.py{'' if args.league == 'kidsize' else ' --league ' + args.league}` "
+        f"`python3 train/studies/randomisation_study.py{'' if args.league == 'kidsize' else ' --league ' + args.league}` "
         "(see its docstring). Two quarter-width RGB YOLOv3-tiny",
         f"models, {args.epochs} epochs on 2 000 frames of {scenes} (the same scenes, poses and labels; only the look",
         f"differs), seed 0, one thread each. Synthetic: {test}. Real: the eight HULKs NAO frames, boxes",
