@@ -87,6 +87,13 @@ pub enum ObstacleError {
         /// The input's height (rows asked for, for a bounded transform).
         height: u32,
     },
+    /// The buffers were checked for frames of another size (theirs).
+    BuffersMismatch {
+        /// The width the buffers were checked for.
+        width: u32,
+        /// The height the buffers were checked for.
+        height: u32,
+    },
     /// The frame's layout is invalid.
     Image(ImageError),
     /// A buffer is smaller than the frame needs.
@@ -150,6 +157,10 @@ impl core::fmt::Display for ObstacleError {
             Self::SizeMismatch { width, height } => write!(
                 f,
                 "a stage's images must be single-channel and {width}×{height}, its input's size"
+            ),
+            Self::BuffersMismatch { width, height } => write!(
+                f,
+                "the buffers were made for {width}×{height} frames, not this frame's size"
             ),
             Self::Image(error) => write!(f, "frame: {error}"),
             Self::BuffersTooSmall { buffer, needed } => {

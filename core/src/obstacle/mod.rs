@@ -36,7 +36,7 @@ mod workspace;
 pub use drivers::frame::{detect, detect_observed};
 pub use drivers::rows::detect_rows;
 pub use drivers::strips::{detect_in_strips, Strips};
-pub use drivers::{Buffers, BAND_GUARD_ROWS};
+pub use drivers::{BufferSlices, Buffers, BAND_GUARD_ROWS};
 pub use error::{Buffer, ObstacleError, RowsError};
 pub use workspace::{
     workspace_bytes, workspace_words, Grid320x240, ObstacleWorkspace, Workspace320x240,

@@ -9,7 +9,7 @@
 //! the union-find table and the scan marks, half of the rest each). The
 //! scale grid is passed separately (its empty state is not all zeros).
 
-use super::{detect, Buffer, Buffers, ObstacleConfig, ObstacleError, Obstacles};
+use super::{detect, Buffer, BufferSlices, Buffers, ObstacleConfig, ObstacleError, Obstacles};
 use crate::image::Image;
 use crate::projection::CameraGeometry;
 use crate::scale_map::ScaleGrid;
@@ -116,20 +116,20 @@ where
         let (labels, words) = words.split_at_mut(pixels);
         let (counts, tables) = words.split_at_mut(row);
         let (parents, seen) = tables.split_at_mut(tables.len() / 2);
-        Ok(Buffers {
-            mask,
-            temp,
-            distance,
-            labels,
-            counts,
-            row: &mut rest[..row],
-            parents,
-            seen,
-            green_lut: None,
-            hs_table: None,
-            rays: None,
-            field_colour: None,
-        })
+        Buffers::new(
+            width,
+            height,
+            BufferSlices {
+                mask,
+                temp,
+                distance,
+                labels,
+                counts,
+                row: &mut rest[..row],
+                parents,
+                seen,
+            },
+        )
     }
 
     /// Runs [`detect`] on this workspace's buffers.

@@ -26,28 +26,48 @@ use glam::Vec2;
 
 use super::stages::colour::{GreenLut, HsTable};
 use super::stages::field_colour::FieldColourTracker;
+use super::{Buffer, ObstacleError};
 use crate::scale_map::RayTable;
 
-/// Caller-provided scratch of the frame and strips drivers, each at least
-/// `width · height` elements (the opening's rows at least `width`).
-pub struct Buffers<'a> {
-    /// The green mask, opened in place.
+/// The scratch memory of the frame and strips drivers as a caller hands it
+/// over: any lengths, checked once by [`Buffers::new`].
+pub struct BufferSlices<'a> {
+    /// The green mask, opened in place: `width · height` bytes.
     pub mask: &'a mut [u8],
-    /// Second mask for the opening.
+    /// Second mask for the opening: `width · height` bytes.
     pub temp: &'a mut [u8],
-    /// Distance transform, 1/5 px.
+    /// Distance transform, 1/5 px: `width · height` entries.
     pub distance: &'a mut [u16],
-    /// Survivors (1) of the line removal, then the cluster labels.
+    /// Survivors (1) of the line removal, then the cluster labels:
+    /// `width · height` entries.
     pub labels: &'a mut [u16],
     /// The opening's column counts, `width` entries.
     pub counts: &'a mut [u16],
     /// The opening's row copy, `width` bytes.
     pub row: &'a mut [u8],
-    /// Union-find table of the labelling.
+    /// Union-find table of the labelling; its length bounds the clusters.
     pub parents: &'a mut [u16],
-    /// Per label, the last column that reported it (scan bookkeeping), as
-    /// long as `parents`.
+    /// Per label, the last column that reported it (scan bookkeeping), at
+    /// least as long as `parents`.
     pub seen: &'a mut [u16],
+}
+
+/// Scratch of the frame and strips drivers, checked for one frame size:
+/// made once by [`Buffers::new`] (or [`super::ObstacleWorkspace::buffers`]),
+/// each buffer cut to the length that size needs, so a detection only
+/// checks that the frame is of that size. The optional tables stay public:
+/// set them on a checked value.
+pub struct Buffers<'a> {
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) mask: &'a mut [u8],
+    pub(crate) temp: &'a mut [u8],
+    pub(crate) distance: &'a mut [u16],
+    pub(crate) labels: &'a mut [u16],
+    pub(crate) counts: &'a mut [u16],
+    pub(crate) row: &'a mut [u8],
+    pub(crate) parents: &'a mut [u16],
+    pub(crate) seen: &'a mut [u16],
     /// A green lookup table for the configured thresholds: one bit lookup
     /// per pixel instead of the HSV conversion (same result).
     pub green_lut: Option<GreenLut<&'a [u32]>>,
@@ -62,4 +82,60 @@ pub struct Buffers<'a> {
     /// In [`super::GreenMode::Auto`], smooths the estimate over a stream of
     /// frames (`pitchvision run`); without it each frame stands alone.
     pub field_colour: Option<&'a mut FieldColourTracker>,
+}
+
+impl<'a> Buffers<'a> {
+    /// Checks `slices` for a `width × height` frame and cuts each to its
+    /// length; [`ObstacleError::BuffersTooSmall`] names the first short one.
+    /// No table is set.
+    pub fn new(width: u32, height: u32, slices: BufferSlices<'a>) -> Result<Self, ObstacleError> {
+        let BufferSlices {
+            mask,
+            temp,
+            distance,
+            labels,
+            counts,
+            row,
+            parents,
+            seen,
+        } = slices;
+        // Saturating: a size that does not fit `usize` (a 32-bit board)
+        // fails the check instead of wrapping.
+        let pixels = (width as usize).saturating_mul(height as usize);
+        let row_len = width as usize;
+        let sizes = [
+            (Buffer::Mask, mask.len(), pixels),
+            (Buffer::Temp, temp.len(), pixels),
+            (Buffer::Distance, distance.len(), pixels),
+            (Buffer::Labels, labels.len(), pixels),
+            (Buffer::Counts, counts.len(), row_len),
+            (Buffer::Row, row.len(), row_len),
+            (Buffer::Seen, seen.len(), parents.len()),
+        ];
+        if let Some(&(buffer, _, needed)) = sizes.iter().find(|(_, len, needed)| len < needed) {
+            return Err(ObstacleError::BuffersTooSmall { buffer, needed });
+        }
+        let parents_len = parents.len();
+        Ok(Self {
+            width,
+            height,
+            mask: &mut mask[..pixels],
+            temp: &mut temp[..pixels],
+            distance: &mut distance[..pixels],
+            labels: &mut labels[..pixels],
+            counts: &mut counts[..row_len],
+            row: &mut row[..row_len],
+            parents,
+            seen: &mut seen[..parents_len],
+            green_lut: None,
+            hs_table: None,
+            rays: None,
+            field_colour: None,
+        })
+    }
+
+    /// The frame size the buffers were checked for: (width, height).
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
 }

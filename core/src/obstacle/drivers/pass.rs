@@ -123,10 +123,13 @@ where
     if frame.width() != width || frame.height() != height || frame.channels() != 3 {
         return Err(ObstacleError::FrameMismatch { width, height });
     }
-    // Saturating: a size that does not fit `usize` (a 32-bit board) fails
-    // the buffer check below instead of wrapping.
-    let pixels = (width as usize).saturating_mul(height as usize);
+    if buffers.size() != (width, height) {
+        let (width, height) = buffers.size();
+        return Err(ObstacleError::BuffersMismatch { width, height });
+    }
     let Buffers {
+        width: _,
+        height: _,
         mask,
         temp,
         distance,
@@ -140,22 +143,7 @@ where
         rays,
         field_colour,
     } = buffers;
-    let row_len = width as usize;
-    let sizes = [
-        (Buffer::Mask, mask.len(), pixels),
-        (Buffer::Temp, temp.len(), pixels),
-        (Buffer::Distance, distance.len(), pixels),
-        (Buffer::Labels, labels.len(), pixels),
-        (Buffer::Counts, counts.len(), row_len),
-        (Buffer::Row, row.len(), row_len),
-        (Buffer::Seen, seen.len(), parents.len()),
-    ];
-    if let Some(&(buffer, _, needed)) = sizes.iter().find(|(_, len, needed)| len < needed) {
-        return Err(ObstacleError::BuffersTooSmall { buffer, needed });
-    }
-    let (mask, temp) = (&mut mask[..pixels], &mut temp[..pixels]);
-    let distance = &mut distance[..pixels];
-    let mut labels = Image::new(&mut labels[..pixels], width, height)?;
+    let mut labels = Image::new(labels, width, height)?;
 
     // The scale grid: where the ground starts, and the line-width map.
     grid.compute(

@@ -181,12 +181,10 @@ fn wrong_frames_and_settings_are_errors() {
         .all(|p| p.pixel.y() == 35.0 && p.cluster == 1));
     assert_eq!(out.dropped_points as usize, within_range.len() - 16);
     let mut buffers_too_small = vec![0u8; 10];
-    let result = detect(
-        &image,
-        &geometry,
-        &ObstacleConfig::default(),
-        &mut ScaleGrid::<16>::new(),
-        Buffers {
+    let result = Buffers::new(
+        48,
+        36,
+        BufferSlices {
             mask: &mut buffers_too_small,
             temp: &mut [],
             distance: &mut [],
@@ -195,18 +193,30 @@ fn wrong_frames_and_settings_are_errors() {
             row: &mut [],
             parents: &mut [],
             seen: &mut [],
-            green_lut: None,
-            hs_table: None,
-            rays: None,
-            field_colour: None,
         },
+    );
+    assert_eq!(
+        result.err(),
+        Some(ObstacleError::BuffersTooSmall {
+            buffer: Buffer::Mask,
+            needed: 48 * 36
+        })
+    );
+    // Buffers checked for one size refuse a frame of another.
+    let mut workspace = Small::new();
+    let result = detect(
+        &image,
+        &geometry,
+        &ObstacleConfig::default(),
+        &mut ScaleGrid::<16>::new(),
+        workspace.buffers(40, 30).unwrap(),
         &mut out,
     );
     assert_eq!(
         result,
-        Err(ObstacleError::BuffersTooSmall {
-            buffer: Buffer::Mask,
-            needed: 48 * 36
+        Err(ObstacleError::BuffersMismatch {
+            width: 40,
+            height: 30
         })
     );
 }
@@ -324,20 +334,23 @@ fn any_input_never_panics() {
         let (mut distance, mut labels) = (vec![0u16; pixels], vec![0u16; pixels]);
         let (mut counts, mut row) = (vec![0u16; 48], vec![0u8; 48]);
         let (mut parents, mut seen) = (vec![0u16; 256], vec![0u16; 256]);
-        let buffers = Buffers {
-            mask: &mut mask,
-            temp: &mut temp,
-            distance: &mut distance,
-            labels: &mut labels,
-            counts: &mut counts,
-            row: &mut row,
-            parents: &mut parents,
-            seen: &mut seen,
-            green_lut: Some(default_lut().view()),
-            hs_table: None,
-            rays: Some(rays.view()),
-            field_colour: None,
-        };
+        let mut buffers = Buffers::new(
+            48,
+            36,
+            BufferSlices {
+                mask: &mut mask,
+                temp: &mut temp,
+                distance: &mut distance,
+                labels: &mut labels,
+                counts: &mut counts,
+                row: &mut row,
+                parents: &mut parents,
+                seen: &mut seen,
+            },
+        )
+        .unwrap();
+        buffers.green_lut = Some(default_lut().view());
+        buffers.rays = Some(rays.view());
         let mut out = Obstacles::<32, 8>::default();
         if detect(
             &image,
