@@ -2,16 +2,46 @@
 //! by `ndarray-npy` (format version 1.0, little-endian `<f4`), the format
 //! `numpy.load` and the training code read.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use ndarray::ArrayView2;
 
+/// Why a `.npy` file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NpyError {
+    /// The values do not fill the array's shape.
+    #[error("npy: {values} values for a {width}×{height} array")]
+    Shape {
+        /// Values given.
+        values: usize,
+        /// Columns.
+        width: usize,
+        /// Rows.
+        height: usize,
+    },
+    /// The file could not be written. The writer's message is kept as
+    /// text: it already holds its cause, so the chain says it once.
+    #[error("cannot write {}: {message}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The writer's message.
+        message: String,
+    },
+}
+
 /// Writes a `height × width` float32 array to `path`.
-pub fn write_f32(path: &Path, width: usize, height: usize, values: &[f32]) -> anyhow::Result<()> {
-    let array = ArrayView2::from_shape((height, width), values)
-        .with_context(|| format!("npy: {} values for a {width}×{height} array", values.len()))?;
-    ndarray_npy::write_npy(path, &array).with_context(|| format!("cannot write {}", path.display()))
+pub fn write_f32(path: &Path, width: usize, height: usize, values: &[f32]) -> Result<(), NpyError> {
+    let array = ArrayView2::from_shape((height, width), values).map_err(|_| NpyError::Shape {
+        values: values.len(),
+        width,
+        height,
+    })?;
+    ndarray_npy::write_npy(path, &array).map_err(|error| NpyError::Write {
+        path: path.to_owned(),
+        message: error.to_string(),
+    })
 }
 
 #[cfg(test)]

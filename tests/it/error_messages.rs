@@ -43,6 +43,7 @@ fn no_message_repeats_a_clause() {
     );
     let missing_field = write(d, "missing.json", r#"{"height_m": 0.5, "pitch_deg": 30}"#);
     let truncated = write(d, "truncated.json", r#"{"height_m": 0.5, "pitch_"#);
+    let not_png = write(d, "not.png", "garbage, not a PNG");
     let non_rigid = write(
         d,
         "scaled.json",
@@ -112,6 +113,23 @@ fn no_message_repeats_a_clause() {
         obstacles("/nope.toml"),
         error_of(&[
             "obstacles",
+            &not_png,
+            "--camera",
+            &sidecar,
+            "--pose",
+            &sidecar,
+        ]),
+        error_of(&[
+            "scale-map",
+            "--camera",
+            &camera,
+            "--pose",
+            &pose,
+            "--out",
+            "/nope/dir/S.npy",
+        ]),
+        error_of(&[
+            "obstacles",
             "/nope.png",
             "--camera",
             &sidecar,
@@ -162,8 +180,12 @@ fn no_message_repeats_a_clause() {
     // The range check speaks for a negative number.
     assert!(cases[9].contains("line-width-m"), "{}", cases[9]);
     assert!(cases[2].contains("above the field"), "{}", cases[2]);
-    assert!(cases[15].contains("--containment"), "{}", cases[15]);
-    assert!(cases[16].contains("--height-scale"), "{}", cases[16]);
+    assert!(cases[17].contains("--containment"), "{}", cases[17]);
+    assert!(cases[18].contains("--height-scale"), "{}", cases[18]);
+    // The decoder's and the writer's causes, each said once (the clause
+    // check above), and named.
+    assert!(cases[13].contains("Invalid PNG signature"), "{}", cases[13]);
+    assert!(cases[14].contains("/nope/dir/S.npy"), "{}", cases[14]);
     // A YAML error names where it is.
     assert!(cases[6].contains("line 1"), "{}", cases[6]);
 }

@@ -24,7 +24,7 @@ pub fn decode(frame: &[u8]) -> anyhow::Result<RgbImage> {
         .context("cannot decode MJPEG frame")?
         .into_rgb8();
     let (width, height) = (image.width(), image.height());
-    rgb_image(image.into_raw(), width, height)
+    Ok(rgb_image(image.into_raw(), width, height)?)
 }
 
 /// The frame with the standard Huffman tables inserted before its first

@@ -92,5 +92,5 @@ pub fn write_pr_curves(classes: &[ClassCurve<'_>], iou: f64, path: &Path) -> any
         let ap = all_point_ap(curve);
         canvas.text((RIGHT + 40, y - 2), &format!("{name:<9}{ap:.3}"), INK, None);
     }
-    save_rgb_image(path, &image)
+    Ok(save_rgb_image(path, &image)?)
 }
