@@ -21,9 +21,8 @@
 //! v_max = 255
 //! ```
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use pitchvision_core::obstacle::stages::colour::GreenThresholds;
 use pitchvision_core::obstacle::stages::opening::Element;
 use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
@@ -59,26 +58,91 @@ struct Green {
     v_max: Option<u8>,
 }
 
+/// Why a `DETECTOR.toml` was refused.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file's contents were refused.
+    #[error("detector config {}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: Box<ConfigError>,
+    },
+    /// Not TOML, an unknown key or a value of the wrong type (the parser's
+    /// message, with the line).
+    #[error(transparent)]
+    Toml(#[from] toml::de::Error),
+    /// A word setting that is none of its choices.
+    #[error("{key} must be {allowed}, not {got:?}")]
+    Choice {
+        /// The key.
+        key: &'static str,
+        /// Its choices.
+        allowed: &'static str,
+        /// The value given.
+        got: String,
+    },
+    /// Green thresholds out of order or beyond OpenCV's hue range.
+    #[error("[green] thresholds must satisfy min ≤ max and h_max ≤ 180: {0:?}")]
+    Thresholds(GreenThresholds),
+    /// A number out of its range.
+    #[error("{key} must be {range}")]
+    Range {
+        /// The key.
+        key: &'static str,
+        /// Its range, in words.
+        range: &'static str,
+    },
+}
+
 /// Parses TOML text into a checked configuration.
-pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
+pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> {
     let file: File = toml::from_str(text)?;
     let defaults = ObstacleConfig::default();
     let channel_order = match file.channel_order.as_deref() {
         None | Some("rgb") => ChannelOrder::Rgb,
         Some("bgr") => ChannelOrder::Bgr,
-        Some(other) => anyhow::bail!("channel_order must be \"rgb\" or \"bgr\", not {other:?}"),
+        Some(other) => {
+            return Err(ConfigError::Choice {
+                key: "channel_order",
+                allowed: "\"rgb\" or \"bgr\"",
+                got: other.to_owned(),
+            })
+        }
     };
     let opening_element = match file.opening_element.as_deref() {
         None | Some("square") => Element::Square,
         Some("cross") => Element::Cross,
         Some(other) => {
-            anyhow::bail!("opening_element must be \"square\" or \"cross\", not {other:?}")
+            return Err(ConfigError::Choice {
+                key: "opening_element",
+                allowed: "\"square\" or \"cross\"",
+                got: other.to_owned(),
+            })
         }
     };
     let green_mode = match file.green.as_ref().and_then(|g| g.mode.as_deref()) {
         None | Some("fixed") => GreenMode::Fixed,
         Some("auto") => GreenMode::Auto,
-        Some(other) => anyhow::bail!("[green] mode must be \"auto\" or \"fixed\", not {other:?}"),
+        Some(other) => {
+            return Err(ConfigError::Choice {
+                key: "[green] mode",
+                allowed: "\"auto\" or \"fixed\"",
+                got: other.to_owned(),
+            })
+        }
     };
     let t = defaults.thresholds;
     let thresholds = match file.green {
@@ -92,10 +156,9 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
             v_max: g.v_max.unwrap_or(t.v_max),
         },
     };
-    anyhow::ensure!(
-        thresholds.is_valid(),
-        "[green] thresholds must satisfy min ≤ max and h_max ≤ 180: {thresholds:?}"
-    );
+    if !thresholds.is_valid() {
+        return Err(ConfigError::Thresholds(thresholds));
+    }
     let config = ObstacleConfig {
         thresholds,
         green_mode,
@@ -109,38 +172,49 @@ pub fn parse_detector_config(text: &str) -> anyhow::Result<ObstacleConfig> {
         column_step: file.column_step.unwrap_or(defaults.column_step),
     };
     let positive = |v: f32| v.is_finite() && v > 0.0;
-    anyhow::ensure!(
-        positive(config.line_width_m),
-        "line_width_m must be a positive number of metres"
-    );
-    anyhow::ensure!(
-        positive(config.max_range_m),
-        "max_range_m must be a positive number of metres"
-    );
-    anyhow::ensure!(
-        config.line_margin_px.is_finite() && (0.0..=512.0).contains(&config.line_margin_px),
-        "line_margin_px must be between 0 and 512"
-    );
-    anyhow::ensure!(config.column_step >= 1, "column_step must be at least 1");
-    anyhow::ensure!(
-        config.junction_factor.is_finite() && (1.0..=4.0).contains(&config.junction_factor),
-        "junction_factor must be between 1 and 4"
-    );
-    anyhow::ensure!(
-        config.opening_radius <= 64,
-        "opening_radius must be at most 64"
-    );
+    let checks = [
+        (
+            positive(config.line_width_m),
+            "line_width_m",
+            "a positive number of metres",
+        ),
+        (
+            positive(config.max_range_m),
+            "max_range_m",
+            "a positive number of metres",
+        ),
+        (
+            config.line_margin_px.is_finite() && (0.0..=512.0).contains(&config.line_margin_px),
+            "line_margin_px",
+            "between 0 and 512",
+        ),
+        (config.column_step >= 1, "column_step", "at least 1"),
+        (
+            config.junction_factor.is_finite() && (1.0..=4.0).contains(&config.junction_factor),
+            "junction_factor",
+            "between 1 and 4",
+        ),
+        (config.opening_radius <= 64, "opening_radius", "at most 64"),
+    ];
+    if let Some(&(_, key, range)) = checks.iter().find(|(ok, _, _)| !ok) {
+        return Err(ConfigError::Range { key, range });
+    }
     Ok(config)
 }
 
 /// Reads a `DETECTOR.toml`, or the defaults when `path` is `None`.
-pub fn load_detector_config(path: Option<&Path>) -> anyhow::Result<ObstacleConfig> {
+pub fn load_detector_config(path: Option<&Path>) -> Result<ObstacleConfig, ConfigError> {
     let Some(path) = path else {
         return Ok(ObstacleConfig::default());
     };
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    parse_detector_config(&text).with_context(|| format!("detector config {}", path.display()))
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_detector_config(&text).map_err(|source| ConfigError::File {
+        path: path.to_owned(),
+        source: Box::new(source),
+    })
 }
 
 #[cfg(test)]
