@@ -1,10 +1,9 @@
 //! Full-resolution S and L maps of a camera pose, through the core's
 //! [`ScaleGrid`], for the CLI and the file writers.
 
-use anyhow::Context;
 use pitchvision_core::scale_map::{line_width_px, scale_px_per_m};
 use pitchvision_core::{
-    CameraGeometry, CameraModel, Evaluation, Image, MapTransform, RayTable, ScaleGrid,
+    CameraGeometry, CameraModel, Evaluation, Image, ImageError, MapTransform, RayTable, ScaleGrid,
     ScaleGridConfig, ScaleMapError,
 };
 
@@ -97,24 +96,42 @@ pub struct ScaleMaps {
     pub line_width: Image<Vec<u16>, u16>,
 }
 
+/// Why the maps could not be computed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MapsError {
+    /// The scale grid refused the camera or the pose.
+    #[error("scale grid")]
+    Grid(#[source] ScaleMapError),
+    /// Every grid node is at or above the horizon.
+    #[error("the camera sees no ground in this pose (every grid node is at or above the horizon)")]
+    NoGround,
+    /// The expansion refused the maps.
+    #[error(transparent)]
+    Fill(ScaleMapError),
+    /// A camera size the image type cannot hold.
+    #[error(transparent)]
+    Image(#[from] ImageError),
+}
+
 impl ScaleMaps {
     /// Computes both maps at the camera's resolution.
-    pub fn compute(geometry: &CameraGeometry, config: ScaleGridConfig) -> anyhow::Result<Self> {
+    pub fn compute(geometry: &CameraGeometry, config: ScaleGridConfig) -> Result<Self, MapsError> {
         let intrinsics = geometry.model().intrinsics();
         let (width, height) = (intrinsics.width, intrinsics.height);
         let mut grid: Box<HostScaleGrid> = Box::default();
         grid.compute(geometry, width, height, MapTransform::IDENTITY, config)
-            .context("scale grid")?;
-        anyhow::ensure!(
-            grid.ground_nodes() > 0,
-            "the camera sees no ground in this pose (every grid node is at or above the horizon)"
-        );
+            .map_err(MapsError::Grid)?;
+        if grid.ground_nodes() == 0 {
+            return Err(MapsError::NoGround);
+        }
         let pixels = width as usize * height as usize;
         let mut maps = (
             Image::new(vec![0u32; pixels], width, height)?,
             Image::new(vec![0u16; pixels], width, height)?,
         );
-        grid.fill(&mut maps, Evaluation::Interpolated)?;
+        grid.fill(&mut maps, Evaluation::Interpolated)
+            .map_err(MapsError::Fill)?;
         let (scale, line_width) = maps;
         Ok(Self { scale, line_width })
     }

@@ -34,7 +34,7 @@ use std::time::Duration;
 use anyhow::Context;
 use pitchvision_core::pixel_format::{to_rgb, RawFormat};
 use pitchvision_core::Image;
-pub use settings::CaptureSettings;
+pub use settings::{CaptureSettings, SettingsError};
 
 use crate::image_file::{rgb_image, RgbImage};
 pub use live::{LiveSource, Opener};

@@ -70,14 +70,48 @@ struct File {
     capture: Option<toml::Value>,
 }
 
+/// Why a `[capture]` table was refused.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SettingsError {
+    /// The file is not TOML (the parser's message, with the line).
+    #[error(transparent)]
+    Toml(#[from] toml::de::Error),
+    /// The table has an unknown key or a value of the wrong type.
+    #[error("[capture]: {0}")]
+    Table(toml::de::Error),
+    /// A value out of its range.
+    #[error("[capture] {key} must be {rule}")]
+    Value {
+        /// The key.
+        key: &'static str,
+        /// What it must be, and what it was.
+        rule: String,
+    },
+    /// A frame size that disagrees with the camera file.
+    #[error("[capture] {key} {value} differs from the camera file's {width}×{height}")]
+    SizeDiffers {
+        /// `width` or `height`.
+        key: &'static str,
+        /// The configured value.
+        value: u32,
+        /// The camera file's width.
+        width: u32,
+        /// The camera file's height.
+        height: u32,
+    },
+}
+
+fn refuse(key: &'static str, rule: String) -> Result<(), SettingsError> {
+    Err(SettingsError::Value { key, rule })
+}
+
 impl CaptureSettings {
     /// The `[capture]` table of a config file's text (defaults without one).
-    pub fn from_config_text(text: &str) -> anyhow::Result<Self> {
+    pub fn from_config_text(text: &str) -> Result<Self, SettingsError> {
         let file: File = toml::from_str(text)?;
         let settings: Self = match file.capture {
-            Some(table) => table
-                .try_into()
-                .map_err(|e| anyhow::anyhow!("[capture]: {e}"))?,
+            Some(table) => table.try_into().map_err(SettingsError::Table)?,
             None => Self::default(),
         };
         settings.check()?;
@@ -88,28 +122,31 @@ impl CaptureSettings {
     /// frames are processed with), so that a live camera delivers frames of
     /// that size or fails at start-up: an unset `width` or `height` is taken
     /// from the camera; a set one must agree with it.
-    pub fn with_frame_size_of(mut self, camera: &CameraModel) -> anyhow::Result<Self> {
+    pub fn with_frame_size_of(mut self, camera: &CameraModel) -> Result<Self, SettingsError> {
         let intrinsics = camera.intrinsics();
         for (name, setting, size) in [
             ("width", &mut self.width, intrinsics.width),
             ("height", &mut self.height, intrinsics.height),
         ] {
             match *setting {
-                Some(value) if value != size => anyhow::bail!(
-                    "[capture] {name} {value} differs from the camera file's {}×{}",
-                    intrinsics.width,
-                    intrinsics.height
-                ),
+                Some(value) if value != size => {
+                    return Err(SettingsError::SizeDiffers {
+                        key: name,
+                        value,
+                        width: intrinsics.width,
+                        height: intrinsics.height,
+                    })
+                }
                 _ => *setting = Some(size),
             }
         }
         Ok(self)
     }
 
-    fn check(&self) -> anyhow::Result<()> {
-        let positive = |name: &str, value: Option<f64>| match value {
+    fn check(&self) -> Result<(), SettingsError> {
+        let positive = |key: &'static str, value: Option<f64>| match value {
             Some(v) if !(v.is_finite() && v > 0.0) => {
-                anyhow::bail!("[capture] {name} must be a positive number, not {v}")
+                refuse(key, format!("a positive number, not {v}"))
             }
             _ => Ok(()),
         };
@@ -117,22 +154,22 @@ impl CaptureSettings {
         positive("exposure_us", self.exposure_us)?;
         positive("lost_after_s", Some(self.lost_after_s))?;
         positive("reconnect_max_s", Some(self.reconnect_max_s))?;
-        if let Some(gain) = self.gain_db {
-            anyhow::ensure!(gain.is_finite(), "[capture] gain_db must be finite");
+        if self.gain_db.is_some_and(|gain| !gain.is_finite()) {
+            refuse("gain_db", "finite".into())?;
         }
-        for (name, value) in [("width", self.width), ("height", self.height)] {
-            anyhow::ensure!(value != Some(0), "[capture] {name} must be positive");
+        for (key, value) in [("width", self.width), ("height", self.height)] {
+            if value == Some(0) {
+                refuse(key, "positive".into())?;
+            }
         }
-        anyhow::ensure!(
-            (1..=64).contains(&self.buffers),
-            "[capture] buffers must be 1 to 64, not {}",
-            self.buffers
-        );
-        if let Some(size) = self.packet_size {
-            anyhow::ensure!(
-                (576..=16_384).contains(&size),
-                "[capture] packet_size must be 576 to 16384 bytes, not {size}"
-            );
+        if !(1..=64).contains(&self.buffers) {
+            refuse("buffers", format!("1 to 64, not {}", self.buffers))?;
+        }
+        if let Some(size) = self
+            .packet_size
+            .filter(|size| !(576..=16_384).contains(size))
+        {
+            refuse("packet_size", format!("576 to 16384 bytes, not {size}"))?;
         }
         Ok(())
     }
