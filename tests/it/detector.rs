@@ -57,7 +57,8 @@ fn models_that_break_the_contract_are_refused() {
         )
         .err()
         .unwrap();
-        format!("{error:#}")
+        // The chain, as the command line prints it.
+        format!("{:#}", anyhow::Error::from(error))
     };
     let text = message("bad_channels");
     assert!(

@@ -14,17 +14,20 @@ pub mod decode;
 pub mod onnx_runtime;
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::Context;
-use pitchvision_core::tensor::{letterbox_rgb, s_channel, Letterbox, LetterboxScratch};
+use pitchvision_core::tensor::{
+    letterbox_rgb, s_channel, Letterbox, LetterboxScratch, TensorError,
+};
 use pitchvision_core::ChannelOrder;
-use pitchvision_core::{CameraGeometry, GridMaps, Ground, Image, Point2, ScaleGridConfig};
+use pitchvision_core::{
+    CameraGeometry, GridMaps, Ground, Image, Point2, ScaleGridConfig, ScaleMapError,
+};
 use serde::Serialize;
 
 use crate::maps::{HostScaleGrid, RayTableCache};
-use contract::{ModelContract, OutputLayout};
+use contract::{ModelContract, ModelError, OutputLayout};
 use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
 
 /// Refinement tolerance of the S channel's grid: 3 % of S, a small error
@@ -62,7 +65,7 @@ impl SChannelBuilder {
         geometry: &CameraGeometry,
         letterbox: &Letterbox,
         out: &mut [f32],
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), DetectorError> {
         let (width, height) = (letterbox.width, letterbox.height);
         let transform = letterbox.map_transform()?;
         self.grid.compute(
@@ -94,6 +97,59 @@ impl SChannelBuilder {
 /// which is why `eval` scores with it off by default
 /// (`fixtures/models/containment_test.md`).
 pub const DEFAULT_CONTAINMENT: f32 = 0.8;
+
+/// Why a model could not be loaded or run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DetectorError {
+    /// No model file at the path.
+    #[error("model file {} does not exist", .0.display())]
+    NoModel(PathBuf),
+    /// ONNX Runtime could not be loaded.
+    #[error(transparent)]
+    Runtime(#[from] onnx_runtime::RuntimeError),
+    /// ONNX Runtime refused the model file.
+    #[error("cannot load model {}: {message}", path.display())]
+    Load {
+        /// The model.
+        path: PathBuf,
+        /// ONNX Runtime's message.
+        message: String,
+    },
+    /// The model breaks the contract (metadata, inputs, outputs).
+    #[error("model {}", path.display())]
+    Contract {
+        /// The model.
+        path: PathBuf,
+        /// What it breaks.
+        #[source]
+        source: ModelError,
+    },
+    /// A session setting or a metadata read failed (ONNX Runtime's message).
+    #[error("{0}")]
+    Session(String),
+    /// A step of a run failed (ONNX Runtime's message).
+    #[error("{step}: {message}")]
+    Run {
+        /// `input tensor`, `inference` or `output NAME`.
+        step: String,
+        /// ONNX Runtime's message.
+        message: String,
+    },
+    /// The model gave no output of a name its contract names.
+    #[error("output {0} missing")]
+    MissingOutput(String),
+    /// The frame, the letterbox or the S plane refused by the core.
+    #[error(transparent)]
+    Tensor(#[from] TensorError),
+    /// The scale grid of the S channel refused the camera or the pose.
+    #[error(transparent)]
+    ScaleMap(#[from] ScaleMapError),
+}
+
+fn ort_error(error: impl std::fmt::Display) -> DetectorError {
+    DetectorError::Session(error.to_string())
+}
 
 /// Radius of the RoboCup Humanoid KidSize ball, metres (the ball the
 /// renderer draws): where a model that does not say places balls.
@@ -189,26 +245,27 @@ fn shape_of(dtype: &ort::value::ValueType) -> Vec<i64> {
 
 impl Detector {
     /// Loads and checks a model; a model that breaks the contract is refused.
-    pub fn load(path: &Path, config: DetectorConfig) -> anyhow::Result<Self> {
-        anyhow::ensure!(
-            path.is_file(),
-            "model file {} does not exist",
-            path.display()
-        );
+    pub fn load(path: &Path, config: DetectorConfig) -> Result<Self, DetectorError> {
+        if !path.is_file() {
+            return Err(DetectorError::NoModel(path.to_owned()));
+        }
         let environment = onnx_runtime::environment()?;
         let session = ort::session::Session::builder(environment)
-            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .map_err(ort_error)?
             .with_intra_threads(config.threads.max(1))
-            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .map_err(ort_error)?
             // Idle ORT threads would otherwise spin after each run and steal
             // the cores from the next frame's pre-processing.
             .with_intra_op_spinning(false)
-            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .map_err(ort_error)?
             .commit_from_file(path)
-            .map_err(|e| anyhow::anyhow!("cannot load model {}: {e}", path.display()))?;
-        let metadata = session.metadata().map_err(|e| anyhow::anyhow!("{e}"))?;
+            .map_err(|e| DetectorError::Load {
+                path: path.to_owned(),
+                message: e.to_string(),
+            })?;
+        let metadata = session.metadata().map_err(ort_error)?;
         let mut props = HashMap::new();
-        for key in metadata.custom_keys().map_err(|e| anyhow::anyhow!("{e}"))? {
+        for key in metadata.custom_keys().map_err(ort_error)? {
             if let Some(value) = metadata.custom(&key) {
                 props.insert(key, value);
             }
@@ -224,8 +281,12 @@ impl Detector {
             .iter()
             .map(|o| (o.name().to_owned(), shape_of(o.dtype())))
             .collect();
-        let contract = ModelContract::check(&props, &inputs, &outputs)
-            .with_context(|| format!("model {}", path.display()))?;
+        let contract = ModelContract::check(&props, &inputs, &outputs).map_err(|source| {
+            DetectorError::Contract {
+                path: path.to_owned(),
+                source,
+            }
+        })?;
         let plane = contract.width * contract.height;
         Ok(Self {
             session,
@@ -258,13 +319,16 @@ impl Detector {
 
     /// Runs the network on an input tensor (`channels · height · width`,
     /// planar); returns each output's values in output order.
-    pub fn infer(&mut self, input: &[f32]) -> anyhow::Result<Vec<Vec<f32>>> {
+    pub fn infer(&mut self, input: &[f32]) -> Result<Vec<Vec<f32>>, DetectorError> {
         let c = &self.contract;
         let tensor = ort::value::TensorRef::from_array_view((
             [1usize, c.channels, c.height, c.width],
             input,
         ))
-        .map_err(|e| anyhow::anyhow!("input tensor: {e}"))?;
+        .map_err(|e| DetectorError::Run {
+            step: "input tensor".into(),
+            message: e.to_string(),
+        })?;
         let names: Vec<String> = match &c.layout {
             OutputLayout::Heads(heads) => heads.iter().map(|h| h.output.clone()).collect(),
             OutputLayout::Decoded(name) => vec![name.clone()],
@@ -272,16 +336,23 @@ impl Detector {
         let outputs = self
             .session
             .run(ort::inputs!["images" => tensor])
-            .map_err(|e| anyhow::anyhow!("inference: {e}"))?;
+            .map_err(|e| DetectorError::Run {
+                step: "inference".into(),
+                message: e.to_string(),
+            })?;
         names
             .iter()
             .map(|name| {
                 let value = outputs
                     .get(name.as_str())
-                    .with_context(|| format!("output {name} missing"))?;
-                let (_, data) = value
-                    .try_extract_tensor::<f32>()
-                    .map_err(|e| anyhow::anyhow!("output {name}: {e}"))?;
+                    .ok_or_else(|| DetectorError::MissingOutput(name.clone()))?;
+                let (_, data) =
+                    value
+                        .try_extract_tensor::<f32>()
+                        .map_err(|e| DetectorError::Run {
+                            step: format!("output {name}"),
+                            message: e.to_string(),
+                        })?;
                 Ok(data.to_vec())
             })
             .collect()
@@ -293,7 +364,7 @@ impl Detector {
         frame: &Image<C, u8>,
         order: ChannelOrder,
         geometry: &CameraGeometry,
-    ) -> anyhow::Result<(Vec<Detection>, StageTimes)> {
+    ) -> Result<(Vec<Detection>, StageTimes), DetectorError> {
         let mut times = StageTimes::default();
         let (cw, ch) = (self.contract.width as u32, self.contract.height as u32);
         let letterbox = Letterbox::new(frame.width(), frame.height(), cw, ch)?;
