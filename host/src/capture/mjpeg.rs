@@ -6,12 +6,34 @@
 //! gets those tables inserted; then the `image` crate decodes it. A corrupt
 //! or truncated frame is an error (a bad frame), never a panic.
 
-use anyhow::Context;
+use crate::image_file::{rgb_image, ImageFileError, RgbImage};
 
-use crate::image_file::{rgb_image, RgbImage};
+/// Why an MJPEG frame could not be decoded: a corrupt or truncated frame.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MjpegError {
+    /// The frame does not start with a JPEG start-of-image marker.
+    #[error("MJPEG frame has no SOI marker")]
+    NoSoi,
+    /// The frame ends before its first scan.
+    #[error("MJPEG frame ends before its scan")]
+    Truncated,
+    /// A byte where a marker must be is not 0xFF.
+    #[error("MJPEG frame: bad marker at byte {0}")]
+    BadMarker(usize),
+    /// A segment length below 2.
+    #[error("MJPEG frame: bad segment length at byte {0}")]
+    BadLength(usize),
+    /// The JPEG decoder refused it (its message, said once).
+    #[error("cannot decode MJPEG frame: {0}")]
+    Decode(String),
+    /// Decoded pixels that do not make the image's size.
+    #[error(transparent)]
+    Image(#[from] ImageFileError),
+}
 
 /// Decodes one MJPEG frame.
-pub fn decode(frame: &[u8]) -> anyhow::Result<RgbImage> {
+pub fn decode(frame: &[u8]) -> Result<RgbImage, MjpegError> {
     let completed;
     let bytes = match with_standard_tables(frame)? {
         Some(bytes) => {
@@ -21,7 +43,7 @@ pub fn decode(frame: &[u8]) -> anyhow::Result<RgbImage> {
         None => frame,
     };
     let image = image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
-        .context("cannot decode MJPEG frame")?
+        .map_err(|error| MjpegError::Decode(error.to_string()))?
         .into_rgb8();
     let (width, height) = (image.width(), image.height());
     Ok(rgb_image(image.into_raw(), width, height)?)
@@ -29,17 +51,16 @@ pub fn decode(frame: &[u8]) -> anyhow::Result<RgbImage> {
 
 /// The frame with the standard Huffman tables inserted before its first
 /// scan, or `None` when it has its own.
-fn with_standard_tables(frame: &[u8]) -> anyhow::Result<Option<Vec<u8>>> {
-    anyhow::ensure!(
-        frame.starts_with(&[0xFF, 0xD8]),
-        "MJPEG frame has no SOI marker"
-    );
+fn with_standard_tables(frame: &[u8]) -> Result<Option<Vec<u8>>, MjpegError> {
+    if !frame.starts_with(&[0xFF, 0xD8]) {
+        return Err(MjpegError::NoSoi);
+    }
     let mut at = 2;
     loop {
-        let marker = frame
-            .get(at..at + 4)
-            .context("MJPEG frame ends before its scan")?;
-        anyhow::ensure!(marker[0] == 0xFF, "MJPEG frame: bad marker at byte {at}");
+        let marker = frame.get(at..at + 4).ok_or(MjpegError::Truncated)?;
+        if marker[0] != 0xFF {
+            return Err(MjpegError::BadMarker(at));
+        }
         match marker[1] {
             0xC4 => return Ok(None),
             0xDA => {
@@ -55,7 +76,9 @@ fn with_standard_tables(frame: &[u8]) -> anyhow::Result<Option<Vec<u8>>> {
             0xFF => at += 1,
             _ => {
                 let length = u16::from_be_bytes([marker[2], marker[3]]) as usize;
-                anyhow::ensure!(length >= 2, "MJPEG frame: bad segment length at byte {at}");
+                if length < 2 {
+                    return Err(MjpegError::BadLength(at));
+                }
                 at += 2 + length;
             }
         }

@@ -189,7 +189,7 @@ fn convert_buffer(
             raw_to_rgb(format, bytes, width, height, stride)
         }
         Decoding::Mjpeg => {
-            let rgb = mjpeg::decode(bytes).map_err(SourceError::BadFrame)?;
+            let rgb = mjpeg::decode(bytes).map_err(|e| SourceError::BadFrame(e.into()))?;
             if (rgb.width(), rgb.height()) != (width, height) {
                 return Err(SourceError::BadFrame(anyhow::anyhow!(
                     "MJPEG frame is {}×{}, the stream {width}×{height}",
