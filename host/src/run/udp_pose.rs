@@ -52,16 +52,41 @@ impl PoseHistory {
     }
 }
 
+/// Why a pose datagram was refused (it is counted as malformed and logged).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PacketError {
+    /// The bytes are not JSON.
+    #[error("not JSON")]
+    NotJson(#[source] serde_json::Error),
+    /// JSON, but not an object.
+    #[error("not a JSON object")]
+    NotObject,
+    /// No `timestamp_s`, or one that is not a finite number.
+    #[error("no finite timestamp_s")]
+    NoTimestamp,
+    /// The pose's fields are missing or of the wrong type.
+    #[error("pose")]
+    Fields(#[source] serde_json::Error),
+    /// The pose itself is refused (a camera below the field, a matrix that
+    /// is not rigid…).
+    #[error(transparent)]
+    Pose(#[from] pitchvision_core::PoseError),
+}
+
 /// Parses one datagram into its timestamp and pose.
-pub fn parse_packet(bytes: &[u8]) -> anyhow::Result<(f64, CameraPose)> {
-    let mut value: serde_json::Value = serde_json::from_slice(bytes).context("not JSON")?;
-    let object = value.as_object_mut().context("not a JSON object")?;
+pub fn parse_packet(bytes: &[u8]) -> Result<(f64, CameraPose), PacketError> {
+    let mut value: serde_json::Value =
+        serde_json::from_slice(bytes).map_err(PacketError::NotJson)?;
+    let object = value.as_object_mut().ok_or(PacketError::NotObject)?;
     let timestamp = object
         .remove("timestamp_s")
         .and_then(|t| t.as_f64())
         .filter(|t| t.is_finite())
-        .context("no finite timestamp_s")?;
-    let pose = PoseSpec::from_value(value)?.to_pose()?;
+        .ok_or(PacketError::NoTimestamp)?;
+    let pose = PoseSpec::from_value(value)
+        .map_err(PacketError::Fields)?
+        .to_pose()?;
     Ok((timestamp, pose))
 }
 
@@ -178,14 +203,21 @@ mod tests {
     fn packets_parse_or_say_why_not() {
         let (t, p) = parse_packet(br#"{"timestamp_s": 2.5, "height_m": 0.5, "pitch_deg": 10, "roll_deg": 0, "yaw_deg": 0}"#).unwrap();
         assert_eq!((t, p), (2.5, pose(10.0)));
-        for bad in [
-            &b"garbage"[..],
-            br#"{"height_m": 0.5}"#,
-            br#"{"timestamp_s": 1, "height_m": -1, "pitch_deg": 0, "roll_deg": 0, "yaw_deg": 0}"#,
-            br#"[1, 2]"#,
-        ] {
-            assert!(parse_packet(bad).is_err());
-        }
+        let why = |bytes: &[u8]| parse_packet(bytes).unwrap_err();
+        assert!(matches!(why(b"garbage"), PacketError::NotJson(_)));
+        assert!(matches!(why(br#"[1, 2]"#), PacketError::NotObject));
+        assert!(matches!(
+            why(br#"{"height_m": 0.5}"#),
+            PacketError::NoTimestamp
+        ));
+        assert!(matches!(
+            why(br#"{"timestamp_s": 1, "height_m": 0.5}"#),
+            PacketError::Fields(_)
+        ));
+        assert!(matches!(
+            why(br#"{"timestamp_s": 1, "height_m": -1, "pitch_deg": 0, "roll_deg": 0, "yaw_deg": 0}"#),
+            PacketError::Pose(_)
+        ));
     }
 
     #[test]
