@@ -27,6 +27,9 @@ pub enum Buffer {
     Seen,
     /// A green lookup table ([`super::stages::colour::LUT_WORDS`] words).
     GreenLut,
+    /// A hue–saturation table
+    /// ([`super::stages::colour::HS_TABLE_ENTRIES`] entries).
+    HsTable,
     /// The window of a bounded distance transform
     /// ([`super::stages::distance::window_len`]).
     DistanceWindow,
@@ -57,6 +60,7 @@ impl Buffer {
             Self::Row => "row",
             Self::Seen => "seen",
             Self::GreenLut => "green lookup table",
+            Self::HsTable => "hue–saturation table",
             Self::DistanceWindow => "distance window",
             Self::WorkspaceBytes => "workspace bytes",
             Self::WorkspaceWords => "workspace words",

@@ -185,8 +185,8 @@ where
     check_sizes(frame, mask)?;
     let Some(entries) = table.entries() else {
         return Err(ObstacleError::BuffersTooSmall {
-            buffer: Buffer::GreenLut,
-            needed: LUT_WORDS,
+            buffer: Buffer::HsTable,
+            needed: HS_TABLE_ENTRIES,
         });
     };
     let test = RangeTest::new(thresholds);
