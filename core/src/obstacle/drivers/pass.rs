@@ -13,7 +13,7 @@
 
 use super::band::Band;
 use super::Buffers;
-use crate::image::{Image, ImageError};
+use crate::image::Image;
 use crate::obstacle::stages::colour::{GreenLut, HsTable, NOT_GREEN};
 use crate::obstacle::stages::distance::distance_transform;
 use crate::obstacle::stages::field_colour::{self, FieldColour};
@@ -341,11 +341,6 @@ fn serial_pixel_stages<CF: AsRef<[u8]>>(
     }
     stage_done(Stage::DistanceTransform);
     Ok(())
-}
-
-/// An image error of a buffer the driver cut itself.
-pub(super) fn image(error: ImageError) -> ObstacleError {
-    ObstacleError::Image(error)
 }
 
 #[cfg(test)]

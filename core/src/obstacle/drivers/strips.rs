@@ -9,7 +9,7 @@
 use core::ops::Range;
 
 use super::band::Band;
-use super::pass::{self, image, BandStages, PixelInputs};
+use super::pass::{self, BandStages, PixelInputs};
 use super::Buffers;
 use crate::image::Image;
 use crate::obstacle::stages::colour::NOT_GREEN;
@@ -230,10 +230,10 @@ fn strip_stages<CF: AsRef<[u8]>>(
     let source = frame
         .row_range(mask_start..mask_end)
         .ok_or(ObstacleError::FrameMismatch { width, height })?;
-    let mut window = Image::new(&mut *mask, width, mask_rows).map_err(image)?;
+    let mut window = Image::new(&mut *mask, width, mask_rows)?;
     green_filter(&source, config, green, green_lut, hs_table, &mut window)?;
     if config.opening_radius > 0 {
-        let mut temp = Image::new(temp, width, mask_rows).map_err(image)?;
+        let mut temp = Image::new(temp, width, mask_rows)?;
         open(
             config,
             &mut window,
@@ -252,7 +252,7 @@ fn strip_stages<CF: AsRef<[u8]>>(
         .row_range(window_start - mask_start..window_end - mask_start)
         .ok_or(ObstacleError::FrameMismatch { width, height })?;
     let local = distance_rows.start - window_start..distance_rows.end - window_start;
-    let mut out = Image::new(&mut *task.distance, width, local.end - local.start).map_err(image)?;
+    let mut out = Image::new(&mut *task.distance, width, local.end - local.start)?;
     bounded_distance(&opened, local, STRIP_BOUND, distance, &mut out)
 }
 
