@@ -1,15 +1,22 @@
 //! The obstacle pipeline per stage and whole, single thread, at the paper's
 //! 1440×1088 and the co-processor's 320×240, on frames rendered by the test
 //! renderer (box obstacles on the marked field, wide-angle lens); at
-//! 320×240 also row by row, as the co-processor runs it.
+//! 320×240 also row by row, as the co-processor runs it. The colour stage
+//! both ways: the lookup table of fixed thresholds (`green_filter_lut`) and
+//! the field model of the tools' default (`green_filter_model`), and the
+//! whole pipeline with each.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pitchvision_core::obstacle::drivers::rows::{ImageRows, RowsWorkspace320x240};
-use pitchvision_core::obstacle::stages::colour::{green_mask, GreenThresholds};
+use pitchvision_core::obstacle::stages::colour::{
+    green_mask, green_mask_lut, GreenLut, GreenThresholds, LUT_WORDS,
+};
 use pitchvision_core::obstacle::stages::distance::distance_transform;
+use pitchvision_core::obstacle::stages::field_model::{FieldModelStorage, HOST_CELLS};
 use pitchvision_core::obstacle::stages::opening::{open, Element, MorphologyScratch};
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig};
-use pitchvision_core::{CameraGeometry, Image};
+use pitchvision_core::{CameraGeometry, Image, MapTransform};
+use pitchvision_host::maps::HostScaleGrid;
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
 use pitchvision_testkit::geometry;
 use pitchvision_testkit::scene::{render_blocks, Block};
@@ -89,7 +96,7 @@ fn obstacles(c: &mut Criterion) {
                 b.iter(|| {
                     let mut rows = ImageRows::new(&view);
                     workspace
-                        .detect(&mut *grid, &mut rows, &geometry, &config, &mut *out)
+                        .detect(&mut *grid, &mut rows, &geometry, &config, None, &mut *out)
                         .unwrap();
                 })
             });
@@ -97,6 +104,49 @@ fn obstacles(c: &mut Criterion) {
         runner.use_lookup_table(&config.thresholds);
         group.bench_function("pipeline_lut", |b| {
             b.iter(|| runner.detect(&view, &geometry, &config).unwrap())
+        });
+        // The tools' default, the field model, in its steady state on the
+        // host: the lookup table built for the estimated thresholds.
+        let adaptive = ObstacleConfig::adaptive();
+        let estimated = runner.detect(&view, &geometry, &adaptive).unwrap().green;
+        runner.use_lookup_table(&estimated.thresholds);
+        group.bench_function("pipeline_model", |b| {
+            b.iter(|| runner.detect(&view, &geometry, &adaptive).unwrap())
+        });
+        // The colour stage alone, both ways: the lookup table of fixed
+        // thresholds, and the field model (sampling, seed, regions, colours)
+        // with the lookup table of its seed, then applied.
+        let default_lut = GreenLut::build(&config.thresholds, vec![0u32; LUT_WORDS]).unwrap();
+        let seed_lut = GreenLut::build(&estimated.thresholds, vec![0u32; LUT_WORDS]).unwrap();
+        group.bench_function("green_filter_lut", |b| {
+            b.iter(|| {
+                let mut out = Image::new(&mut mask[..], width, height).unwrap();
+                green_mask_lut(&view, &default_lut, config.channel_order, &mut out).unwrap();
+            })
+        });
+        let mut storage = Box::new(FieldModelStorage::<HOST_CELLS>::new());
+        let mut grid = Box::new(HostScaleGrid::new());
+        grid.compute(
+            &geometry,
+            width,
+            height,
+            MapTransform::IDENTITY,
+            config.grid_config(),
+        )
+        .unwrap();
+        let first_row = grid.first_ground_row();
+        group.bench_function("green_filter_model", |b| {
+            b.iter(|| {
+                let mut parts = storage.parts();
+                parts.start(width, height, first_row);
+                parts.sample_frame(&view, config.channel_order);
+                parts.build(&geometry, &config.thresholds, |seed| seed);
+                let mut out = Image::new(&mut mask[..], width, height).unwrap();
+                green_mask_lut(&view, &seed_lut, config.channel_order, &mut out).unwrap();
+                if let Some(model) = parts.model() {
+                    model.apply(&view, 0, config.channel_order, &mut out);
+                }
+            })
         });
         group.finish();
     }

@@ -64,7 +64,8 @@ const PITCH_RAD: f32 = 30.0 * core::f32::consts::PI / 180.0;
 
 #[cfg(not(feature = "whole-frame"))]
 mod pipeline {
-    use pitchvision_core::obstacle::drivers::rows::RowsWorkspace320x240;
+    use pitchvision_core::obstacle::drivers::rows::{RowsWorkspace320x240, FIELD_CELLS_320X240};
+    use pitchvision_core::obstacle::stages::field_model::FieldModelStorage;
     use pitchvision_core::obstacle::ObstacleConfig;
     use static_cell::ConstStaticCell;
 
@@ -76,18 +77,31 @@ mod pipeline {
     static WORKSPACE: ConstStaticCell<RowsWorkspace320x240> =
         ConstStaticCell::new(RowsWorkspace320x240::new());
     static ROWS: ConstStaticCell<RowBuffers> = ConstStaticCell::new(RowBuffers::new());
+    // The field model, kept from frame to frame: each frame is filtered
+    // with the model of the one before.
+    static FIELD_MODEL: ConstStaticCell<FieldModelStorage<FIELD_CELLS_320X240>> =
+        ConstStaticCell::new(FieldModelStorage::new());
 
     pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {
         let workspace = WORKSPACE.take();
+        let field_model = FIELD_MODEL.take();
         let mut camera = FlashCamera::new(ROWS.take());
-        // The opening the workspace was sized for (radius 1, the default).
-        let config = ObstacleConfig::default();
+        // The opening the workspace was sized for (radius 1, the default),
+        // and the field model.
+        let config = ObstacleConfig::adaptive();
         loop {
             let Some(geometry) = super::geometry(core::hint::black_box(super::PITCH_RAD)) else {
                 continue;
             };
             camera.start_frame();
-            let result = workspace.detect(grid, &mut camera, &geometry, &config, out);
+            let result = workspace.detect(
+                grid,
+                &mut camera,
+                &geometry,
+                &config,
+                Some(field_model.parts()),
+                out,
+            );
             super::report(&result, out);
         }
     }
@@ -95,6 +109,8 @@ mod pipeline {
 
 #[cfg(feature = "whole-frame")]
 mod pipeline {
+    use pitchvision_core::obstacle::drivers::rows::FIELD_CELLS_320X240;
+    use pitchvision_core::obstacle::stages::field_model::FieldModelStorage;
     use pitchvision_core::obstacle::{ObstacleConfig, Workspace320x240};
     use pitchvision_core::Image;
     use static_cell::ConstStaticCell;
@@ -110,11 +126,14 @@ mod pipeline {
         ConstStaticCell::new([0; FRAME_BYTES]);
     static WORKSPACE: ConstStaticCell<Workspace320x240> =
         ConstStaticCell::new(Workspace320x240::new());
+    static FIELD_MODEL: ConstStaticCell<FieldModelStorage<FIELD_CELLS_320X240>> =
+        ConstStaticCell::new(FieldModelStorage::new());
 
     pub fn run(grid: &mut Grid320x240, out: &mut Result320x240) -> ! {
         let frame = FRAME_BUFFER.take();
         let workspace = WORKSPACE.take();
-        let config = ObstacleConfig::default();
+        let field_model = FIELD_MODEL.take();
+        let config = ObstacleConfig::adaptive();
         loop {
             let Some(geometry) = super::geometry(core::hint::black_box(super::PITCH_RAD)) else {
                 continue;
@@ -125,7 +144,14 @@ mod pipeline {
             else {
                 continue;
             };
-            let result = workspace.detect(grid, &image, &geometry, &config, out);
+            let result = workspace.detect(
+                grid,
+                &image,
+                &geometry,
+                &config,
+                Some(field_model.parts()),
+                out,
+            );
             super::report(&result, out);
         }
     }

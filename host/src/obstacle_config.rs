@@ -1,6 +1,7 @@
 //! `DETECTOR.toml`: the obstacle detector's settings. Every key is optional
-//! and defaults to [`ObstacleConfig::default`]; unknown keys are refused, so a
-//! typo cannot silently fall back to a default.
+//! and defaults to [`ObstacleConfig::adaptive`] (the field model decides
+//! what is field, seeded by thresholds estimated per frame); unknown keys
+//! are refused, so a typo cannot silently fall back to a default.
 //!
 //! ```toml
 //! channel_order = "rgb"        # or "bgr"
@@ -12,7 +13,8 @@
 //! max_range_m = 3.0
 //! column_step = 1
 //! [green]
-//! mode = "fixed"              # or "auto": estimated per frame, these bounds the fallback
+//! mode = "auto"               # the field model; "fixed": these bounds on every frame
+//!                              # (in "auto" they seed a frame that shows no field colour)
 //! h_min = 35
 //! h_max = 85
 //! s_min = 60
@@ -110,7 +112,7 @@ pub enum ConfigError {
 /// Parses TOML text into a checked configuration.
 pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> {
     let file: File = toml::from_str(text)?;
-    let defaults = ObstacleConfig::default();
+    let defaults = ObstacleConfig::adaptive();
     let channel_order = match file.channel_order.as_deref() {
         None | Some("rgb") => ChannelOrder::Rgb,
         Some("bgr") => ChannelOrder::Bgr,
@@ -134,8 +136,8 @@ pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> 
         }
     };
     let green_mode = match file.green.as_ref().and_then(|g| g.mode.as_deref()) {
-        None | Some("fixed") => GreenMode::Fixed,
-        Some("auto") => GreenMode::Auto,
+        None | Some("auto") => GreenMode::Auto,
+        Some("fixed") => GreenMode::Fixed,
         Some(other) => {
             return Err(ConfigError::Choice {
                 key: "[green] mode",
@@ -205,7 +207,7 @@ pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> 
 /// Reads a `DETECTOR.toml`, or the defaults when `path` is `None`.
 pub fn load_detector_config(path: Option<&Path>) -> Result<ObstacleConfig, ConfigError> {
     let Some(path) = path else {
-        return Ok(ObstacleConfig::default());
+        return Ok(ObstacleConfig::adaptive());
     };
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: path.to_owned(),
@@ -225,6 +227,10 @@ mod tests {
     fn defaults_and_overrides() {
         assert_eq!(
             parse_detector_config("").unwrap(),
+            ObstacleConfig::adaptive()
+        );
+        assert_eq!(
+            parse_detector_config("[green]\nmode = \"fixed\"\n").unwrap(),
             ObstacleConfig::default()
         );
         let config = parse_detector_config("max_range_m = 2.0\n[green]\nh_min = 30\n").unwrap();

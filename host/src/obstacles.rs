@@ -13,6 +13,7 @@ use pitchvision_core::obstacle::stages::colour::{
     GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
 };
 use pitchvision_core::obstacle::stages::field_colour::FieldColourTracker;
+use pitchvision_core::obstacle::stages::field_model::{FieldModel, FieldModelStorage, HOST_CELLS};
 use pitchvision_core::obstacle::{
     detect_in_strips, detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig,
     ObstacleError, ObstacleWorkspace, Obstacles, Stage, Strips,
@@ -59,6 +60,9 @@ pub struct ObstacleRunner {
     rays: RayTableCache,
     /// The field colour of the frames so far (`[green] mode = "auto"`).
     field_colour: FieldColourTracker,
+    /// The field model's storage (`[green] mode = "auto"`), holding the
+    /// last frame's model.
+    field_model: Box<FieldModelStorage<HOST_CELLS>>,
     /// One scratch per strip when the pixel stages run on several threads.
     strips: Vec<StripStorage>,
     /// A green table being built for estimated thresholds.
@@ -131,6 +135,7 @@ impl ObstacleRunner {
             hs: None,
             rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
+            field_model: Box::default(),
             strips: Vec::new(),
             building: None,
             steady: None,
@@ -302,6 +307,7 @@ impl ObstacleRunner {
         buffers.hs_table = self.hs.map(HsTable::view);
         buffers.rays = Some(rays.view());
         buffers.field_colour = Some(&mut self.field_colour);
+        buffers.field_model = Some(self.field_model.parts());
         if self.strips.is_empty() {
             detect_observed(
                 frame,
@@ -351,6 +357,12 @@ impl ObstacleRunner {
     /// distance, labels).
     pub fn workspace(&self) -> &HostWorkspace {
         &self.workspace
+    }
+
+    /// The field model of the last frame in `[green] mode = "auto"`, if it
+    /// had one (its green filter applied it).
+    pub fn field_model(&self) -> Option<FieldModel<'_>> {
+        self.field_model.model()
     }
 }
 

@@ -1,6 +1,7 @@
 //! JSON and text forms of the detector's results.
 
 use pitchvision_core::obstacle::stages::field_colour::{Fallback, FieldColour, GreenSource};
+use pitchvision_core::obstacle::stages::field_model::FieldModelSummary;
 use pitchvision_core::obstacle::{FreeSpace, Obstacles};
 use serde::Serialize;
 
@@ -143,11 +144,31 @@ pub struct GreenJson {
     pub support: Option<f64>,
     /// `[h_min, h_max, s_min, s_max, v_min, v_max]`, OpenCV HSV units.
     pub thresholds: [u8; 6],
+    /// The field model the green filter applied (`[green] mode = "auto"`),
+    /// where the frame had one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_model: Option<FieldModelJson>,
+}
+
+/// What the field model found on a frame.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FieldModelJson {
+    /// Pixels between its cells.
+    pub step: u16,
+    /// Cells in all.
+    pub cells: u16,
+    /// Cells that are field.
+    pub field_cells: u16,
+    /// Regions of other colour than the seed admitted as field (sunlit or
+    /// shaded carpet).
+    pub admitted_regions: u16,
+    /// Regions beyond the model's table, not examined.
+    pub unexamined_regions: u16,
 }
 
 impl GreenJson {
-    /// From the core's record.
-    pub fn from_core(green: &FieldColour) -> Self {
+    /// From the core's records.
+    pub fn from_core(green: &FieldColour, field_model: Option<&FieldModelSummary>) -> Self {
         let (source, reason, peak_hue, support) = match green.source {
             GreenSource::Fixed => ("fixed", None, None, None),
             GreenSource::Estimated {
@@ -177,6 +198,13 @@ impl GreenJson {
             peak_hue,
             support,
             thresholds: green.thresholds.to_array(),
+            field_model: field_model.map(|model| FieldModelJson {
+                step: model.step,
+                cells: model.cells,
+                field_cells: model.field_cells,
+                admitted_regions: model.admitted_regions,
+                unexamined_regions: model.unexamined_regions,
+            }),
         }
     }
 }

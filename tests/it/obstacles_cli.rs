@@ -6,7 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use pitchvision_core::obstacle::stages::colour::{rgb_to_hsv, GreenThresholds};
+use pitchvision_core::obstacle::stages::colour::{GreenThresholds, GREEN};
+use pitchvision_core::obstacle::stages::opening::{open, Element, MorphologyScratch};
+use pitchvision_core::Image;
 use pitchvision_host::cli::run_with_args;
 use pitchvision_host::image_file::load_rgb;
 use pitchvision_testkit::fixture;
@@ -226,60 +228,64 @@ fn stage_images_are_reproduced() {
     }
 }
 
-/// In `[green] mode = "auto"`, `green.png` is the mask of the thresholds
-/// the frame used (the estimate the JSON reports), computed here pixel by
-/// pixel from the HSV conversion that is held to OpenCV's.
+/// `green.png` is the mask the detector's green filter made: in the
+/// default `[green] mode = "auto"` the estimated thresholds and the field
+/// model, not the configured thresholds. Opened with the config's opening
+/// it equals the detector's own `opened.png` pixel for pixel (on a frame
+/// whose band starts at the top row, so both open the same rows), and it
+/// differs from the configured thresholds' mask.
 #[test]
-fn the_dumped_green_mask_is_the_frames_estimate() {
+fn the_dumped_green_mask_is_the_one_the_detector_opened() {
     let dir = tempfile::tempdir().unwrap();
-    let config = write(dir.path(), "auto.toml", "[green]\nmode = \"auto\"\n");
     let stages = dir.path().join("stages");
-    let frame = "bad_lighting_640x480";
+    let frame = "ball_near_640x480";
     let json = obstacles(
         frame,
-        &[
-            "--config",
-            &config,
-            "--json",
-            "--dump-stages",
-            stages.to_str().unwrap(),
-        ],
+        &["--json", "--dump-stages", stages.to_str().unwrap()],
     )
     .unwrap();
     let value: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(value["green"]["source"], "estimated", "{}", value["green"]);
-    let t: Vec<u8> = value["green"]["thresholds"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_u64().unwrap() as u8)
-        .collect();
-    let fixed = GreenThresholds::default();
-    assert_ne!(
-        t,
-        [
-            fixed.h_min,
-            fixed.h_max,
-            fixed.s_min,
-            fixed.s_max,
-            fixed.v_min,
-            fixed.v_max
-        ],
-        "the estimate must differ from the fixed thresholds for this test to tell them apart"
+    assert!(
+        value["green"]["field_model"].is_object(),
+        "{}",
+        value["green"]
     );
+    let grey = |name: &str| -> Vec<u8> {
+        let image = load_rgb(&stages.join(name)).unwrap();
+        image.as_slice().chunks(3).map(|p| p[0]).collect()
+    };
+    let (width, height) = (640u32, 480u32);
+    let mut green = grey("green.png");
+    let mut temp = vec![0u8; green.len()];
+    let (mut counts, mut row) = (vec![0u16; width as usize], vec![0u8; width as usize]);
+    open(
+        &mut Image::new(&mut green[..], width, height).unwrap(),
+        &mut Image::new(&mut temp[..], width, height).unwrap(),
+        Element::Square,
+        1,
+        GREEN,
+        MorphologyScratch {
+            counts: &mut counts,
+            row: &mut row,
+        },
+    )
+    .unwrap();
+    let opened = grey("opened.png");
+    let differ = green.iter().zip(&opened).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} pixels of the opened green.png differ");
+    // And it is not the configured thresholds' mask.
     let rgb = load_rgb(&fixture(&format!("frames/{frame}.png"))).unwrap();
-    let green = load_rgb(&stages.join("green.png")).unwrap();
-    let mut differ = 0;
-    for (pixel, grey) in rgb.as_slice().chunks(3).zip(green.as_slice().chunks(3)) {
-        let hsv = rgb_to_hsv(pixel[0], pixel[1], pixel[2]);
-        let inside = (t[0]..=t[1]).contains(&hsv.h)
-            && (t[2]..=t[3]).contains(&hsv.s)
-            && (t[4]..=t[5]).contains(&hsv.v);
-        differ += (inside != (grey[0] != 0)) as usize;
-    }
-    assert_eq!(
-        differ, 0,
-        "{differ} pixels of green.png disagree with the estimate"
+    let fixed = GreenThresholds::default();
+    let configured = rgb
+        .as_slice()
+        .chunks(3)
+        .zip(grey("green.png"))
+        .filter(|(pixel, green)| fixed.is_green(pixel[0], pixel[1], pixel[2]) != (*green == GREEN))
+        .count();
+    assert!(
+        configured > 1000,
+        "{configured} pixels differ from the configured thresholds"
     );
 }
 

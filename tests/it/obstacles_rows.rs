@@ -5,14 +5,17 @@
 //! streams.
 
 use pitchvision_core::obstacle::drivers::rows::{
-    detect_rows, ImageRows, RowsBuffers, RowsLayout, RowsWorkspace320x240,
+    detect_rows, ImageRows, RowsBuffers, RowsLayout, RowsWorkspace320x240, FIELD_CELLS_320X240,
 };
+use pitchvision_core::obstacle::stages::field_model::FieldModelStorage;
 use pitchvision_core::obstacle::stages::row_clusters::ColumnEnds;
-use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig, Obstacles};
+use pitchvision_core::obstacle::{
+    workspace_bytes, workspace_words, Grid320x240, ObstacleConfig, ObstacleWorkspace, Obstacles,
+};
 use pitchvision_core::scale_map::ScaleGrid;
 use pitchvision_core::CameraGeometry;
 use pitchvision_host::camera_info::load_camera;
-use pitchvision_host::image_file::load_rgb;
+use pitchvision_host::image_file::{load_rgb, RgbImage};
 use pitchvision_host::obstacles::{HostObstacles, ObstacleRunner};
 use pitchvision_host::pose_file::load_pose;
 use pitchvision_testkit::{fixture, fixture_frames};
@@ -77,15 +80,20 @@ fn rows_give_the_whole_frames_result_on_every_fixture_frame() {
     }
 }
 
-#[test]
-fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
-    // The firmware's workspace (its static buffers and layout) and output,
-    // on the frame it streams from flash.
+/// The frame the firmware streams from flash, and its camera and pose.
+fn firmware_frame() -> (RgbImage, CameraGeometry) {
     let path = fixture("frames/robots_near_320x240.png");
     let sidecar = path.with_extension("json");
     let geometry =
         CameraGeometry::new(load_camera(&sidecar).unwrap(), load_pose(&sidecar).unwrap());
-    let rgb = load_rgb(&path).unwrap();
+    (load_rgb(&path).unwrap(), geometry)
+}
+
+#[test]
+fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
+    // The firmware's workspace (its static buffers and layout) and output,
+    // on the frame it streams from flash.
+    let (rgb, geometry) = firmware_frame();
     let frame = rgb.view();
     let config = ObstacleConfig::default();
     let whole = ObstacleRunner::new(320, 240)
@@ -100,9 +108,63 @@ fn the_firmwares_buffers_give_the_whole_frames_result_on_its_frame() {
             &mut ImageRows::new(&frame),
             &geometry,
             &config,
+            None,
             &mut streamed,
         )
         .unwrap();
+    assert!(whole.points.len() > 40, "{} points", whole.points.len());
+    assert_eq!(&streamed.points[..], &whole.points[..]);
+    assert_eq!(&streamed.objects[..], &whole.objects[..]);
+    assert_eq!(streamed.clusters, whole.clusters);
+}
+
+#[test]
+fn the_firmwares_field_model_lags_one_frame_and_then_equals_the_whole_frames() {
+    // The firmware's default: the field model, which the row driver applies
+    // from the frame before. On a frame streamed twice, the first is
+    // filtered with the configured thresholds and the second equals the
+    // whole-frame driver with storage of the same size.
+    let (rgb, geometry) = firmware_frame();
+    let frame = rgb.view();
+    let config = ObstacleConfig::adaptive();
+    let mut whole_workspace = ObstacleWorkspace::with_storage(
+        vec![0u8; workspace_bytes(320, 240)],
+        vec![0u16; workspace_words(320, 240, 4096)],
+    );
+    let mut whole_model = Box::new(FieldModelStorage::<FIELD_CELLS_320X240>::new());
+    let mut whole = Obstacles::<256, 36>::new();
+    whole_workspace
+        .detect(
+            &mut *Box::new(Grid320x240::new()),
+            &frame,
+            &geometry,
+            &config,
+            Some(whole_model.parts()),
+            &mut whole,
+        )
+        .unwrap();
+    let mut workspace = Box::new(RowsWorkspace320x240::new());
+    let mut model = Box::new(FieldModelStorage::<FIELD_CELLS_320X240>::new());
+    let mut grid = Box::new(Grid320x240::new());
+    let mut streamed = Obstacles::<256, 36>::new();
+    let mut stream = |streamed: &mut Obstacles<256, 36>| {
+        workspace
+            .detect(
+                &mut *grid,
+                &mut ImageRows::new(&frame),
+                &geometry,
+                &config,
+                Some(model.parts()),
+                streamed,
+            )
+            .unwrap()
+    };
+    stream(&mut streamed);
+    assert_eq!(streamed.field_model, None);
+    stream(&mut streamed);
+    assert!(whole.field_model.is_some());
+    assert_eq!(streamed.field_model, whole.field_model);
+    assert_eq!(streamed.green, whole.green);
     assert!(whole.points.len() > 40, "{} points", whole.points.len());
     assert_eq!(&streamed.points[..], &whole.points[..]);
     assert_eq!(&streamed.objects[..], &whole.objects[..]);

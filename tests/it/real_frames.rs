@@ -1,6 +1,6 @@
 //! The green filter on real robot frames (`fixtures/real/`), fixed
-//! thresholds against the field colour estimated per frame
-//! (`[green] mode = "auto"`), scored on hand-made pixel masks.
+//! thresholds against the field model (`[green] mode = "auto"`, the
+//! default), scored on hand-made pixel masks.
 //!
 //! - *Field recall*: the share of the mask's field pixels the green filter
 //!   calls green.
@@ -12,14 +12,19 @@
 //! The frames carry no pose. Each runs through the whole detector with a
 //! NAO-like camera (0.5 m high, f = 560 px at 640×480, no distortion) and a
 //! pitch stated here, chosen so that the horizon lies about 40 rows above
-//! the highest field pixel: the pose decides only where the estimate starts
-//! sampling. The green mask is then the filter over the whole frame with the
-//! thresholds the detector used (the `green.png` of `--dump-stages`).
+//! the highest field pixel. The pose decides where the model starts
+//! sampling and how wide and deep its regions are on the ground. The green
+//! mask is then the filter over the whole frame as the detector made it
+//! (the `green.png` of `--dump-stages`).
+//!
+//! The field model's constants were set on the *design* half of the frames
+//! ([`DESIGN`]) and checked once on the other half; both are reported.
 //!
 //! `cargo test --test it real_frames:: -- --nocapture` prints the table.
 
-use pitchvision_core::obstacle::stages::colour::{green_mask, GREEN};
+use pitchvision_core::obstacle::stages::colour::GREEN;
 use pitchvision_core::obstacle::stages::field_colour::GreenSource;
+use pitchvision_core::obstacle::stages::field_model::green_mask_with_model;
 use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
 use pitchvision_core::{
     CameraGeometry, CameraModel, CameraPose, ChannelOrder, Distortion, Image, Intrinsics,
@@ -39,6 +44,9 @@ const HULKS: [(&str, f32); 8] = [
     ("00165", 27.0),
     ("00211", 5.0),
 ];
+
+/// The frames the field model was designed on; the rest were held out.
+const DESIGN: [&str; 5] = ["00096", "00123", "00159", "00165", "segmentation_1_1"];
 
 /// TORSO-21's two humanoid frames (image, mask) and their pitch.
 const TORSO21: [(&str, &str, f32); 2] = [
@@ -65,8 +73,8 @@ fn geometry(width: u32, height: u32, pitch_deg: f32) -> CameraGeometry {
     CameraGeometry::new(camera, pose)
 }
 
-/// The green mask the detector's thresholds give on the whole frame, and
-/// whether they were estimated.
+/// The green mask the detector's green filter gives on the whole frame,
+/// and whether its thresholds were estimated.
 fn green(frame: &RgbImage, pitch_deg: f32, mode: GreenMode) -> (Vec<bool>, bool) {
     let (width, height) = (frame.width(), frame.height());
     let config = ObstacleConfig {
@@ -77,10 +85,15 @@ fn green(frame: &RgbImage, pitch_deg: f32, mode: GreenMode) -> (Vec<bool>, bool)
     let found = runner
         .detect(&frame.view(), &geometry(width, height, pitch_deg), &config)
         .unwrap();
+    assert_eq!(found.field_model.is_some(), mode == GreenMode::Auto);
     let mut mask = vec![0u8; (width * height) as usize];
-    green_mask(
+    green_mask_with_model(
         &frame.view(),
         &found.green.thresholds,
+        runner
+            .field_model()
+            .filter(|_| found.field_model.is_some())
+            .as_ref(),
         ChannelOrder::Rgb,
         &mut Image::new(&mut mask[..], width, height).unwrap(),
     )
@@ -136,68 +149,52 @@ fn cell(value: Option<f64>) -> String {
 }
 
 #[test]
-fn estimated_field_colour_on_real_frames() {
-    println!("| frame | fixed recall | fixed rejection | auto recall | auto rejection |");
-    println!("|---|---|---|---|---|");
+fn the_field_model_on_real_frames() {
+    println!("| frame | half | fixed recall | fixed rejection | auto recall | auto rejection |");
+    println!("|---|---|---|---|---|---|");
     let (mut recalls, mut rejections) = (Vec::new(), Vec::new());
-    let (mut fixed_recalls, mut fixed_rejections) = (Vec::new(), Vec::new());
-    for (name, pitch) in HULKS {
-        let fixed = score_hulks(name, pitch, GreenMode::Fixed);
-        let auto = score_hulks(name, pitch, GreenMode::Auto);
+    let mut row = |name: &str, label: String, fixed: Score, auto: Score| {
+        let half = if DESIGN.contains(&name) {
+            "design"
+        } else {
+            "held out"
+        };
         println!(
-            "| HULKs {name} | {:.3} | {} | {:.3} | {} |",
+            "| {label} | {half} | {:.3} | {} | {:.3} | {} |",
             fixed.recall,
             cell(fixed.rejection),
             auto.recall,
             cell(auto.rejection)
         );
         assert!(auto.estimated, "{name}: the estimate fell back");
-        // The sunlit frame (00159): a quarter of its carpet is washed out
-        // to saturation below 30, where colour alone cannot tell it from a
-        // white robot; the estimate more than doubles its recall but does
-        // not reach the goal.
-        let recall_goal = if name == "00159" { 0.60 } else { 0.90 };
-        assert!(
-            auto.recall >= recall_goal,
-            "{name}: recall {:.3}",
-            auto.recall
-        );
+        // The goals of every masked frame.
+        assert!(auto.recall >= 0.90, "{name}: recall {:.3}", auto.recall);
         if let Some(rejection) = auto.rejection {
             assert!(rejection >= 0.80, "{name}: rejection {rejection:.3}");
             rejections.push(rejection);
         }
         recalls.push(auto.recall);
-        fixed_recalls.push(fixed.recall);
-        fixed_rejections.extend(fixed.rejection);
+    };
+    for (name, pitch) in HULKS {
+        let fixed = score_hulks(name, pitch, GreenMode::Fixed);
+        let auto = score_hulks(name, pitch, GreenMode::Auto);
+        row(name, format!("HULKs {name}"), fixed, auto);
     }
-    let mean = |values: &[f64]| values.iter().sum::<f64>() / values.len() as f64;
-    println!(
-        "| HULKs mean | {:.3} | {:.3} | {:.3} | {:.3} |",
-        mean(&fixed_recalls),
-        mean(&fixed_rejections),
-        mean(&recalls),
-        mean(&rejections)
-    );
     for (image, labels, pitch) in TORSO21 {
         let fixed = score_torso21(image, labels, pitch, GreenMode::Fixed);
         let auto = score_torso21(image, labels, pitch, GreenMode::Auto);
-        println!(
-            "| TORSO-21 {image} | {:.3} | — | {:.3} | — |",
-            fixed.recall, auto.recall
-        );
-        // Not used to set the estimator's constants. The second frame's
-        // carpet spans a wide range of saturation, and the bound relative to
-        // its least saturated tenth trims some of it (0.87 against the fixed
-        // thresholds' 1.00): the one frame where auto loses.
-        assert!(
-            auto.estimated && auto.recall >= 0.85,
-            "{image}: {:.3}",
-            auto.recall
-        );
+        row(image, format!("TORSO-21 {image}"), fixed, auto);
     }
-    // Over the HULKs frames the estimate beats the fixed thresholds on both
-    // counts; the goal of a mean recall of 0.96 is not reached
-    // (the sunlit frame), the mean rejection goal of 0.92 is.
-    assert!(mean(&recalls) > mean(&fixed_recalls));
-    assert!(mean(&rejections) >= 0.92, "{:.3}", mean(&rejections));
+    let mean = |values: &[f64]| values.iter().sum::<f64>() / values.len() as f64;
+    println!(
+        "| mean | all | | | {:.3} | {:.3} |",
+        mean(&recalls),
+        mean(&rejections)
+    );
+    assert!(mean(&recalls) >= 0.96, "mean recall {:.3}", mean(&recalls));
+    assert!(
+        mean(&rejections) >= 0.92,
+        "mean rejection {:.3}",
+        mean(&rejections)
+    );
 }

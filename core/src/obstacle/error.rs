@@ -144,9 +144,9 @@ pub enum ObstacleError {
         /// Its row.
         row: u32,
     },
-    /// The row driver takes fixed thresholds only: estimating the field
-    /// colour needs the whole frame before its first row is filtered.
-    FixedGreenOnly,
+    /// [`super::GreenMode::Auto`] was asked of buffers without field model
+    /// storage ([`super::stages::field_model::FieldModelStorage`]).
+    NoFieldModel,
 }
 
 impl core::fmt::Display for ObstacleError {
@@ -190,9 +190,9 @@ impl core::fmt::Display for ObstacleError {
                 f,
                 "the distance at ({column}, {row}) reached the row driver's bound: raise it"
             ),
-            Self::FixedGreenOnly => write!(
+            Self::NoFieldModel => write!(
                 f,
-                "the row driver needs [green] mode = \"fixed\" (auto needs the whole frame)"
+                "[green] mode = \"auto\" needs the field model's storage; none was given"
             ),
         }
     }

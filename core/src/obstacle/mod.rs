@@ -45,6 +45,7 @@ pub use workspace::{
 
 use stages::colour::GreenThresholds;
 use stages::field_colour::FieldColour;
+use stages::field_model::FieldModelSummary;
 use stages::objects::{ObstacleObject, MAX_OBJECTS};
 use stages::opening::Element;
 
@@ -63,15 +64,22 @@ pub const LINE_WIDTH_TOLERANCE: f32 = 0.03;
 /// would split cells down to single pixels).
 pub const LINE_WIDTH_FLOOR_PX: f32 = 1.0 / 16.0;
 
-/// How the green filter's thresholds are chosen.
+/// What the green filter calls field.
+///
+/// [`ObstacleConfig::default`] is the paper's fixed filter, which equals
+/// OpenCV's `cvtColor` and `inRange` exactly (the reference of the
+/// equivalence tests and benchmarks); the tools (`pitchvision run`,
+/// `obstacles`, the firmware) use [`GreenMode::Auto`] unless a config says
+/// `mode = "fixed"`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GreenMode {
     /// The configured thresholds, on every frame.
     #[default]
     Fixed,
-    /// Estimated from each frame below the horizon
-    /// ([`stages::field_colour::estimate`]); the configured thresholds where a frame
-    /// shows no field colour.
+    /// The field model of each frame ([`stages::field_model`]): thresholds
+    /// estimated below the horizon ([`stages::field_colour`]) as its seed,
+    /// then regions, colours and position. The configured thresholds seed
+    /// it where a frame shows no field colour.
     Auto,
 }
 
@@ -102,6 +110,17 @@ pub struct ObstacleConfig {
     pub max_range_m: f32,
     /// Scan every n-th image column in the boundary scan.
     pub column_step: u32,
+}
+
+impl ObstacleConfig {
+    /// The default of the tools and the firmware: [`Self::default`] with
+    /// the field model ([`GreenMode::Auto`]).
+    pub fn adaptive() -> Self {
+        Self {
+            green_mode: GreenMode::Auto,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for ObstacleConfig {
@@ -224,6 +243,10 @@ pub struct Obstacles<const N: usize, const K: usize> {
     pub band_start_row: u32,
     /// The green filter's thresholds and where they came from.
     pub green: FieldColour,
+    /// The field model the green filter applied, in
+    /// [`GreenMode::Auto`]; `None` where it had none (fixed thresholds,
+    /// no ground, no field colour, or the first frame of the rows driver).
+    pub field_model: Option<FieldModelSummary>,
 }
 
 impl<const N: usize, const K: usize> Obstacles<N, K> {
@@ -238,6 +261,7 @@ impl<const N: usize, const K: usize> Obstacles<N, K> {
             dropped_objects: 0,
             band_start_row: 0,
             green: FieldColour::fixed(GreenThresholds::DEFAULT),
+            field_model: None,
         }
     }
 }

@@ -9,6 +9,7 @@
 //! the union-find table and the scan marks, half of the rest each). The
 //! scale grid is passed separately (its empty state is not all zeros).
 
+use super::stages::field_model::FieldModelParts;
 use super::{detect, Buffer, BufferSlices, Buffers, ObstacleConfig, ObstacleError, Obstacles};
 use crate::image::Image;
 use crate::projection::CameraGeometry;
@@ -132,17 +133,20 @@ where
         )
     }
 
-    /// Runs [`detect`] on this workspace's buffers.
+    /// Runs [`detect`] on this workspace's buffers and `field_model`'s
+    /// storage, which [`super::GreenMode::Auto`] needs.
     pub fn detect<CF: AsRef<[u8]> + Sync, const NODES: usize, const N: usize, const K: usize>(
         &mut self,
         grid: &mut ScaleGrid<NODES>,
         frame: &Image<CF, u8>,
         geometry: &CameraGeometry,
         config: &ObstacleConfig,
+        field_model: Option<FieldModelParts<'_>>,
         out: &mut Obstacles<N, K>,
     ) -> Result<(), ObstacleError> {
         let intrinsics = geometry.model().intrinsics();
-        let buffers = self.buffers(intrinsics.width, intrinsics.height)?;
+        let mut buffers = self.buffers(intrinsics.width, intrinsics.height)?;
+        buffers.field_model = field_model;
         detect(frame, geometry, config, grid, buffers, out)
     }
 

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use pitchvision_core::obstacle::stages::colour::green_mask;
 use pitchvision_core::obstacle::stages::distance::UNITS_PER_PX;
+use pitchvision_core::obstacle::stages::field_model::green_mask_with_model;
 use pitchvision_core::obstacle::ObstacleConfig;
 use pitchvision_core::{CameraGeometry, HorizonCrossing, Image, ScaleGridConfig};
 
@@ -60,7 +60,8 @@ pub(super) struct ObstaclesArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
-    /// Write every stage into DIR: green.png (whole frame), opened.png,
+    /// Write every stage into DIR: green.png (whole frame), field_model.png
+    /// (its cells, white where field, in [green] mode = "auto"), opened.png,
     /// distance.npy, survivors.png, overlay.png. Above the processed band
     /// (a few rows over the horizon) opened.png is black and distance.npy NaN.
     #[arg(long, value_name = "DIR")]
@@ -176,7 +177,7 @@ pub(super) fn obstacles(args: &ObstaclesArgs, out: &mut dyn Write) -> anyhow::Re
             "frame": args.input.frame.display().to_string(),
             "width": frame.width(),
             "height": frame.height(),
-            "green": GreenJson::from_core(&found.green),
+            "green": GreenJson::from_core(&found.green, found.field_model.as_ref()),
             "obstacles": report,
         });
         writeln!(out, "{json}")?;
@@ -226,15 +227,43 @@ pub(super) fn dump_stages(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (width, height) = (frame.width(), frame.height());
     let mut green = vec![0u8; width as usize * height as usize];
-    // The thresholds this frame used: in `[green] mode = "auto"` the
-    // estimate, not the configured ones.
-    green_mask(
+    // What this frame's green filter did: in `[green] mode = "auto"` the
+    // estimated thresholds and the field model, not the configured ones.
+    green_mask_with_model(
         &frame.view(),
         &found.green.thresholds,
+        runner
+            .field_model()
+            .filter(|_| found.field_model.is_some())
+            .as_ref(),
         config.channel_order,
         &mut Image::new(&mut green[..], width, height)?,
     )?;
     save_grey(&dir.join("green.png"), width, height, green)?;
+    // The field model's cells, each drawn as the square of pixels nearest
+    // it: white where it is field.
+    if let Some(model) = runner.field_model().filter(|_| found.field_model.is_some()) {
+        let layout = model.layout();
+        let nearest = |v: u32, origin: u32, cells: u32| {
+            ((v.saturating_sub(origin) + layout.step / 2) / layout.step).min(cells - 1)
+        };
+        let cells = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let field = y >= layout.first_row
+                    && model.is_field_cell(
+                        nearest(x, 0, layout.columns),
+                        nearest(y, layout.first_row, layout.rows),
+                    );
+                if field {
+                    255
+                } else {
+                    0
+                }
+            })
+            .collect();
+        save_grey(&dir.join("field_model.png"), width, height, cells)?;
+    }
     save_grey(
         &dir.join("opened.png"),
         width,

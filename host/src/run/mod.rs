@@ -338,7 +338,7 @@ pub fn run(
             frame: &frame.name,
             timestamp_s: frame.timestamp_s,
             pose: pose.to_row_major(),
-            green: GreenJson::from_core(&found.green),
+            green: GreenJson::from_core(&found.green, found.field_model.as_ref()),
             obstacles: ObstaclesJson::from_core(&found),
             detections,
             timings_ms: Timings {

@@ -26,6 +26,7 @@ use glam::Vec2;
 
 use super::stages::colour::{GreenLut, HsTable};
 use super::stages::field_colour::FieldColourTracker;
+use super::stages::field_model::FieldModelParts;
 use super::{Buffer, ObstacleError};
 use crate::scale_map::RayTable;
 
@@ -82,6 +83,8 @@ pub struct Buffers<'a> {
     /// In [`super::GreenMode::Auto`], smooths the estimate over a stream of
     /// frames (`pitchvision run`); without it each frame stands alone.
     pub field_colour: Option<&'a mut FieldColourTracker>,
+    /// The field model's storage, which [`super::GreenMode::Auto`] needs.
+    pub field_model: Option<FieldModelParts<'a>>,
 }
 
 impl<'a> Buffers<'a> {
@@ -131,6 +134,7 @@ impl<'a> Buffers<'a> {
             hs_table: None,
             rays: None,
             field_colour: None,
+            field_model: None,
         })
     }
 

@@ -16,7 +16,8 @@ use super::Buffers;
 use crate::image::Image;
 use crate::obstacle::stages::colour::{GreenLut, HsTable, NOT_GREEN};
 use crate::obstacle::stages::distance::distance_transform;
-use crate::obstacle::stages::field_colour::{self, FieldColour};
+use crate::obstacle::stages::field_colour::FieldColour;
+use crate::obstacle::stages::field_model::FieldModel;
 use crate::obstacle::stages::opening::MorphologyScratch;
 use crate::obstacle::stages::points::scan_boundaries;
 use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
@@ -78,6 +79,7 @@ pub(super) struct PixelInputs<'a, CF> {
     pub(super) green: &'a FieldColour,
     pub(super) green_lut: Option<&'a GreenLut<&'a [u32]>>,
     pub(super) hs_table: Option<&'a HsTable<&'a [u16]>>,
+    pub(super) model: Option<FieldModel<'a>>,
 }
 
 /// Pixel stages that a driver schedules itself (the strips): the green
@@ -142,6 +144,7 @@ where
         hs_table,
         rays,
         field_colour,
+        mut field_model,
     } = buffers;
     let mut labels = Image::new(labels, width, height)?;
 
@@ -157,30 +160,38 @@ where
     // The band of rows the pixel stages process (see `Band`): a guess from
     // the first ground row, proved by the line removal, else the whole frame.
     let first_band = Band::below(grid.first_ground_row(), height, config);
-    // The green filter's thresholds: configured, or estimated below the
-    // horizon.
+    // The green filter: the configured thresholds, or the field model of
+    // the frame, seeded by thresholds estimated below the horizon.
     let green = match config.green_mode {
         GreenMode::Fixed => FieldColour::fixed(config.thresholds),
         GreenMode::Auto => {
-            let estimate = field_colour::estimate(
-                frame,
-                config.channel_order,
-                grid.first_ground_row().unwrap_or(height),
+            let parts = field_model.as_mut().ok_or(ObstacleError::NoFieldModel)?;
+            parts.start(width, height, grid.first_ground_row());
+            parts.sample_frame(frame, config.channel_order);
+            parts.build(
+                geometry,
                 &config.thresholds,
-            );
-            match field_colour {
-                Some(tracker) => tracker.update(estimate),
-                None => estimate,
-            }
+                |estimate| match field_colour {
+                    Some(tracker) => tracker.update(estimate),
+                    None => estimate,
+                },
+            )
         }
     };
+    let model = match config.green_mode {
+        GreenMode::Fixed => None,
+        GreenMode::Auto => field_model.as_ref().and_then(|parts| parts.model()),
+    };
     out.green = green;
+    out.field_model = model.map(|model| model.summary());
+    let field_model_summary = out.field_model;
     let inputs = PixelInputs {
         frame,
         config,
         green: &green,
         green_lut: green_lut.as_ref(),
         hs_table: hs_table.as_ref(),
+        model,
     };
     let test = SurvivorTest::new(config);
     let mut schedule = match band_stages {
@@ -272,6 +283,7 @@ where
             log::debug!("obstacles: {outcome:?} on {schedule:?}; again on {next:?}");
             *out = Obstacles::default();
             out.green = green;
+            out.field_model = field_model_summary;
             schedule = next;
             continue;
         }
@@ -297,7 +309,8 @@ fn serial_pixel_stages<CF: AsRef<[u8]>>(
         green,
         green_lut,
         hs_table,
-    } = *inputs;
+        model,
+    } = inputs;
     let (width, height) = (frame.width(), frame.height());
     let pixels = mask.len().min(distance.len());
     let row_start = |y: u32| (y as usize * width as usize).min(pixels);
@@ -315,7 +328,17 @@ fn serial_pixel_stages<CF: AsRef<[u8]>>(
     let rows = frame.height();
     let mut mask = Image::new(mask, width, rows)?;
     // 1. Green filter.
-    green_filter(&frame, config, green, green_lut, hs_table, &mut mask)?;
+    let first_y = band.mask_start;
+    green_filter(
+        &frame,
+        first_y,
+        config,
+        green,
+        *green_lut,
+        *hs_table,
+        model.as_ref(),
+        &mut mask,
+    )?;
     stage_done(Stage::GreenFilter);
     // 2. Opening.
     if config.opening_radius > 0 {

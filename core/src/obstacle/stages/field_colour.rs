@@ -43,8 +43,8 @@ use super::colour::{rgb_to_hsv, GreenThresholds, Hsv};
 use crate::image::{ChannelOrder, Image};
 
 /// Samples per row of the estimate (the column step, and the row step, is
-/// `width / 120`).
-pub const SAMPLE_COLUMNS: u32 = 120;
+/// `width / 64`, [`sample_step`]).
+pub const SAMPLE_COLUMNS: u32 = 64;
 /// Lowest saturation of a candidate carpet sample.
 pub const S_FLOOR: u8 = 40;
 /// Lowest value of a candidate carpet sample.
@@ -115,9 +115,15 @@ impl FieldColour {
 /// Frames a [`FieldColourTracker`] keeps its estimate through refused ones.
 pub const HOLD_FRAMES: u16 = 30;
 
+/// The most a bound of an estimate may move from the smoothed one and
+/// still be smoothed; beyond it a [`FieldColourTracker`] takes the new
+/// estimate as it is (the light changed, or a replay jumped).
+pub const JUMP: u16 = 16;
+
 /// Smooths the estimate over a stream of frames: each accepted estimate
 /// moves the thresholds a quarter of the way to it (an exponential average
-/// in 1/16 units, so a single odd frame shifts them little), and a refused
+/// in 1/16 units, so a single odd frame shifts them little) unless a bound
+/// jumps by more than [`JUMP`], where it takes the estimate; and a refused
 /// one keeps the average for up to [`HOLD_FRAMES`] frames before the
 /// configured thresholds take over. A few bytes of state, no heap; a convex
 /// combination of ordered bounds stays ordered.
@@ -144,10 +150,17 @@ impl FieldColourTracker {
             GreenSource::Estimated { .. } => {
                 let new = estimate.thresholds.to_array().map(|v| (v as u16) << 4);
                 let smoothed = match self.smoothed {
-                    None => new,
-                    Some(old) => {
+                    // A new light (a bound moved by more than JUMP): start
+                    // from it rather than drift towards it.
+                    Some(old)
+                        if old
+                            .iter()
+                            .zip(new)
+                            .all(|(&o, n)| o.abs_diff(n) <= JUMP << 4) =>
+                    {
                         core::array::from_fn(|i| ((3 * old[i] as u32 + new[i] as u32) / 4) as u16)
                     }
+                    _ => new,
                 };
                 self.smoothed = Some(smoothed);
                 self.frames_since_estimate = 0;
@@ -214,7 +227,7 @@ impl<const BINS: usize> Histogram<BINS> {
 
 /// Estimates the field's green thresholds from `frame`'s rows from
 /// `first_row` down; `configured` are used, and the result says so, when the
-/// frame shows no field colour. Reads about 120 × 90 pixels at any size,
+/// frame shows no field colour. Reads about 64 × 48 pixels at any size,
 /// allocates nothing.
 ///
 /// ```
@@ -238,26 +251,53 @@ pub fn estimate<C: AsRef<[u8]>>(
     first_row: u32,
     configured: &GreenThresholds,
 ) -> FieldColour {
+    if frame.channels() != 3 || first_row >= frame.height() {
+        return FieldColour {
+            thresholds: *configured,
+            source: GreenSource::Fallback(Fallback::NoGround),
+        };
+    }
+    let step = sample_step(frame.width()) as usize;
+    estimate_from_samples(
+        |visit: &mut dyn FnMut(Hsv)| {
+            let mut y = first_row;
+            while y < frame.height() {
+                let row = frame.row(y);
+                let mut x = 0;
+                while let Some(pixel) = row.get(3 * x..3 * x + 3) {
+                    let (r, g, b) = order.split(pixel);
+                    visit(rgb_to_hsv(r, g, b));
+                    x += step;
+                }
+                y += step as u32;
+            }
+        },
+        configured,
+    )
+}
+
+/// The distance between samples of [`estimate`], in columns and in rows:
+/// `width / SAMPLE_COLUMNS`, at least 1.
+pub const fn sample_step(width: u32) -> u32 {
+    let step = width / SAMPLE_COLUMNS;
+    if step == 0 {
+        1
+    } else {
+        step
+    }
+}
+
+/// [`estimate`] on the samples `for_each_sample` visits (each call visits
+/// them all, in the same order); `configured` where they show no field
+/// colour ([`Fallback::NoGround`] where there are none). The field model
+/// calls it with its own sample grid.
+pub fn estimate_from_samples(
+    for_each_sample: impl Fn(&mut dyn FnMut(Hsv)),
+    configured: &GreenThresholds,
+) -> FieldColour {
     let fallback = |reason| FieldColour {
         thresholds: *configured,
         source: GreenSource::Fallback(reason),
-    };
-    if frame.channels() != 3 || first_row >= frame.height() {
-        return fallback(Fallback::NoGround);
-    }
-    let step = (frame.width() / SAMPLE_COLUMNS).max(1) as usize;
-    let for_each_sample = |visit: &mut dyn FnMut(Hsv)| {
-        let mut y = first_row;
-        while y < frame.height() {
-            let row = frame.row(y);
-            let mut x = 0;
-            while let Some(pixel) = row.get(3 * x..3 * x + 3) {
-                let (r, g, b) = order.split(pixel);
-                visit(rgb_to_hsv(r, g, b));
-                x += step;
-            }
-            y += step as u32;
-        }
     };
     // 1–2. The hue histogram of the candidates, and its smoothed peak.
     let mut hues = Histogram::<181>::new();
@@ -268,6 +308,9 @@ pub fn estimate<C: AsRef<[u8]>>(
             hues.add(hsv.h);
         }
     });
+    if sampled == 0 {
+        return fallback(Fallback::NoGround);
+    }
     let smoothed = |h: usize| -> u32 {
         hues.counts[h.saturating_sub(2)..(h + 3).min(181)]
             .iter()
@@ -444,6 +487,8 @@ mod tests {
         }
         assert_eq!(tracker.update(refused), refused);
         assert_eq!(tracker.update(estimated(50)).thresholds.h_min, 50);
+        // A jump beyond JUMP is taken at once.
+        assert_eq!(tracker.update(estimated(50 + 17)).thresholds.h_min, 67);
     }
 
     proptest::proptest! {

@@ -1,8 +1,9 @@
 //! The paper's stages, each a pure kernel over rows or an image view, with
 //! its own tests, in pipeline order:
 //! 1. [`colour`]: RGB → HSV (OpenCV's 8-bit convention) → inclusive
-//!    thresholds → green mask; [`field_colour`] estimates the thresholds
-//!    per frame where the configured ones fail;
+//!    thresholds → green mask; or, by default in the tools, the
+//!    [`field_model`] of the frame, seeded by the thresholds
+//!    [`field_colour`] estimates;
 //! 2. [`opening`]: erode, then dilate the green mask, which removes specks
 //!    of fake green on objects;
 //! 3. [`distance`]: two-pass 5-7-11 chamfer distance from every non-green
@@ -25,6 +26,7 @@ pub mod clusters;
 pub mod colour;
 pub mod distance;
 pub mod field_colour;
+pub mod field_model;
 pub mod objects;
 pub mod opening;
 pub mod points;
@@ -33,22 +35,28 @@ pub mod threshold;
 
 use colour::{GreenLut, HsTable, GREEN};
 use field_colour::{FieldColour, GreenSource};
+use field_model::FieldModel;
 use opening::MorphologyScratch;
 
 use super::{ObstacleConfig, ObstacleError};
 use crate::image::Image;
 
-/// Stage 1 with the config's settings on some rows of the frame. The lookup
-/// table serves the thresholds it was built for; estimated ones that differ
-/// take the hue–saturation table, else the direct conversion (all three
-/// give the same mask). A lookup table built for other thresholds than the
-/// configured fixed ones is an error.
+/// Stage 1 with the config's settings on rows of the frame from `first_y`
+/// down. The lookup table serves the thresholds it was built for; estimated
+/// ones that differ take the hue–saturation table, else the direct
+/// conversion (all three give the same mask). A lookup table built for
+/// other thresholds than the configured fixed ones is an error. Then the
+/// field model, where there is one, decides by position and colour
+/// ([`field_model::FieldModel::apply`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
     frame: &Image<CF, u8>,
+    first_y: u32,
     config: &ObstacleConfig,
     green: &FieldColour,
     green_lut: Option<&GreenLut<&[u32]>>,
     hs_table: Option<&HsTable<&[u16]>>,
+    model: Option<&FieldModel<'_>>,
     mask: &mut Image<CM, u8>,
 ) -> Result<(), ObstacleError> {
     let thresholds = green.thresholds;
@@ -61,7 +69,11 @@ pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
             colour::green_mask_hs(frame, table, &thresholds, config.channel_order, mask)
         }
         _ => colour::green_mask(frame, &thresholds, config.channel_order, mask),
+    }?;
+    if let Some(model) = model {
+        model.apply(frame, first_y, config.channel_order, mask);
     }
+    Ok(())
 }
 
 /// Stage 2 with the config's element and radius on a mask, with `temp` as

@@ -75,7 +75,7 @@ fn band_survivors(
     >::new();
     let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
     let mut out = Obstacles::<64, 8>::default();
-    workspace.detect(&mut grid, frame, geometry, config, &mut out)?;
+    workspace.detect(&mut grid, frame, geometry, config, None, &mut out)?;
     let survivors = workspace.labels().iter().map(|&l| l != 0).collect();
     Ok((survivors, out.band_start_row))
 }

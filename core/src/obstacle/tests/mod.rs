@@ -11,6 +11,7 @@ use super::drivers::strips::StripScratch;
 use super::drivers::{rows, strips};
 use super::stages::colour::{self, GreenLut, GREEN};
 use super::stages::distance::distance_transform;
+use super::stages::field_model::FieldModelStorage;
 use super::stages::opening::{self, MorphologyScratch};
 use super::stages::row_clusters::ColumnEnds;
 use super::stages::threshold::SurvivorTest;
@@ -123,6 +124,7 @@ fn wrong_frames_and_settings_are_errors() {
             &image,
             &geometry,
             &ObstacleConfig::default(),
+            None,
             &mut out
         ),
         Err(ObstacleError::FrameMismatch {
@@ -142,6 +144,7 @@ fn wrong_frames_and_settings_are_errors() {
             &image,
             &geometry,
             &bad,
+            None,
             &mut out
         ),
         Err(ObstacleError::InvalidConfig)
@@ -153,6 +156,7 @@ fn wrong_frames_and_settings_are_errors() {
             &image,
             &geometry,
             &ObstacleConfig::default(),
+            None,
             &mut out,
         )
         .unwrap();
@@ -299,6 +303,7 @@ fn any_input_never_panics() {
             column_step,
         };
         let mut workspace = Small::new();
+        let mut field_model = std::boxed::Box::new(FieldModelStorage::<512>::new());
         let mut out = Obstacles::<32, 8>::default();
         let image = Image::with_layout(&frame[..], 48, 36, 3, 144).unwrap();
         let mut ran = 0;
@@ -308,6 +313,7 @@ fn any_input_never_panics() {
                 &image,
                 &geometry,
                 &config,
+                Some(field_model.parts()),
                 &mut out,
             )
             .is_ok()
@@ -351,6 +357,7 @@ fn any_input_never_panics() {
         .unwrap();
         buffers.green_lut = Some(default_lut().view());
         buffers.rays = Some(rays.view());
+        buffers.field_model = Some(field_model.parts());
         let mut out = Obstacles::<32, 8>::default();
         if detect(
             &image,

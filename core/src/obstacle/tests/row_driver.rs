@@ -38,14 +38,14 @@ fn streaming_refuses_what_it_cannot_do_exactly() {
     };
     let config = ObstacleConfig::default();
     let detector = |e: ObstacleError| Err(RowsError::Detector(e));
-    // Auto field colour needs the whole frame first.
+    // The field model needs its storage.
     let auto = ObstacleConfig {
         green_mode: GreenMode::Auto,
         ..config
     };
     assert_eq!(
         detect_row_by_row(&frame, &geometry, &auto, &layout).map(|_| ()),
-        detector(ObstacleError::FixedGreenOnly)
+        detector(ObstacleError::NoFieldModel)
     );
     // A bound below the widest line's dead threshold (green and white
     // blocks: spans with distances to decide).

@@ -4,6 +4,7 @@
 
 use super::{detect_rows, LineSource};
 use crate::obstacle::stages::distance::{guard_rows, window_len};
+use crate::obstacle::stages::field_model::FieldModelParts;
 use crate::obstacle::stages::row_clusters::{ColumnEnds, MAX_COLUMN_ENDS};
 use crate::obstacle::{Buffer, ObstacleConfig, ObstacleError, Obstacles, RowsError};
 use crate::projection::CameraGeometry;
@@ -70,6 +71,12 @@ pub const LABELS_320X240: usize = 2048;
 /// Clusters one column may meet in the 320×240 buffers (more is an error,
 /// [`ObstacleError::TooManyEnds`], not a wrong result).
 pub const COLUMN_ENDS_320X240: usize = 8;
+
+/// Cells of the co-processor's field model at 320×240
+/// ([`crate::obstacle::stages::field_model::FieldModelStorage`]): a step of
+/// 7 px, 46 × 35 cells where the ground starts at the top row, 16 KiB with
+/// its colour tables.
+pub const FIELD_CELLS_320X240: usize = 2048;
 
 /// Bytes of the 320×240 buffers, for an opening of radius 1 (the default).
 pub const BYTES_320X240: usize = LAYOUT_320X240.bytes(320, 1);
@@ -141,17 +148,20 @@ where
 {
     /// Runs [`detect_rows`] on the frame `source` delivers, with this
     /// workspace's buffers (cut for the camera's width and the config's
-    /// opening).
+    /// opening) and `field_model`'s storage, which
+    /// [`crate::obstacle::GreenMode::Auto`] needs.
+    #[allow(clippy::too_many_arguments)]
     pub fn detect<S: LineSource, const NODES: usize, const P: usize, const K: usize>(
         &mut self,
         grid: &mut ScaleGrid<NODES>,
         source: &mut S,
         geometry: &CameraGeometry,
         config: &ObstacleConfig,
+        field_model: Option<FieldModelParts<'_>>,
         out: &mut Obstacles<P, K>,
     ) -> Result<(), RowsError<S::Error>> {
         let width = geometry.model().intrinsics().width;
-        let buffers = RowsBuffers::split(
+        let mut buffers = RowsBuffers::split(
             &self.layout,
             width,
             config.opening_radius,
@@ -159,6 +169,7 @@ where
             self.words.as_mut(),
             self.ends.as_mut(),
         )?;
+        buffers.field_model = field_model;
         detect_rows(
             source,
             geometry,
@@ -205,6 +216,10 @@ pub struct RowsBuffers<'a, const E: usize = MAX_COLUMN_ENDS> {
     pub ends: &'a mut [ColumnEnds<E>],
     /// Morphology row copy, one row.
     pub row: &'a mut [u8],
+    /// The field model's storage, which [`crate::obstacle::GreenMode::Auto`]
+    /// needs; between frames it keeps the model the next frame is filtered
+    /// with. [`RowsBuffers::split`] leaves it unset.
+    pub field_model: Option<FieldModelParts<'a>>,
 }
 
 impl<'a, const E: usize> RowsBuffers<'a, E> {
@@ -273,6 +288,7 @@ impl<'a, const E: usize> RowsBuffers<'a, E> {
             numbers,
             ends: &mut ends[..row],
             row: row_copy,
+            field_model: None,
         })
     }
 }

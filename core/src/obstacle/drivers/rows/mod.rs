@@ -39,19 +39,25 @@
 //! a byte, which would halve the largest window (not done: the transform has
 //! one, 16-bit, implementation).
 //!
-//! The green filter runs with the configured thresholds
-//! ([`GreenMode::Fixed`]): estimating the field colour needs the whole frame
-//! before its first row is filtered.
+//! The field model ([`GreenMode::Auto`]) needs the whole frame below the
+//! horizon before its first row is filtered, which this driver never holds.
+//! So each frame is filtered with the model of the frame before
+//! ([`RowsBuffers::field_model`] keeps it), while its own rows are sampled
+//! for the next; the first frame is filtered with the configured
+//! thresholds. That is the co-processor's price: one frame of lag in the
+//! field colour, and a model whose cells lie where the last frame's field
+//! was (a head turning 90° a second moves it 3° at 30 frames a second). The
+//! other drivers equal this one on a frame repeated twice.
 
 mod layout;
 mod window;
 
 pub use layout::{
     RowsBuffers, RowsLayout, RowsWorkspace, RowsWorkspace320x240, BYTES_320X240,
-    COLUMN_ENDS_320X240, LABELS_320X240, LAYOUT_320X240, WORDS_320X240,
+    COLUMN_ENDS_320X240, FIELD_CELLS_320X240, LABELS_320X240, LAYOUT_320X240, WORDS_320X240,
 };
 
-use window::{MaskBuffers, OpenedWindow};
+use window::{MaskBuffers, OpenedWindow, RowGreen};
 
 use crate::image::Image;
 use crate::obstacle::stages::colour::GreenLut;
@@ -117,8 +123,9 @@ impl<C: AsRef<[u8]>> LineSource for ImageRows<'_, C> {
 /// Runs the detector on a frame delivered row by row; the result is
 /// [`crate::obstacle::detect`]'s for the same frame (see the module documentation),
 /// or an error. `green_lut` (built for the configured thresholds) replaces
-/// the HSV conversion by one lookup, where memory allows; the field colour
-/// is the configured one ([`GreenMode::Fixed`]).
+/// the HSV conversion by one lookup, where memory allows. In
+/// [`GreenMode::Auto`] the field model is the last frame's (see the module
+/// documentation).
 #[allow(clippy::too_many_arguments)]
 pub fn detect_rows<
     S: LineSource,
@@ -140,10 +147,11 @@ pub fn detect_rows<
     if !config.is_valid() || layout.strip_rows == 0 || layout.bound <= UNITS_PER_PX {
         return Err(ObstacleError::InvalidConfig.into());
     }
-    if config.green_mode != GreenMode::Fixed {
-        return Err(ObstacleError::FixedGreenOnly.into());
+    let auto = config.green_mode == GreenMode::Auto;
+    if auto && buffers.field_model.is_none() {
+        return Err(ObstacleError::NoFieldModel.into());
     }
-    if green_lut.is_some_and(|lut| *lut.thresholds() != config.thresholds) {
+    if !auto && green_lut.is_some_and(|lut| *lut.thresholds() != config.thresholds) {
         return Err(ObstacleError::LutMismatch.into());
     }
     let intrinsics = geometry.model().intrinsics();
@@ -191,8 +199,6 @@ pub fn detect_rows<
     if let Some(&(buffer, _, needed)) = sizes.iter().find(|(_, len, needed)| len < needed) {
         return Err(ObstacleError::BuffersTooSmall { buffer, needed }.into());
     }
-    let green = FieldColour::fixed(config.thresholds);
-    out.green = green;
     grid.compute(
         geometry,
         width,
@@ -230,7 +236,27 @@ pub fn detect_rows<
         numbers,
         ends,
         row,
+        field_model,
     } = buffers;
+    // The last frame's field model filters this one, whose rows are sampled
+    // for the next (the module documentation).
+    let mut field_model = field_model.filter(|_| auto);
+    if let Some(parts) = field_model.as_mut() {
+        parts.start(width, height, grid.first_ground_row());
+    }
+    let (model, sampler) = match field_model.as_mut().map(|parts| parts.split()) {
+        Some((model, sampler)) => (model, Some(sampler)),
+        None => (None, None),
+    };
+    let green = model.map_or(FieldColour::fixed(config.thresholds), |model| model.seed());
+    out.green = green;
+    out.field_model = model.map(|model| model.summary());
+    let mut row_green = RowGreen {
+        green: &green,
+        green_lut,
+        model,
+        sampler,
+    };
     let mut labeller = RowLabeller::new(parents, above, ends)?;
     let mut mask = OpenedWindow {
         buffers: MaskBuffers {
@@ -265,8 +291,7 @@ pub fn detect_rows<
             strip_end + layout.lookahead(),
             source,
             config,
-            &green,
-            green_lut,
+            &mut row_green,
             layout.strip_rows,
         )?;
         // The distance of the opened rows within the guard of the strip: on
@@ -357,7 +382,10 @@ pub fn detect_rows<
         previous[..row_len].copy_from_slice(strip_distance.row(rows - 1));
         strip_start = strip_end;
     }
-    mask.drain(source)?;
+    mask.drain(source, config, &mut row_green)?;
+    if let Some(parts) = field_model.as_mut() {
+        parts.build(geometry, &config.thresholds, |estimate| estimate);
+    }
     // Points, column by column, each bottom to top.
     let step = config.column_step.max(1);
     let clusters = labeller.events(numbers, |column, events| {

@@ -6,6 +6,7 @@ use super::LineSource;
 use crate::image::Image;
 use crate::obstacle::stages::colour::{GreenLut, GREEN};
 use crate::obstacle::stages::field_colour::FieldColour;
+use crate::obstacle::stages::field_model::{FieldModel, Sampler};
 use crate::obstacle::stages::opening::MorphologyScratch;
 use crate::obstacle::stages::{green_filter, open};
 use crate::obstacle::{ObstacleConfig, ObstacleError, RowsError};
@@ -27,6 +28,16 @@ pub(super) struct MaskBuffers<'a> {
     pub(super) temp: &'a mut [u8],
     pub(super) counts: &'a mut [u16],
     pub(super) row: &'a mut [u8],
+}
+
+/// What the green filter of each incoming row uses: the thresholds, their
+/// lookup table, the last frame's field model, and the sampler of this
+/// frame's (both in [`crate::obstacle::GreenMode::Auto`] only).
+pub(super) struct RowGreen<'g, 'm> {
+    pub(super) green: &'g FieldColour,
+    pub(super) green_lut: Option<&'g GreenLut<&'g [u32]>>,
+    pub(super) model: Option<FieldModel<'m>>,
+    pub(super) sampler: Option<Sampler<'m>>,
 }
 
 /// The opened-mask window and the raw rows that feed it.
@@ -62,8 +73,7 @@ impl OpenedWindow<'_> {
         target: u32,
         source: &mut S,
         config: &ObstacleConfig,
-        green: &FieldColour,
-        green_lut: Option<&GreenLut<&[u32]>>,
+        green: &mut RowGreen<'_, '_>,
         strip_rows: u32,
     ) -> Result<(), RowsError<S::Error>> {
         let width = self.width;
@@ -82,6 +92,9 @@ impl OpenedWindow<'_> {
             while self.raw_hi < need_hi {
                 let at = (self.raw_hi - self.raw_lo) as usize * width;
                 let row = source.next_row().map_err(RowsError::Source)?;
+                if let Some(sampler) = green.sampler.as_mut() {
+                    sampler.sample_row(self.raw_hi, row, config.channel_order);
+                }
                 let frame =
                     Image::with_layout(row, width as u32, 1, 3, width * 3).map_err(|_| {
                         ObstacleError::FrameMismatch {
@@ -95,7 +108,16 @@ impl OpenedWindow<'_> {
                     .get_mut(at..at + width)
                     .ok_or(ObstacleError::RowWidth)?;
                 let mut mask = Image::new(mask, width as u32, 1)?;
-                green_filter(&frame, config, green, green_lut, None, &mut mask)?;
+                green_filter(
+                    &frame,
+                    self.raw_hi,
+                    config,
+                    green.green,
+                    green.green_lut,
+                    None,
+                    green.model.as_ref(),
+                    &mut mask,
+                )?;
                 self.raw_hi += 1;
             }
             let rows = self.raw_hi - self.raw_lo;
@@ -137,9 +159,14 @@ impl OpenedWindow<'_> {
     pub(super) fn drain<S: LineSource>(
         &mut self,
         source: &mut S,
+        config: &ObstacleConfig,
+        green: &mut RowGreen<'_, '_>,
     ) -> Result<(), RowsError<S::Error>> {
         while self.raw_hi < self.height {
-            source.next_row().map_err(RowsError::Source)?;
+            let row = source.next_row().map_err(RowsError::Source)?;
+            if let Some(sampler) = green.sampler.as_mut() {
+                sampler.sample_row(self.raw_hi, row, config.channel_order);
+            }
             self.raw_hi += 1;
         }
         Ok(())
