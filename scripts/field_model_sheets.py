@@ -4,10 +4,15 @@
 
     python3 scripts/field_model_sheets.py fixtures   # docs/field_model_fixtures.jpg
     python3 scripts/field_model_sheets.py msl        # docs/field_model_msl.jpg
+    python3 scripts/field_model_sheets.py real       # docs/real_fixed_vs_auto.jpg
 
 `fixtures`: every rendered fixture frame through `pitchvision obstacles
 --dump-stages`, each a row of [fixed overlay | field model overlay], and a
 Markdown table of points, objects and admitted regions per frame.
+
+`real`: HULKs 00136 (green cast), 00123 (dim hall) and 00159 (sunlight)
+from fixtures/real/ (CC BY 4.0), fixed left and field model right, with
+the camera and pitch of tests/it/real_frames.rs (0.5 m, f = 560 px).
 
 `msl`: the 620 Middle Size League frames of ../shared/real/msl (no pose
 recorded: a camera 0.8 m up, f = 300 px, pitched 30 deg, undistorted; the
@@ -132,11 +137,36 @@ def msl(tmp):
     print(f"wrote {out}")
 
 
+NAO_CAMERA = MSL_CAMERA.replace("[300, 0, {cx}, 0, 300, {cy}, 0, 0, 1]", "[560, 0, {cx}, 0, 560, {cy}, 0, 0, 1]")
+
+
+def real(tmp):
+    fixed = tmp / "fixed.toml"
+    fixed.write_text('[green]\nmode = "fixed"\n')
+    camera = tmp / "camera.yaml"
+    camera.write_text(NAO_CAMERA.format(w=640, h=480, cx=319.5, cy=239.5))
+    rows = []
+    for name, pitch in (("00136", 21.0), ("00123", 24.0), ("00159", 1.0)):
+        pose = tmp / f"{name}.json"
+        pose.write_text(json.dumps({"height_m": 0.5, "yaw_deg": 0.0, "pitch_deg": pitch, "roll_deg": 0.0}))
+        frame = ROOT / f"fixtures/real/hulks/images/{name}.png"
+        tiles = []
+        for mode, config in (("fixed", fixed), ("field model", None)):
+            stages = tmp / f"{name}_{mode.replace(' ', '_')}"
+            obstacles(frame, camera, pose, stages, config)
+            tiles.append(label(cv2.resize(cv2.imread(str(stages / "overlay.png")), (400, 300),
+                                          interpolation=cv2.INTER_AREA), f"HULKs {name}: {mode}"))
+        rows.append(np.hstack(tiles))
+    out = ROOT / "docs/real_fixed_vs_auto.jpg"
+    cv2.imwrite(str(out), np.vstack(rows), [cv2.IMWRITE_JPEG_QUALITY, 80])
+    print(f"wrote {out}")
+
+
 def main():
     which = sys.argv[1] if len(sys.argv) > 1 else "fixtures"
     subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
     with tempfile.TemporaryDirectory() as tmp:
-        {"fixtures": fixtures, "msl": msl}[which](pathlib.Path(tmp))
+        {"fixtures": fixtures, "msl": msl, "real": real}[which](pathlib.Path(tmp))
 
 
 if __name__ == "__main__":

@@ -22,15 +22,16 @@
 //!      robot is 0.3 m wide) and [`MIN_DEPTH_M`] deep on the ground in at
 //!      least half of its columns (a line is 5 cm);
 //!    - its mean colour is the carpet's under other light: the seed's hue
-//!      within [`HUE_MARGIN`] (shade), or unsaturated and at least as bright
-//!      as the seed field (sunlight washes carpet out towards white); black,
-//!      dark grey and other hues are not carpet.
+//!      within [`HUE_MARGIN`] (shade), or unsaturated and at least halfway
+//!      from the seed field's brightness to white (sunlight washes carpet
+//!      out); black, grey (a wall, a board) and other hues are not carpet.
 //! 3. **Colours** (`table`): the colours of the field cells, 5 bits a
 //!    channel, widened by one step where a colour was seen twice.
-//! 4. **The mask** ([`FieldModel::apply`]): a pixel is green where one of
-//!    the four cells around it is field and its colour is either green by
-//!    the seed thresholds or one of the field's colours. Above the first
-//!    ground row nothing is green.
+//! 4. **The mask** ([`FieldModel::apply`]): a pixel green by the seed
+//!    thresholds stays green where one of the four cells around it is seed
+//!    or field (a green speck on a robot does not); another pixel becomes
+//!    green where one of them is field and its colour is one of the
+//!    field's. Above the first ground row nothing is green.
 //!
 //! So carpet of any colour joins the field only where it touches field and
 //! lies flat on the ground, and a field colour counts only next to field: a
@@ -195,6 +196,8 @@ pub struct FieldModelSummary {
     pub admitted_regions: u16,
     /// Regions beyond [`MAX_CANDIDATES`], not examined.
     pub unexamined_regions: u16,
+    /// The seed field's mean brightness (HSV value, 0..255).
+    pub field_value: u8,
 }
 
 /// A built model, read-only: the field cells and the field's colours.
@@ -243,37 +246,62 @@ impl<'a> FieldModel<'a> {
 
     /// Whether cell `(column, row)` is field (`false` outside).
     pub fn is_field_cell(&self, column: u32, row: u32) -> bool {
-        column < self.layout.columns
-            && row < self.layout.rows
-            && self
-                .flags
-                .get((row * self.layout.columns + column) as usize)
-                .is_some_and(|&flags| flags & FIELD != 0)
+        self.flags_of(column, row) & FIELD != 0
     }
 
-    /// Whether a colour is one of the field's.
+    /// Whether a colour is one of the field's (its cells' colours, the
+    /// table).
     pub fn is_field_colour(&self, r: u8, g: u8, b: u8) -> bool {
         table::contains(self.colours, r, g, b)
     }
 
-    /// Whether pixel `(x, y)` lies next to field: one of the four cells
-    /// around it is field.
-    pub fn near_field(&self, x: u32, y: u32) -> bool {
+    /// A cell's flags (none outside).
+    fn flags_of(&self, column: u32, row: u32) -> u8 {
+        if column >= self.layout.columns || row >= self.layout.rows {
+            return 0;
+        }
+        self.flags
+            .get((row * self.layout.columns + column) as usize)
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// The flags of the four cells around pixel `(x, y)`, together (none
+    /// above the first row).
+    fn corners(&self, x: u32, y: u32) -> u8 {
         let Some(offset) = y.checked_sub(self.layout.first_row) else {
-            return false;
+            return 0;
         };
         let last = self.layout.rows - 1;
         let row = (offset / self.layout.step).min(last);
         let (left, right) = self.layout.columns_around(x);
         [row, (row + 1).min(last)]
             .into_iter()
-            .any(|row| self.is_field_cell(left, row) || self.is_field_cell(right, row))
+            .fold(0, |flags, row| {
+                flags | self.flags_of(left, row) | self.flags_of(right, row)
+            })
+    }
+
+    /// Whether pixel `(x, y)` lies next to field: one of the four cells
+    /// around it is field. Only there can a field colour make it green.
+    pub fn near_field(&self, x: u32, y: u32) -> bool {
+        self.corners(x, y) & FIELD != 0
+    }
+
+    /// Whether pixel `(x, y)` lies next to field or seed: one of the four
+    /// cells around it is either. Only there does a pixel green by the seed
+    /// thresholds stay green (a seed region too small to be field, such as
+    /// carpet seen between two robots, keeps its green).
+    pub fn near_seed(&self, x: u32, y: u32) -> bool {
+        self.corners(x, y) & (FIELD | SEED) != 0
     }
 
     /// Applies the model to a seed mask of frame rows from `first_y` down
-    /// (`mask` holds the seed thresholds' result for `frame`): a pixel stays
-    /// or becomes green only next to field, and becomes green where its
-    /// colour is the field's. The frame must be the model's size.
+    /// (`mask` holds the seed thresholds' result for `frame`): a seed pixel
+    /// stays green next to seed or field ([`Self::near_seed`]), another
+    /// becomes green next to field where its colour is the field's
+    /// ([`Self::near_field`]); above the first row nothing is green. The
+    /// frame must be the model's size.
     ///
     /// ```
     /// use pitchvision_core::obstacle::stages::colour::{GreenThresholds, GREEN, NOT_GREEN};
@@ -324,29 +352,31 @@ impl<'a> FieldModel<'a> {
             let source = frame.row(y);
             let row = ((frame_y - layout.first_row) / layout.step).min(layout.rows - 1);
             let below = (row + 1).min(layout.rows - 1);
-            let open_here =
-                |column: u32| self.is_field_cell(column, row) || self.is_field_cell(column, below);
+            let corners = |column: u32| self.flags_of(column, row) | self.flags_of(column, below);
             // Square by square: pixels `column · step ..` lie between cell
             // columns `column` and `column + 1`.
-            let mut previous = open_here(0);
+            let mut previous = corners(0);
             for column in 0..layout.columns {
-                let next = open_here((column + 1).min(layout.columns - 1));
-                let open = previous || next;
+                let next = corners((column + 1).min(layout.columns - 1));
+                let square = previous | next;
                 previous = next;
                 let start = column as usize * step;
                 let end = (start + step).min(out.len());
                 let Some(span) = out.get_mut(start..end) else {
                     break;
                 };
-                if !open {
+                if square & (FIELD | SEED) == 0 {
                     span.fill(NOT_GREEN);
+                    continue;
+                }
+                if square & FIELD == 0 {
                     continue;
                 }
                 let pixels = source.get(3 * start..3 * end).unwrap_or_default();
                 for (out, pixel) in span.iter_mut().zip(pixels.chunks_exact(3)) {
                     if *out != GREEN {
                         let (r, g, b) = order.split(pixel);
-                        if table::contains(self.colours, r, g, b) {
+                        if self.is_field_colour(r, g, b) {
                             *out = GREEN;
                         }
                     }

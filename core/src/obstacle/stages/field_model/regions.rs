@@ -86,10 +86,11 @@ fn ground_distance(geometry: &CameraGeometry, a: (u32, u32), b: (u32, u32)) -> O
 }
 
 /// Whether a candidate's mean colour is the field's under other light:
-/// shade keeps the carpet's hue (within [`HUE_MARGIN`] of the seed's
-/// window), sunlight washes it out towards white (unsaturated, and at least
-/// as bright as the seed field's mean `field_value`). Black, grey darker
-/// than the field, and colours of other hues are not carpet.
+/// shade or a brighter light keeps the carpet's hue (within [`HUE_MARGIN`]
+/// of the seed's window, saturated), sunlight washes it out towards white
+/// (unsaturated, and at least halfway from the seed field's mean brightness
+/// `field_value` to white). Black, grey near the field's brightness (a
+/// wall, a board) and colours of other hues are not carpet.
 fn carpet_in_other_light(candidate: &Candidate, seed: &GreenThresholds, field_value: u8) -> bool {
     let cells = candidate.cells.max(1);
     let [r, g, b] = candidate.colour_sums.map(|sum| (sum / cells) as u8);
@@ -99,7 +100,7 @@ fn carpet_in_other_light(candidate: &Candidate, seed: &GreenThresholds, field_va
         let high = seed.h_max.saturating_add(HUE_MARGIN);
         (low..=high).contains(&hsv.h)
     } else {
-        hsv.v >= field_value
+        hsv.v as u16 >= (field_value as u16 + 255).div_ceil(2)
     }
 }
 
@@ -320,7 +321,7 @@ pub(super) fn find_field(
         let lit = carpet_in_other_light(candidate, seed, field_value);
         log::trace!(
             "field model: region {} of {} column runs, {} reaching the horizon, {} deep, \
-             {} edges with field, {:.2} m wide, feet {:?} {:?}",
+             {} edges with field, {:.2} m wide, feet {:?} {:?}, carpet's colour: {}",
             candidate.region,
             candidate.column_runs,
             candidate.top_runs,
@@ -328,7 +329,8 @@ pub(super) fn find_field(
             candidate.border_edges,
             candidate.width_m,
             candidate.left_foot,
-            candidate.right_foot
+            candidate.right_foot,
+            lit
         );
         if flat
             && deep
@@ -351,6 +353,7 @@ pub(super) fn find_field(
         field_cells,
         admitted_regions: admitted,
         unexamined_regions: unexamined,
+        field_value,
         ..FieldModelSummary::default()
     }
 }

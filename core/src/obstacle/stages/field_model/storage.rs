@@ -42,6 +42,7 @@ impl<const CELLS: usize> FieldModelStorage<CELLS> {
                 field_cells: 0,
                 admitted_regions: 0,
                 unexamined_regions: 0,
+                field_value: 0,
             },
             seed: FieldColour::fixed(GreenThresholds::DEFAULT),
         }
