@@ -3,7 +3,9 @@
 
     python3 benches/callgrind_obstacles.py [FRAME SIDECAR] [--no-lut] [--config DETECTOR.toml] [--threads N]
 
-Runs `pitchvision bench --iterations 1` (a warm-up frame and one timed frame)
+Runs `pitchvision bench --iterations 1` (a warm-up frame and one timed frame;
+the green filter is the tools' default, the field model, unless `--config`
+says `mode = "fixed"`)
 under `valgrind --tool=callgrind`, takes the inclusive count of each stage's
 function and divides it by the two frames and the frame's pixels. Unlike
 timings, the counts are the same on every run of the same binary, so they
@@ -34,7 +36,11 @@ FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
     "fixtures/frames/robots_near_1440x1088.json",
 )
 STAGES = {
-    "field colour estimate": ["obstacle::stages::field_colour::estimate"],
+    # The field model (the default `[green] mode = "auto"`): sampling,
+    # seed, regions and colours; then its pass over the seed's mask.
+    "field model samples": ["FieldModelParts::sample_frame"],
+    "field model build": ["FieldModelParts::build"],
+    "field model mask": ["FieldModel::apply"],
     "green filter": ["obstacle::stages::colour::green_mask"],
     "opening": ["obstacle::stages::opening::open"],
     "distance transform": ["obstacle::stages::distance::distance_transform"],

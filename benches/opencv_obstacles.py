@@ -8,7 +8,8 @@ OpenCV runs single-threaded (cv2.setNumThreads(1)): cvtColor(RGB2HSV) +
 inRange + erode + dilate (3x3) + distanceTransform(DIST_L2, 3) + compare with
 the per-pixel threshold √2·L/2 + 1.5 px (L from `pitchvision scale-map`, outside the
 timing) + findContours. The median over the iterations is compared with the
-median total of `pitchvision bench` and the ratio printed.
+median total of `pitchvision bench` with the same chain (`[green] mode =
+"fixed"`, the thresholds OpenCV's `inRange` gets) and the ratio printed.
 """
 import json
 import pathlib
@@ -59,7 +60,11 @@ for _ in range(ITERATIONS):
     times.append(time.perf_counter() - start)
 opencv_ms = 1e3 * float(np.median(times))
 
-ours = json.loads(pitchvision("bench", FRAME, "--camera", CAMERA, "--pose", POSE, "--iterations", str(ITERATIONS), "--json"))
+with tempfile.NamedTemporaryFile("w", suffix=".toml") as fixed:
+    fixed.write('[green]\nmode = "fixed"\n')
+    fixed.flush()
+    ours = json.loads(pitchvision("bench", FRAME, "--camera", CAMERA, "--pose", POSE, "--config", fixed.name,
+                                  "--iterations", str(ITERATIONS), "--json"))
 print(f"frame {FRAME}: {rgb.shape[1]}x{rgb.shape[0]}, {len(contours)} OpenCV contours")
 print(f"OpenCV {cv2.__version__} (1 thread): {opencv_ms:.3f} ms median")
 print(f"pitchvision: {ours['total_ms']:.3f} ms median")
