@@ -369,7 +369,9 @@ impl<'a> FieldModel<'a> {
                     span.fill(NOT_GREEN);
                     continue;
                 }
-                if square & FIELD == 0 {
+                // Most of the field's squares are green throughout: one
+                // comparison a pixel, which vectorises, skips them.
+                if square & FIELD == 0 || !span.contains(&NOT_GREEN) {
                     continue;
                 }
                 let pixels = source.get(3 * start..3 * end).unwrap_or_default();
