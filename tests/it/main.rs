@@ -24,6 +24,5 @@ mod raw_reference;
 mod real_frames;
 mod run_replay;
 mod scale_map_cli;
-mod soak;
 mod synth;
 mod trained_models;

@@ -4,10 +4,10 @@
 //! their sidecar poses, behind the same `FrameSource` trait as the cameras;
 //! it reads the process's resident memory (`/proc/self/statm`) after frame
 //! 1 000 and after the last frame, while the run is going on. Growth must stay
-//! under 4 MiB (a per-frame leak of 400 bytes would show). It runs in a
-//! process of its own (this test binary, started again on that one test):
-//! the other tests of the binary allocate alongside and would show in the
-//! process's memory. The config is the tools' default, the field model.
+//! under 4 MiB (a per-frame leak of 400 bytes would show). It is a test
+//! binary of its own, the only test in it, so no other test allocates in
+//! the process it measures (cargo runs test binaries one after another).
+//! The config is the tools' default, the field model.
 
 use std::sync::atomic::AtomicBool;
 
@@ -79,31 +79,6 @@ impl FrameSource for Cycle {
 
 #[test]
 fn ten_thousand_frames_with_flat_memory() {
-    let output = std::process::Command::new(std::env::current_exe().unwrap())
-        .args([
-            "--exact",
-            "soak::soak_in_a_process_of_its_own",
-            "--ignored",
-            "--nocapture",
-            "--test-threads",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&output.stdout) + String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "{text}");
-    assert!(text.contains("1 passed"), "{text}");
-    eprintln!(
-        "{}",
-        text.lines()
-            .find(|l| l.starts_with("resident"))
-            .unwrap_or("")
-    );
-}
-
-#[test]
-#[ignore = "run by ten_thousand_frames_with_flat_memory in a process of its own"]
-fn soak_in_a_process_of_its_own() {
     let mut replay = ReplaySource::open(&fixture("frames")).unwrap();
     let mut frames = Vec::new();
     while let Some(frame) = replay.next_frame().unwrap() {
