@@ -240,28 +240,10 @@ pub(super) fn dump_stages(
         &mut Image::new(&mut green[..], width, height)?,
     )?;
     save_grey(&dir.join("green.png"), width, height, green)?;
-    // The field model's cells, each drawn as the square of pixels nearest
-    // it: white where it is field.
+    // The field model's cells, white where field.
     if let Some(model) = runner.field_model().filter(|_| found.field_model.is_some()) {
-        let layout = model.layout();
-        let nearest = |v: u32, origin: u32, cells: u32| {
-            ((v.saturating_sub(origin) + layout.step / 2) / layout.step).min(cells - 1)
-        };
-        let cells = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let field = y >= layout.first_row
-                    && model.is_field_cell(
-                        nearest(x, 0, layout.columns),
-                        nearest(y, layout.first_row, layout.rows),
-                    );
-                if field {
-                    255
-                } else {
-                    0
-                }
-            })
-            .collect();
+        let mut cells = vec![0u8; width as usize * height as usize];
+        model.draw_cells(&mut Image::new(&mut cells[..], width, height)?);
         save_grey(&dir.join("field_model.png"), width, height, cells)?;
     }
     save_grey(

@@ -14,14 +14,13 @@
 use super::band::Band;
 use super::Buffers;
 use crate::image::Image;
-use crate::obstacle::stages::colour::{GreenLut, HsTable, NOT_GREEN};
+use crate::obstacle::stages::colour::NOT_GREEN;
 use crate::obstacle::stages::distance::distance_transform;
 use crate::obstacle::stages::field_colour::FieldColour;
-use crate::obstacle::stages::field_model::FieldModel;
 use crate::obstacle::stages::opening::MorphologyScratch;
 use crate::obstacle::stages::points::scan_boundaries;
 use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
-use crate::obstacle::stages::{clusters::label_clusters, green_filter, objects, open};
+use crate::obstacle::stages::{clusters::label_clusters, green_filter, objects, open, GreenFilter};
 use crate::obstacle::{Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles, Stage};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{MapTransform, ScaleGrid};
@@ -71,15 +70,11 @@ pub(super) fn next_schedule(schedule: Schedule, outcome: Outcome, first: Band) -
     }
 }
 
-/// What the pixel stages read: the frame, the settings, the field colour
-/// of this frame and the green filter's tables.
+/// What the pixel stages read: the frame and stage 1's inputs (the
+/// settings among them).
 pub(super) struct PixelInputs<'a, CF> {
     pub(super) frame: &'a Image<CF, u8>,
-    pub(super) config: &'a ObstacleConfig,
-    pub(super) green: &'a FieldColour,
-    pub(super) green_lut: Option<&'a GreenLut<&'a [u32]>>,
-    pub(super) hs_table: Option<&'a HsTable<&'a [u16]>>,
-    pub(super) model: Option<FieldModel<'a>>,
+    pub(super) filter: GreenFilter<'a>,
 }
 
 /// Pixel stages that a driver schedules itself (the strips): the green
@@ -187,11 +182,13 @@ where
     let field_model_summary = out.field_model;
     let inputs = PixelInputs {
         frame,
-        config,
-        green: &green,
-        green_lut: green_lut.as_ref(),
-        hs_table: hs_table.as_ref(),
-        model,
+        filter: GreenFilter {
+            config,
+            green,
+            green_lut: green_lut.as_ref(),
+            hs_table: hs_table.as_ref(),
+            model,
+        },
     };
     let test = SurvivorTest::new(config);
     let mut schedule = match band_stages {
@@ -303,14 +300,8 @@ fn serial_pixel_stages<CF: AsRef<[u8]>>(
     scratch: MorphologyScratch<'_>,
     stage_done: &mut impl FnMut(Stage),
 ) -> Result<(), ObstacleError> {
-    let PixelInputs {
-        frame,
-        config,
-        green,
-        green_lut,
-        hs_table,
-        model,
-    } = inputs;
+    let PixelInputs { frame, filter } = inputs;
+    let config = filter.config;
     let (width, height) = (frame.width(), frame.height());
     let pixels = mask.len().min(distance.len());
     let row_start = |y: u32| (y as usize * width as usize).min(pixels);
@@ -328,17 +319,7 @@ fn serial_pixel_stages<CF: AsRef<[u8]>>(
     let rows = frame.height();
     let mut mask = Image::new(mask, width, rows)?;
     // 1. Green filter.
-    let first_y = band.mask_start;
-    green_filter(
-        &frame,
-        first_y,
-        config,
-        green,
-        *green_lut,
-        *hs_table,
-        model.as_ref(),
-        &mut mask,
-    )?;
+    green_filter(&frame, band.mask_start, filter, &mut mask)?;
     stage_done(Stage::GreenFilter);
     // 2. Opening.
     if config.opening_radius > 0 {

@@ -182,14 +182,8 @@ fn strip_stages<CF: AsRef<[u8]>>(
     band: Band,
     task: &mut StripTask<'_, '_>,
 ) -> Result<(), ObstacleError> {
-    let PixelInputs {
-        frame,
-        config,
-        green,
-        green_lut,
-        hs_table,
-        model,
-    } = inputs;
+    let PixelInputs { frame, filter } = inputs;
+    let config = filter.config;
     let (width, height) = (frame.width(), frame.height());
     let guard = guard_rows(STRIP_BOUND);
     let reach = 2 * config.opening_radius;
@@ -232,16 +226,7 @@ fn strip_stages<CF: AsRef<[u8]>>(
         .row_range(mask_start..mask_end)
         .ok_or(ObstacleError::FrameMismatch { width, height })?;
     let mut window = Image::new(&mut *mask, width, mask_rows)?;
-    green_filter(
-        &source,
-        mask_start,
-        config,
-        green,
-        *green_lut,
-        *hs_table,
-        model.as_ref(),
-        &mut window,
-    )?;
+    green_filter(&source, mask_start, filter, &mut window)?;
     if config.opening_radius > 0 {
         let mut temp = Image::new(temp, width, mask_rows)?;
         open(

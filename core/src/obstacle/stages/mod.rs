@@ -41,24 +41,37 @@ use opening::MorphologyScratch;
 use super::{ObstacleConfig, ObstacleError};
 use crate::image::Image;
 
-/// Stage 1 with the config's settings on rows of the frame from `first_y`
-/// down. The lookup table serves the thresholds it was built for; estimated
-/// ones that differ take the hue–saturation table, else the direct
-/// conversion (all three give the same mask). A lookup table built for
-/// other thresholds than the configured fixed ones is an error. Then the
-/// field model, where there is one, decides by position and colour
-/// ([`field_model::FieldModel::apply`]).
-#[allow(clippy::too_many_arguments)]
+/// What stage 1 uses beside the frame: the settings, this frame's
+/// thresholds, their tables and, in [`super::GreenMode::Auto`], the field
+/// model.
+#[derive(Clone, Copy)]
+pub(crate) struct GreenFilter<'a> {
+    pub(crate) config: &'a ObstacleConfig,
+    pub(crate) green: FieldColour,
+    pub(crate) green_lut: Option<&'a GreenLut<&'a [u32]>>,
+    pub(crate) hs_table: Option<&'a HsTable<&'a [u16]>>,
+    pub(crate) model: Option<FieldModel<'a>>,
+}
+
+/// Stage 1 on rows of the frame from `first_y` down. The lookup table
+/// serves the thresholds it was built for; estimated ones that differ take
+/// the hue–saturation table, else the direct conversion (all three give the
+/// same mask). A lookup table built for other thresholds than the
+/// configured fixed ones is an error. Then the field model, where there is
+/// one, decides by position and colour ([`field_model::FieldModel::apply`]).
 pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
     frame: &Image<CF, u8>,
     first_y: u32,
-    config: &ObstacleConfig,
-    green: &FieldColour,
-    green_lut: Option<&GreenLut<&[u32]>>,
-    hs_table: Option<&HsTable<&[u16]>>,
-    model: Option<&FieldModel<'_>>,
+    filter: &GreenFilter<'_>,
     mask: &mut Image<CM, u8>,
 ) -> Result<(), ObstacleError> {
+    let GreenFilter {
+        config,
+        green,
+        green_lut,
+        hs_table,
+        model,
+    } = *filter;
     let thresholds = green.thresholds;
     match (green_lut, hs_table) {
         (Some(lut), _) if *lut.thresholds() == thresholds => {

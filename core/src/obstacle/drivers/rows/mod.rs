@@ -67,6 +67,7 @@ use crate::obstacle::stages::objects;
 use crate::obstacle::stages::points::{add_foot, walk_down};
 use crate::obstacle::stages::row_clusters::RowLabeller;
 use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
+use crate::obstacle::stages::GreenFilter;
 use crate::obstacle::{Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles, RowsError};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{MapTransform, ScaleGrid};
@@ -252,9 +253,13 @@ pub fn detect_rows<
     out.green = green;
     out.field_model = model.map(|model| model.summary());
     let mut row_green = RowGreen {
-        green: &green,
-        green_lut,
-        model,
+        filter: GreenFilter {
+            config,
+            green,
+            green_lut,
+            hs_table: None,
+            model,
+        },
         sampler,
     };
     let mut labeller = RowLabeller::new(parents, above, ends)?;

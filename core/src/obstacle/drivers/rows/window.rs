@@ -4,11 +4,10 @@
 
 use super::LineSource;
 use crate::image::Image;
-use crate::obstacle::stages::colour::{GreenLut, GREEN};
-use crate::obstacle::stages::field_colour::FieldColour;
-use crate::obstacle::stages::field_model::{FieldModel, Sampler};
+use crate::obstacle::stages::colour::GREEN;
+use crate::obstacle::stages::field_model::Sampler;
 use crate::obstacle::stages::opening::MorphologyScratch;
-use crate::obstacle::stages::{green_filter, open};
+use crate::obstacle::stages::{green_filter, open, GreenFilter};
 use crate::obstacle::{ObstacleConfig, ObstacleError, RowsError};
 
 /// Moves `buffer[from..from + len]` to its front.
@@ -30,14 +29,12 @@ pub(super) struct MaskBuffers<'a> {
     pub(super) row: &'a mut [u8],
 }
 
-/// What the green filter of each incoming row uses: the thresholds, their
-/// lookup table, the last frame's field model, and the sampler of this
-/// frame's (both in [`crate::obstacle::GreenMode::Auto`] only).
-pub(super) struct RowGreen<'g, 'm> {
-    pub(super) green: &'g FieldColour,
-    pub(super) green_lut: Option<&'g GreenLut<&'g [u32]>>,
-    pub(super) model: Option<FieldModel<'m>>,
-    pub(super) sampler: Option<Sampler<'m>>,
+/// What each incoming row meets: stage 1 (with the last frame's field
+/// model in [`crate::obstacle::GreenMode::Auto`]), and the sampler of this
+/// frame's model.
+pub(super) struct RowGreen<'a> {
+    pub(super) filter: GreenFilter<'a>,
+    pub(super) sampler: Option<Sampler<'a>>,
 }
 
 /// The opened-mask window and the raw rows that feed it.
@@ -73,7 +70,7 @@ impl OpenedWindow<'_> {
         target: u32,
         source: &mut S,
         config: &ObstacleConfig,
-        green: &mut RowGreen<'_, '_>,
+        green: &mut RowGreen<'_>,
         strip_rows: u32,
     ) -> Result<(), RowsError<S::Error>> {
         let width = self.width;
@@ -108,16 +105,7 @@ impl OpenedWindow<'_> {
                     .get_mut(at..at + width)
                     .ok_or(ObstacleError::RowWidth)?;
                 let mut mask = Image::new(mask, width as u32, 1)?;
-                green_filter(
-                    &frame,
-                    self.raw_hi,
-                    config,
-                    green.green,
-                    green.green_lut,
-                    None,
-                    green.model.as_ref(),
-                    &mut mask,
-                )?;
+                green_filter(&frame, self.raw_hi, &green.filter, &mut mask)?;
                 self.raw_hi += 1;
             }
             let rows = self.raw_hi - self.raw_lo;
@@ -160,7 +148,7 @@ impl OpenedWindow<'_> {
         &mut self,
         source: &mut S,
         config: &ObstacleConfig,
-        green: &mut RowGreen<'_, '_>,
+        green: &mut RowGreen<'_>,
     ) -> Result<(), RowsError<S::Error>> {
         while self.raw_hi < self.height {
             let row = source.next_row().map_err(RowsError::Source)?;

@@ -296,6 +296,39 @@ impl<'a> FieldModel<'a> {
         self.corners(x, y) & (FIELD | SEED) != 0
     }
 
+    /// Draws the cells into `out` (the frame's size): each pixel
+    /// [`GREEN`] where the cell nearest it is field (ties to the later
+    /// cell), [`NOT_GREEN`] elsewhere and above the first row
+    /// (`--dump-stages`' `field_model.png`).
+    pub fn draw_cells<C: AsRef<[u8]> + AsMut<[u8]>>(&self, out: &mut Image<C, u8>) {
+        let layout = self.layout;
+        // Between the cells of the square that holds `v`, the nearer.
+        let nearest = |v: u32, origin: u32, cells: u32, at: &dyn Fn(u32) -> u32| {
+            let before = ((v - origin) / layout.step).min(cells - 1);
+            let after = (before + 1).min(cells - 1);
+            if at(after).abs_diff(v) <= at(before).abs_diff(v) {
+                after
+            } else {
+                before
+            }
+        };
+        let column_x = |c: u32| layout.pixel(c, 0).0;
+        let row_y = |r: u32| layout.pixel(0, r).1;
+        for y in 0..out.height() {
+            let row = out.row_mut(y);
+            if y < layout.first_row {
+                row.fill(NOT_GREEN);
+                continue;
+            }
+            let cell_row = nearest(y, layout.first_row, layout.rows, &row_y);
+            for (x, pixel) in row.iter_mut().enumerate() {
+                let column = nearest(x as u32, 0, layout.columns, &column_x);
+                let field = self.is_field_cell(column, cell_row);
+                *pixel = if field { GREEN } else { NOT_GREEN };
+            }
+        }
+    }
+
     /// Applies the model to a seed mask of frame rows from `first_y` down
     /// (`mask` holds the seed thresholds' result for `frame`): a seed pixel
     /// stays green next to seed or field ([`Self::near_seed`]), another

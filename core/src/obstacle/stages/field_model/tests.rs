@@ -287,3 +287,37 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn drawn_cells_are_the_field_cells_nearest_each_pixel() {
+    let (data, _) = scene(true);
+    let mut storage = Box::new(FieldModelStorage::<HOST_CELLS>::new());
+    masks(&data, &mut storage);
+    let parts = storage.parts();
+    let model = parts.model().unwrap();
+    let layout = model.layout();
+    let mut drawn = std::vec![0u8; (WIDTH * HEIGHT) as usize];
+    model.draw_cells(&mut Image::new(&mut drawn[..], WIDTH, HEIGHT).unwrap());
+    // Brute force: the cell whose pixel is nearest, ties to the later one.
+    for y in 0..HEIGHT {
+        for x in 0..WIDTH {
+            let expected = y >= layout.first_row && {
+                let nearest = |v: u32, origin: u32, cells: u32, last: u32| {
+                    (0..cells)
+                        .rev()
+                        .min_by_key(|&c| (origin + c * layout.step).min(last).abs_diff(v))
+                        .unwrap()
+                };
+                model.is_field_cell(
+                    nearest(x, 0, layout.columns, WIDTH - 1),
+                    nearest(y, layout.first_row, layout.rows, HEIGHT - 1),
+                )
+            };
+            assert_eq!(
+                drawn[(y * WIDTH + x) as usize] == GREEN,
+                expected,
+                "({x}, {y})"
+            );
+        }
+    }
+}
