@@ -204,3 +204,76 @@ fn robots_found_with(camera: &str, median_bound_m: f32, mode: &str, config: &Obs
         assert!((ahead - 0.95).abs() < 0.1, "{ahead}");
     }
 }
+
+/// The shadow flag against the truth over the camera's range of pitch, 0°
+/// to 60° every 5°, with the boxes ahead and off to either side (where
+/// under a steep camera a vertical edge's image climbs less than a pixel a
+/// column). The truth is the ray: a point more than 2 cm off every
+/// footprint whose ray from the camera passes through a box more than 5 cm
+/// above the ground lies on its body (an edge or a face seen from above),
+/// and at least 85 % of those are flagged (the rest lie mostly at a box's
+/// lower corners, where line removal rounds the cluster and the foot stops
+/// short); of the points within 2 cm of a footprint (ground contacts) at
+/// most 10 % are. The fixed thresholds, so that the colour
+/// stage cannot move a foot; the field model's figures are printed.
+#[test]
+fn shadows_are_flagged_from_level_to_steep_pitch() {
+    const HEIGHT_M: f32 = 0.55;
+    let camera = glam::Vec3::new(0.0, 0.0, HEIGHT_M);
+    for pitch in (0..=60).step_by(5) {
+        let pitch = pitch as f32;
+        // Where the optical axis meets the ground, within the boxes' reach.
+        let ahead_m = if pitch < 15.0 {
+            2.0
+        } else {
+            (HEIGHT_M / pitch.to_radians().tan()).clamp(0.6, 2.0) + 0.2
+        };
+        for side in [-0.5f32, 0.0, 0.5] {
+            let blocks = [
+                robot(ahead_m, 0.15 + side * ahead_m, 0.3, 0.6, [25, 25, 30]),
+                robot(
+                    ahead_m + 0.2,
+                    -0.45 + side * ahead_m,
+                    0.25,
+                    0.5,
+                    [210, 210, 215],
+                ),
+            ];
+            let geometry = geometry(CAMERA, HEIGHT_M, 0.0, pitch, 2.0);
+            for (mode, config) in configs() {
+                let found = run(&geometry, -1.6, 0.2, &blocks, &config);
+                let (mut body, mut body_flagged, mut contact, mut contact_flagged) = (0, 0, 0, 0);
+                for point in &found.points {
+                    let (x, y) = (point.ground.x(), point.ground.y());
+                    let error = blocks
+                        .iter()
+                        .map(|b| b.distance_to_footprint(x, y))
+                        .fold(f32::INFINITY, f32::min);
+                    if error > 0.02 && blocks.iter().any(|b| b.hides(camera, x, y, 0.05)) {
+                        body += 1;
+                        body_flagged += point.shadow as u32;
+                    } else if error <= 0.02 {
+                        contact += 1;
+                        contact_flagged += point.shadow as u32;
+                    }
+                }
+                let case = format!("pitch {pitch}°, side {side}, {mode}");
+                println!(
+                    "{case}: {body_flagged} of {body} on a body flagged, \
+                     {contact_flagged} of {contact} contacts"
+                );
+                if mode == "fixed" {
+                    assert!(contact >= 20, "{case}: {contact} contact points");
+                    assert!(
+                        body_flagged as f32 >= 0.85 * body as f32,
+                        "{case}: {body_flagged} of {body} points on a body flagged"
+                    );
+                    assert!(
+                        contact_flagged as f32 <= 0.1 * contact as f32,
+                        "{case}: {contact_flagged} of {contact} contact points flagged"
+                    );
+                }
+            }
+        }
+    }
+}

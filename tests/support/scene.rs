@@ -41,6 +41,32 @@ impl Block {
         }
     }
 
+    /// Whether the segment from `camera` to the ground point `(x, y)` passes
+    /// through the box higher than `above_m`: the pixel of that ground
+    /// point sees the box's body, not the carpet (slab intersection).
+    pub fn hides(&self, camera: Vec3, x: f32, y: f32, above_m: f32) -> bool {
+        let end = Vec3::new(x, y, 0.0);
+        let direction = end - camera;
+        let (mut enter, mut leave) = (0.0f32, 1.0f32);
+        let slabs = [
+            (camera.x, direction.x, self.x_min, self.x_max),
+            (camera.y, direction.y, self.y_min, self.y_max),
+            (camera.z, direction.z, above_m, self.height),
+        ];
+        for (origin, delta, low, high) in slabs {
+            if delta.abs() < 1e-9 {
+                if origin < low || origin > high {
+                    return false;
+                }
+                continue;
+            }
+            let (a, b) = ((low - origin) / delta, (high - origin) / delta);
+            enter = enter.max(a.min(b));
+            leave = leave.min(a.max(b));
+        }
+        enter < leave
+    }
+
     /// Distance from a ground point to the footprint rectangle's boundary.
     pub fn distance_to_footprint(&self, x: f32, y: f32) -> f32 {
         let dx = (self.x_min - x).max(x - self.x_max);

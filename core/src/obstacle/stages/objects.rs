@@ -18,9 +18,14 @@
 //! no jump: beyond its ground corner the lowest pixels follow the image of
 //! its vertical edge. A vertical line projects onto the ground along the
 //! ray from the camera, so a point whose ground point lies radially behind
-//! its neighbour's (more than [`SHADOW_RADIAL_MIN_M`], within
-//! [`SHADOW_RADIAL_TAN`] of the ray) is a shadow too; a face of the object
-//! runs at an angle to the ray, or the camera would see it edge-on.
+//! its neighbour's (within [`SHADOW_RADIAL_TAN`] of the ray), at the end of
+//! a run of such steps over which the foot rose [`SHADOW_EDGE_RISE_PX`] or
+//! more, is a shadow too; a face of the object runs at an angle to the ray,
+//! or the camera would see it edge-on. The rise is counted in pixels, not
+//! metres: under a steep camera an edge's image climbs a pixel or two a
+//! column while its ground points move only a centimetre or two, and at
+//! range one row of jitter on a face's foot moves its ground point
+//! decimetres.
 //!
 //! Shadow points stay in `points` (flagged) and in the free-space summary,
 //! as the limit of what is seen to be free: the ground up to them is seen.
@@ -39,14 +44,16 @@ pub const SHADOW_JUMP_PX: f32 = 8.0;
 /// foot by a few centimetres.
 pub const SHADOW_BEHIND_M: f32 = 0.15;
 
-/// Least radial step between adjacent points of a cluster, metres, that
-/// makes the farther one a point of a vertical edge.
-pub const SHADOW_RADIAL_MIN_M: f32 = 0.03;
+/// Least rise of the foot, pixels, over a run of radial steps (each point
+/// radially behind its neighbour) that makes the points after it points of
+/// a vertical edge: a foot line's pixel jitter is a row, and it goes down
+/// as often as up.
+pub const SHADOW_EDGE_RISE_PX: f32 = 2.0;
 
-/// Largest lateral-to-radial ratio of that step (tan 20°): a vertical edge
-/// projects onto the ground along the ray from the camera, a face of the
-/// object at an angle to it.
-pub const SHADOW_RADIAL_TAN: f32 = 0.36;
+/// Largest lateral-to-radial ratio of a radial step (tan 11°): a vertical
+/// edge projects onto the ground along the ray from the camera, a face of
+/// the object at an angle to it.
+pub const SHADOW_RADIAL_TAN: f32 = 0.2;
 
 /// Objects kept per frame; more are counted in
 /// [`Obstacles::dropped_objects`].
@@ -187,6 +194,9 @@ fn walk<const N: usize, const K: usize>(
     out: &mut Obstacles<N, K>,
 ) {
     let mut ground = [f32::NAN; N];
+    // The foot's rise over the run of radial steps ending at each point,
+    // half pixels (saturating: a byte a point on the co-processor's stack).
+    let mut rise_half_px = [0u8; N];
     for i in order {
         let (Some(&neighbour), Some(point)) = (link.get(i), out.points.get(i).copied()) else {
             continue;
@@ -210,18 +220,29 @@ fn walk<const N: usize, const K: usize>(
             Some(_) => reference,
         };
         // On the image of a vertical edge: the ground point runs radially
-        // away from the neighbour's.
-        let vertical_edge = before
+        // away from the neighbour's, and the foot has risen along such steps.
+        let radial_rise = before
             .filter(|(b, _)| (here.x() - b.x()).abs() <= step)
             .and_then(|_| out.points.get(neighbour as usize))
-            .is_some_and(|b| {
+            .filter(|b| {
                 let (sin, cos) = (libm::sinf(b.bearing_rad), libm::cosf(b.bearing_rad));
                 let h = point.ground;
                 let (dx, dy) = (h.x() - b.ground.x(), h.y() - b.ground.y());
                 let radial = cos * dx + sin * dy;
                 let lateral = libm::fabsf(-sin * dx + cos * dy);
-                radial > SHADOW_RADIAL_MIN_M && lateral < SHADOW_RADIAL_TAN * radial
+                radial > 0.0 && lateral < SHADOW_RADIAL_TAN * radial
+            })
+            .map(|b| {
+                let before_px = rise_half_px
+                    .get(neighbour as usize)
+                    .map_or(0.0, |&r| f32::from(r) / 2.0);
+                b.pixel.y() - here.y() + before_px
             });
+        let vertical_edge = radial_rise.is_some_and(|rise_px| rise_px >= SHADOW_EDGE_RISE_PX);
+        if let Some(slot) = rise_half_px.get_mut(i) {
+            // `as` saturates: a fall is 0, a climb past 127 px stays 127.
+            *slot = (radial_rise.unwrap_or(0.0) * 2.0) as u8;
+        }
         if let (Some(slot), Some(point)) = (ground.get_mut(i), out.points.get_mut(i)) {
             *slot = row;
             point.shadow |= !row.is_nan() || vertical_edge;
@@ -313,12 +334,36 @@ mod tests {
             .collect();
         let (flags, _) = shadows(&face);
         assert!(flags.iter().all(|s| !s), "{flags:?}");
-        // The image of a vertical edge: ground points 0.1 m apart along the ray.
+        // The image of a vertical edge: ground points 0.1 m apart along the
+        // ray at bearing 0.2 rad.
+        let along_ray = |x: f32, v: f32, m: f32| (x, v, m * 0.2f32.cos(), m * 0.2f32.sin());
         let edge: Vec<_> = (0..4)
-            .map(|x| (x as f32, 100.0 - 5.0 * x as f32, 1.0 + 0.1 * x as f32, 0.2))
+            .map(|x| along_ray(x as f32, 100.0 - 5.0 * x as f32, 1.0 + 0.1 * x as f32))
             .collect();
         let (flags, _) = shadows(&edge);
         assert_eq!(flags, [false, true, true, true]);
+    }
+
+    #[test]
+    fn a_slowly_climbing_edge_is_flagged_once_it_has_risen_and_jitter_is_not() {
+        // Under a steep camera, off to the side: an edge's image climbs a
+        // pixel a column while its ground points move 1 cm along the ray.
+        let along_ray = |x: f32, v: f32, m: f32| (x, v, m * 0.5f32.cos(), m * 0.5f32.sin());
+        let edge: Vec<_> = (0..5)
+            .map(|x| along_ray(x as f32, 200.0 - x as f32, 0.6 + 0.01 * x as f32))
+            .collect();
+        let (flags, _) = shadows(&edge);
+        assert_eq!(flags, [false, false, true, true, true]);
+        // A foot line far away whose row jitters by one: one row moves the
+        // ground point decimetres along the ray, and it goes down again.
+        let rows = [100.0, 99.0, 100.0, 99.0, 100.0, 99.0];
+        let line: Vec<_> = rows
+            .iter()
+            .enumerate()
+            .map(|(x, &v)| along_ray(x as f32, v, if v < 100.0 { 3.2 } else { 3.0 }))
+            .collect();
+        let (flags, _) = shadows(&line);
+        assert!(flags.iter().all(|s| !s), "{flags:?}");
     }
 
     #[test]
