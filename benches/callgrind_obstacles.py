@@ -37,10 +37,11 @@ FRAME, SIDECAR = (args[0], args[1]) if len(args) >= 2 else (
 )
 STAGES = {
     # The field model (the default `[green] mode = "auto"`): sampling,
-    # seed, regions and colours; then its pass over the seed's mask.
+    # seed, regions and colours; then the one pass that filters with the
+    # seed's test and the model (the green filter of auto mode).
     "field model samples": ["FieldModelParts::sample_frame"],
     "field model build": ["FieldModelParts::build"],
-    "field model mask": ["FieldModel::apply"],
+    "field model filter": ["FieldModel::filter"],
     "green filter": ["obstacle::stages::colour::green_mask"],
     "opening": ["obstacle::stages::opening::open"],
     "distance transform": ["obstacle::stages::distance::distance_transform"],
@@ -92,6 +93,9 @@ print(f"  {'total (sum)':20} {total:6.1f}")
 # would read 0, leaving the sum short without a word: refuse the figure.
 required = ["scale grid", "line removal spans", "clusters", "boundary scan"]
 required += ["pixel stages in strips"] if in_strips else list(PIXEL_STAGES)
+if counts.get("field model filter", 0) > 0 and "green filter" in required:
+    # The field model's one pass holds the green filter.
+    required.remove("green filter")
 missing = [stage for stage in required if counts.get(stage, 0) == 0]
 if missing:
     sys.exit(f"no profile frame for {', '.join(missing)} (inlined?): the total above is short; "

@@ -9,7 +9,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use pitchvision_core::obstacle::drivers::rows::{ImageRows, RowsWorkspace320x240};
 use pitchvision_core::obstacle::stages::colour::{
-    green_mask, green_mask_lut, GreenLut, GreenThresholds, LUT_WORDS,
+    green_mask, green_mask_lut, GreenLut, GreenThresholds, LutTest, LUT_WORDS,
 };
 use pitchvision_core::obstacle::stages::distance::distance_transform;
 use pitchvision_core::obstacle::stages::field_model::{FieldModelStorage, HOST_CELLS};
@@ -115,7 +115,7 @@ fn obstacles(c: &mut Criterion) {
         });
         // The colour stage alone, both ways: the lookup table of fixed
         // thresholds, and the field model (sampling, seed, regions, colours)
-        // with the lookup table of its seed, then applied.
+        // filtering in one pass with the lookup table of its seed.
         let default_lut = GreenLut::build(&config.thresholds, vec![0u32; LUT_WORDS]).unwrap();
         let seed_lut = GreenLut::build(&estimated.thresholds, vec![0u32; LUT_WORDS]).unwrap();
         group.bench_function("green_filter_lut", |b| {
@@ -142,9 +142,9 @@ fn obstacles(c: &mut Criterion) {
                 parts.sample_frame(&view, config.channel_order);
                 parts.build(&geometry, &config.thresholds, |seed| seed);
                 let mut out = Image::new(&mut mask[..], width, height).unwrap();
-                green_mask_lut(&view, &seed_lut, config.channel_order, &mut out).unwrap();
+                let seed = LutTest::of(&seed_lut).unwrap();
                 if let Some(model) = parts.model() {
-                    model.apply(&view, 0, config.channel_order, &mut out);
+                    model.filter(&view, 0, config.channel_order, &seed, &mut out);
                 }
             })
         });

@@ -33,7 +33,7 @@ pub mod points;
 pub mod row_clusters;
 pub mod threshold;
 
-use colour::{GreenLut, HsTable, GREEN};
+use colour::{GreenLut, HsTable, HsTest, LutTest, GREEN};
 use field_colour::{FieldColour, GreenSource};
 use field_model::FieldModel;
 use opening::MorphologyScratch;
@@ -57,8 +57,10 @@ pub(crate) struct GreenFilter<'a> {
 /// serves the thresholds it was built for; estimated ones that differ take
 /// the hue–saturation table, else the direct conversion (all three give the
 /// same mask). A lookup table built for other thresholds than the
-/// configured fixed ones is an error. Then the field model, where there is
-/// one, decides by position and colour ([`field_model::FieldModel::apply`]).
+/// configured fixed ones is an error. With a field model, which decides by
+/// position and colour, the test runs inside its one pass
+/// ([`field_model::FieldModel::filter`], the mask of
+/// [`field_model::FieldModel::apply`] on the test's).
 pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
     frame: &Image<CF, u8>,
     first_y: u32,
@@ -73,18 +75,30 @@ pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
         model,
     } = *filter;
     let thresholds = green.thresholds;
-    match (green_lut, hs_table) {
-        (Some(lut), _) if *lut.thresholds() == thresholds => {
-            colour::green_mask_lut(frame, lut, config.channel_order, mask)
-        }
-        (Some(_), _) if green.source == GreenSource::Fixed => Err(ObstacleError::LutMismatch),
-        (_, Some(table)) => {
-            colour::green_mask_hs(frame, table, &thresholds, config.channel_order, mask)
-        }
-        _ => colour::green_mask(frame, &thresholds, config.channel_order, mask),
-    }?;
-    if let Some(model) = model {
-        model.apply(frame, first_y, config.channel_order, mask);
+    let order = config.channel_order;
+    let lut = match green_lut {
+        Some(lut) if *lut.thresholds() == thresholds => Some(lut),
+        Some(_) if green.source == GreenSource::Fixed => return Err(ObstacleError::LutMismatch),
+        _ => None,
+    };
+    let Some(model) = model else {
+        return match (lut, hs_table) {
+            (Some(lut), _) => colour::green_mask_lut(frame, lut, order, mask),
+            (_, Some(table)) => colour::green_mask_hs(frame, table, &thresholds, order, mask),
+            _ => colour::green_mask(frame, &thresholds, order, mask),
+        };
+    };
+    colour::check_sizes(frame, mask)?;
+    match (lut, hs_table) {
+        (Some(lut), _) => model.filter(frame, first_y, order, &LutTest::of(lut)?, mask),
+        (_, Some(table)) => model.filter(
+            frame,
+            first_y,
+            order,
+            &HsTest::of(table, &thresholds)?,
+            mask,
+        ),
+        _ => model.filter(frame, first_y, order, &thresholds, mask),
     }
     Ok(())
 }

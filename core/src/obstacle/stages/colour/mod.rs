@@ -166,10 +166,8 @@ impl GreenThresholds {
     }
 }
 
-/// [`green_mask`] through an [`HsTable`], for any thresholds: per pixel, its
-/// table entry indexes a 64 KiB table of which hue–saturation pairs pass
-/// (built on the stack for `thresholds`, 65 536 tests), and its value a
-/// 256-byte one. The same mask as the direct filter.
+/// [`green_mask`] through an [`HsTable`], for any thresholds ([`HsTest`]).
+/// The same mask as the direct filter.
 pub fn green_mask_hs<CF, CM, CT>(
     frame: &Image<CF, u8>,
     table: &HsTable<CT>,
@@ -183,31 +181,8 @@ where
     CT: AsRef<[u16]>,
 {
     check_sizes(frame, mask)?;
-    let Some(entries) = table.entries() else {
-        return Err(ObstacleError::BuffersTooSmall {
-            buffer: Buffer::HsTable,
-            needed: HS_TABLE_ENTRIES,
-        });
-    };
-    let test = RangeTest::new(thresholds);
-    // GREEN where the pair (or the value) passes, NOT_GREEN elsewhere; the
-    // value table folds in whether the thresholds hold any colour.
-    let mut pairs = [NOT_GREEN; 1 << 16];
-    for (entry, pass) in pairs.iter_mut().enumerate() {
-        *pass = 0u8.wrapping_sub(test.passes_hue_saturation(entry as u16) as u8);
-    }
-    let mut values = [NOT_GREEN; 256];
-    for (v, pass) in values.iter_mut().enumerate() {
-        *pass = 0u8.wrapping_sub(test.passes_value(v as u8) as u8);
-    }
-    let looked_up = |colour: u32| -> u8 {
-        let entry = entries[(colour & 0x00ff_ffff) as usize];
-        pairs[entry as usize] & values[value_of(colour) as usize]
-    };
-    match order {
-        ChannelOrder::Rgb => colour_rows::<false, _, _>(frame, mask, looked_up),
-        ChannelOrder::Bgr => colour_rows::<true, _, _>(frame, mask, looked_up),
-    }
+    let test = HsTest::of(table, thresholds)?;
+    colour_rows_in_order(frame, mask, order, &test);
     Ok(())
 }
 
@@ -240,17 +215,7 @@ where
     CM: AsRef<[u8]> + AsMut<[u8]>,
 {
     check_sizes(frame, mask)?;
-    for y in 0..frame.height() {
-        let source = frame.row(y);
-        for (pixel, out) in source.chunks_exact(3).zip(mask.row_mut(y).iter_mut()) {
-            let (r, g, b) = order.split(pixel);
-            *out = if thresholds.is_green(r, g, b) {
-                GREEN
-            } else {
-                NOT_GREEN
-            };
-        }
-    }
+    colour_rows_in_order(frame, mask, order, thresholds);
     Ok(())
 }
 
@@ -301,26 +266,17 @@ where
     CL: AsRef<[u32]>,
 {
     check_sizes(frame, mask)?;
-    let Some(table) = lut
-        .words()
-        .get(..LUT_WORDS)
-        .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
-    else {
-        // [`GreenLut::build`] refuses short storage, so this is a table
-        // built some other way.
-        return Err(ObstacleError::BuffersTooSmall {
-            buffer: Buffer::GreenLut,
-            needed: LUT_WORDS,
-        });
-    };
-    match order {
-        ChannelOrder::Rgb => lut_rows::<false, _, _>(frame, table, mask),
-        ChannelOrder::Bgr => lut_rows::<true, _, _>(frame, table, mask),
-    }
+    let test = LutTest::of(lut)?;
+    colour_rows_in_order(frame, mask, order, &test);
     Ok(())
 }
 
-fn check_sizes<CF, CM>(frame: &Image<CF, u8>, mask: &Image<CM, u8>) -> Result<(), ObstacleError>
+/// `SizeMismatch` unless `frame` has three channels and `mask` one, of the
+/// same size.
+pub(crate) fn check_sizes<CF, CM>(
+    frame: &Image<CF, u8>,
+    mask: &Image<CM, u8>,
+) -> Result<(), ObstacleError>
 where
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]>,
@@ -336,39 +292,142 @@ where
     Ok(())
 }
 
-/// The rows of [`green_mask_lut`] for one byte order (`BGR`: blue first).
+/// A colour test of stage 1 on a pixel's 24-bit colour index `(b << 16) |
+/// (g << 8) | r`: [`GREEN`] or [`NOT_GREEN`]. The three ways to filter
+/// (a [`GreenLut`], an [`HsTable`], the direct conversion) are tests, so
+/// that one row loop ([`colour_span`]) serves each, whole rows here and
+/// squares of them in the field model.
+pub trait ColourTest {
+    /// The mask value of a colour index.
+    fn test(&self, colour: u32) -> u8;
+}
+
+/// The direct conversion: [`GreenThresholds::is_green`].
+impl ColourTest for GreenThresholds {
+    #[inline(always)]
+    fn test(&self, colour: u32) -> u8 {
+        let (r, g, b) = (colour as u8, (colour >> 8) as u8, (colour >> 16) as u8);
+        0u8.wrapping_sub(self.is_green(r, g, b) as u8)
+    }
+}
+
+/// A [`GreenLut`]'s bits, with the table's size known, so that no
+/// per-pixel bounds check remains.
+#[derive(Clone, Copy)]
+pub struct LutTest<'a> {
+    table: &'a [u32; LUT_WORDS],
+}
+
+impl<'a> LutTest<'a> {
+    /// The test of a table; a table built some other way than
+    /// [`GreenLut::build`] (which refuses short storage) is an error.
+    pub fn of<C: AsRef<[u32]>>(lut: &'a GreenLut<C>) -> Result<Self, ObstacleError> {
+        lut.words()
+            .get(..LUT_WORDS)
+            .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
+            .map(|table| Self { table })
+            .ok_or(ObstacleError::BuffersTooSmall {
+                buffer: Buffer::GreenLut,
+                needed: LUT_WORDS,
+            })
+    }
+}
+
+impl ColourTest for LutTest<'_> {
+    #[inline(always)]
+    fn test(&self, colour: u32) -> u8 {
+        let bit = self.table[(colour >> 5) as usize].wrapping_shr(colour) & 1;
+        // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
+        0u8.wrapping_sub(bit as u8)
+    }
+}
+
+/// An [`HsTable`] for one set of thresholds: per colour, its table entry
+/// indexes a 64 KiB table of which hue–saturation pairs pass (built for the
+/// thresholds, 65 536 tests), and its value a 256-byte one.
+pub struct HsTest<'a> {
+    entries: &'a [u16; HS_TABLE_ENTRIES],
+    pairs: [u8; 1 << 16],
+    values: [u8; 256],
+}
+
+impl<'a> HsTest<'a> {
+    /// The test of `thresholds` through `table` (64 KiB on the stack); an
+    /// error if the table's storage is short.
+    pub fn of<C: AsRef<[u16]>>(
+        table: &'a HsTable<C>,
+        thresholds: &GreenThresholds,
+    ) -> Result<Self, ObstacleError> {
+        let entries = table.entries().ok_or_else(hs_table_too_small)?;
+        let range = RangeTest::new(thresholds);
+        // GREEN where the pair (or the value) passes, NOT_GREEN elsewhere;
+        // the value table folds in whether the thresholds hold any colour.
+        let mut pairs = [NOT_GREEN; 1 << 16];
+        for (entry, pass) in pairs.iter_mut().enumerate() {
+            *pass = 0u8.wrapping_sub(range.passes_hue_saturation(entry as u16) as u8);
+        }
+        let mut values = [NOT_GREEN; 256];
+        for (v, pass) in values.iter_mut().enumerate() {
+            *pass = 0u8.wrapping_sub(range.passes_value(v as u8) as u8);
+        }
+        Ok(Self {
+            entries,
+            pairs,
+            values,
+        })
+    }
+}
+
+impl ColourTest for HsTest<'_> {
+    #[inline(always)]
+    fn test(&self, colour: u32) -> u8 {
+        let entry = self.entries[(colour & 0x00ff_ffff) as usize];
+        self.pairs[entry as usize] & self.values[value_of(colour) as usize]
+    }
+}
+
+fn hs_table_too_small() -> ObstacleError {
+    ObstacleError::BuffersTooSmall {
+        buffer: Buffer::HsTable,
+        needed: HS_TABLE_ENTRIES,
+    }
+}
+
+/// Writes `test` of every pixel of every row, in the frame's byte order.
+fn colour_rows_in_order<CF, CM, T>(
+    frame: &Image<CF, u8>,
+    mask: &mut Image<CM, u8>,
+    order: ChannelOrder,
+    test: &T,
+) where
+    CF: AsRef<[u8]>,
+    CM: AsRef<[u8]> + AsMut<[u8]>,
+    T: ColourTest,
+{
+    for y in 0..frame.height().min(mask.height()) {
+        let (pixels, out) = (frame.row(y), mask.row_mut(y));
+        match order {
+            ChannelOrder::Rgb => colour_span::<false, T>(pixels, out, test),
+            ChannelOrder::Bgr => colour_span::<true, T>(pixels, out, test),
+        };
+    }
+}
+
+/// Writes `test(colour)` for each pixel of `pixels` (interleaved, three
+/// bytes; `BGR`: blue first) into `out`, where `colour` is the pixel's
+/// 24-bit index `(b << 16) | (g << 8) | r`; returns the AND of what it
+/// wrote ([`GREEN`] when every pixel is).
 ///
 /// Colour indices come from 4-byte loads: four pixels are twelve bytes, and
 /// each pixel's three bytes lie in a 4-byte window of them (the first three
 /// pixels at their window's start, the last at its end), read little-endian
 /// (RGB) or big-endian (BGR) so that red lands in bits 0..8.
-fn lut_rows<const BGR: bool, CF, CM>(
-    frame: &Image<CF, u8>,
-    table: &[u32; LUT_WORDS],
-    mask: &mut Image<CM, u8>,
-) where
-    CF: AsRef<[u8]>,
-    CM: AsRef<[u8]> + AsMut<[u8]>,
-{
-    colour_rows::<BGR, _, _>(frame, mask, |colour: u32| -> u8 {
-        let bit = table[(colour >> 5) as usize].wrapping_shr(colour) & 1;
-        // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
-        0u8.wrapping_sub(bit as u8)
-    });
-}
-
-/// Writes `looked_up(colour)` for every pixel, where `colour` is the
-/// pixel's 24-bit index `(b << 16) | (g << 8) | r`; the loads of
-/// [`lut_rows`].
 #[inline(always)]
-fn colour_rows<const BGR: bool, CF, CM>(
-    frame: &Image<CF, u8>,
-    mask: &mut Image<CM, u8>,
-    looked_up: impl Fn(u32) -> u8,
-) where
-    CF: AsRef<[u8]>,
-    CM: AsRef<[u8]> + AsMut<[u8]>,
-{
+pub(crate) fn colour_span<const BGR: bool, T: ColourTest>(
+    pixels: &[u8],
+    out: &mut [u8],
+    test: &T,
+) -> u8 {
     let at_start = |bytes: [u8; 4]| {
         if BGR {
             u32::from_be_bytes(bytes) >> 8
@@ -383,30 +442,33 @@ fn colour_rows<const BGR: bool, CF, CM>(
             u32::from_le_bytes(bytes) >> 8
         }
     };
-    for y in 0..frame.height().min(mask.height()) {
-        let (pixels, out) = (frame.row(y), mask.row_mut(y));
-        for (chunk, out) in pixels.chunks_exact(12).zip(out.chunks_exact_mut(4)) {
-            // `chunks_exact` gives these lengths; the arrays let the
-            // windows below go unchecked.
-            let (Ok(chunk), Ok(out)) =
-                (<&[u8; 12]>::try_from(chunk), <&mut [u8; 4]>::try_from(out))
-            else {
-                continue;
-            };
-            let window = |at: usize| -> [u8; 4] {
-                let mut bytes = [0; 4];
-                bytes.copy_from_slice(&chunk[at..at + 4]);
-                bytes
-            };
-            out[0] = looked_up(at_start(window(0)));
-            out[1] = looked_up(at_start(window(3)));
-            out[2] = looked_up(at_start(window(6)));
-            out[3] = looked_up(at_end(window(8)));
-        }
-        let done = pixels.len() / 12 * 4;
-        let rest = pixels.get(done * 3..).unwrap_or_default();
-        for (pixel, out) in rest.chunks_exact(3).zip(out.iter_mut().skip(done)) {
-            *out = looked_up(at_end([0, pixel[0], pixel[1], pixel[2]]));
-        }
+    let mut all = GREEN;
+    for (chunk, out) in pixels.chunks_exact(12).zip(out.chunks_exact_mut(4)) {
+        // `chunks_exact` gives these lengths; the arrays let the windows
+        // below go unchecked.
+        let (Ok(chunk), Ok(out)) = (<&[u8; 12]>::try_from(chunk), <&mut [u8; 4]>::try_from(out))
+        else {
+            continue;
+        };
+        let window = |at: usize| -> [u8; 4] {
+            let mut bytes = [0; 4];
+            bytes.copy_from_slice(&chunk[at..at + 4]);
+            bytes
+        };
+        let tested = [
+            test.test(at_start(window(0))),
+            test.test(at_start(window(3))),
+            test.test(at_start(window(6))),
+            test.test(at_end(window(8))),
+        ];
+        *out = tested;
+        all &= tested[0] & tested[1] & tested[2] & tested[3];
     }
+    let done = (pixels.len() / 12 * 4).min(out.len());
+    let rest = pixels.get(done * 3..).unwrap_or_default();
+    for (pixel, out) in rest.chunks_exact(3).zip(out.iter_mut().skip(done)) {
+        *out = test.test(at_end([0, pixel[0], pixel[1], pixel[2]]));
+        all &= *out;
+    }
+    all
 }

@@ -51,7 +51,9 @@ mod regions;
 mod storage;
 mod table;
 
-use super::colour::{green_mask, GreenThresholds, GREEN, NOT_GREEN};
+use super::colour::{
+    check_sizes, colour_span, green_mask, ColourTest, GreenThresholds, GREEN, NOT_GREEN,
+};
 use super::field_colour::{self, FieldColour};
 use crate::image::{ChannelOrder, Image};
 use crate::obstacle::ObstacleError;
@@ -421,6 +423,84 @@ impl<'a> FieldModel<'a> {
     }
 }
 
+impl FieldModel<'_> {
+    /// Stage 1 with the model in one pass over rows of the frame from
+    /// `first_y` down: the mask [`Self::apply`] makes of `seed`'s mask,
+    /// square by square between the cells. A square with no seed or field
+    /// corner is not green without a test; in another the seed's test runs,
+    /// and where the square has a field corner and the test called a pixel
+    /// non-green, the field's colours are looked up while the square's
+    /// mask is in cache. The frame must be the model's size.
+    pub fn filter<CF, CM, T>(
+        &self,
+        frame: &Image<CF, u8>,
+        first_y: u32,
+        order: ChannelOrder,
+        seed: &T,
+        mask: &mut Image<CM, u8>,
+    ) where
+        CF: AsRef<[u8]>,
+        CM: AsRef<[u8]> + AsMut<[u8]>,
+        T: ColourTest,
+    {
+        let layout = self.layout;
+        let (step, columns) = (layout.step as usize, layout.columns as usize);
+        let cell_row = |row: u32| {
+            self.flags
+                .get(row as usize * columns..)
+                .and_then(|flags| flags.get(..columns))
+                .unwrap_or_default()
+        };
+        for y in 0..mask.height().min(frame.height()) {
+            let frame_y = first_y + y;
+            let out = mask.row_mut(y);
+            if frame_y < layout.first_row || columns == 0 {
+                out.fill(NOT_GREEN);
+                continue;
+            }
+            let source = frame.row(y);
+            let row = ((frame_y - layout.first_row) / layout.step).min(layout.rows - 1);
+            let (above, below) = (cell_row(row), cell_row((row + 1).min(layout.rows - 1)));
+            // Square `column` lies between cell columns `column` and
+            // `column + 1` (the last one is its own right side).
+            let corner = |column: usize| {
+                above.get(column).copied().unwrap_or(0) | below.get(column).copied().unwrap_or(0)
+            };
+            let mut left = corner(0);
+            for ((column, span), pixels) in out
+                .chunks_mut(step)
+                .enumerate()
+                .zip(source.chunks(3 * step))
+            {
+                let right = corner((column + 1).min(columns - 1));
+                let square = left | right;
+                left = right;
+                if square & (FIELD | SEED) == 0 {
+                    span.fill(NOT_GREEN);
+                    continue;
+                }
+                let all_green = match order {
+                    ChannelOrder::Rgb => colour_span::<false, T>(pixels, span, seed),
+                    ChannelOrder::Bgr => colour_span::<true, T>(pixels, span, seed),
+                } == GREEN;
+                if square & FIELD == 0 || all_green {
+                    continue;
+                }
+                // Next to field, a pixel the seed calls non-green is green
+                // in the field's colours.
+                for (out, pixel) in span.iter_mut().zip(pixels.chunks_exact(3)) {
+                    if *out != GREEN {
+                        let (r, g, b) = order.split(pixel);
+                        if self.is_field_colour(r, g, b) {
+                            *out = GREEN;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The whole frame's mask as the detector's green filter makes it: the
 /// seed thresholds, then `model` where the frame had one (what
 /// `--dump-stages` writes as `green.png`).
@@ -435,11 +515,14 @@ where
     CF: AsRef<[u8]>,
     CM: AsRef<[u8]> + AsMut<[u8]>,
 {
-    green_mask(frame, seed, order, mask)?;
-    if let Some(model) = model {
-        model.apply(frame, 0, order, mask);
+    match model {
+        Some(model) => {
+            check_sizes(frame, mask)?;
+            model.filter(frame, 0, order, seed, mask);
+            Ok(())
+        }
+        None => green_mask(frame, seed, order, mask),
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -284,6 +284,25 @@ proptest::proptest! {
             let first_row = model.layout().first_row as usize;
             proptest::prop_assert!(mask[..first_row * width as usize].iter().all(|&m| m == NOT_GREEN));
             proptest::prop_assert!(mask.iter().all(|&m| m == GREEN || m == NOT_GREEN));
+            // The one-pass filter gives the seed's mask with the model
+            // applied, for either byte order, on the whole frame and on a
+            // window of its rows.
+            for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+                fn view(mask: &mut [u8], width: u32, height: u32) -> Image<&mut [u8], u8> {
+                    Image::new(mask, width, height).unwrap()
+                }
+                let mut reference = std::vec![0u8; (width * height) as usize];
+                green_mask(&image, &seed.thresholds, order, &mut view(&mut reference, width, height)).unwrap();
+                model.apply(&image, 0, order, &mut view(&mut reference, width, height));
+                let mut fused = std::vec![7u8; (width * height) as usize];
+                model.filter(&image, 0, order, &seed.thresholds, &mut view(&mut fused, width, height));
+                proptest::prop_assert_eq!(&fused, &reference);
+                let from = height / 2;
+                let window = image.rows_from(from).unwrap();
+                let mut part = std::vec![7u8; (width * (height - from)) as usize];
+                model.filter(&window, from, order, &seed.thresholds, &mut Image::new(&mut part[..], width, height - from).unwrap());
+                proptest::prop_assert_eq!(&part[..], &reference[(from * width) as usize..]);
+            }
         }
     }
 }
@@ -320,4 +339,31 @@ fn drawn_cells_are_the_field_cells_nearest_each_pixel() {
             );
         }
     }
+}
+
+#[test]
+fn the_one_pass_filter_equals_the_seed_mask_and_the_model_for_every_test() {
+    use crate::obstacle::stages::colour::{
+        GreenLut, HsTable, HsTest, LutTest, HS_TABLE_ENTRIES, LUT_WORDS,
+    };
+    let (data, _) = scene(true);
+    let mut storage = Box::new(FieldModelStorage::<HOST_CELLS>::new());
+    let (_, reference, seed) = masks(&data, &mut storage);
+    let parts = storage.parts();
+    let model = parts.model().unwrap();
+    let image = Image::with_layout(&data[..], WIDTH, HEIGHT, 3, 3 * WIDTH as usize).unwrap();
+    let lut = GreenLut::build(&seed.thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+    let hs = HsTable::build(std::vec![0u16; HS_TABLE_ENTRIES]).unwrap();
+    let hs_view = hs.view();
+    fn run(test: impl Fn(&mut Image<&mut [u8], u8>)) -> Vec<u8> {
+        let mut mask = std::vec![7u8; (WIDTH * HEIGHT) as usize];
+        test(&mut Image::new(&mut mask[..], WIDTH, HEIGHT).unwrap());
+        mask
+    }
+    let order = ChannelOrder::Rgb;
+    let direct = run(|out| model.filter(&image, 0, order, &seed.thresholds, out));
+    let looked_up = run(|out| model.filter(&image, 0, order, &LutTest::of(&lut).unwrap(), out));
+    let hs_test = HsTest::of(&hs_view, &seed.thresholds).unwrap();
+    let through_hs = run(|out| model.filter(&image, 0, order, &hs_test, out));
+    assert!(direct == reference && looked_up == reference && through_hs == reference);
 }
