@@ -298,7 +298,7 @@ where
 /// that one row loop ([`colour_span`]) serves each, whole rows here and
 /// squares of them in the field model.
 pub trait ColourTest {
-    /// The mask value of a colour index.
+    /// The mask value of a colour index (bits above the 24 ignored).
     fn test(&self, colour: u32) -> u8;
 }
 
@@ -336,7 +336,8 @@ impl<'a> LutTest<'a> {
 impl ColourTest for LutTest<'_> {
     #[inline(always)]
     fn test(&self, colour: u32) -> u8 {
-        let bit = self.table[(colour >> 5) as usize].wrapping_shr(colour) & 1;
+        // Bits above the 24 of a colour are ignored, as by the other tests.
+        let bit = self.table[((colour & 0x00ff_ffff) >> 5) as usize].wrapping_shr(colour) & 1;
         // 1 → 255 (GREEN), 0 → 0 (NOT_GREEN).
         0u8.wrapping_sub(bit as u8)
     }

@@ -164,3 +164,26 @@ fn thresholds_validate() {
     };
     assert!(!inverted.is_valid());
 }
+
+#[test]
+fn every_colour_test_ignores_the_bits_above_a_colour_and_agrees() {
+    let thresholds = GreenThresholds::DEFAULT;
+    let lut = GreenLut::build(&thresholds, std::vec![0u32; LUT_WORDS]).unwrap();
+    let hs = HsTable::build(std::vec![0u16; HS_TABLE_ENTRIES]).unwrap();
+    let hs_view = hs.view();
+    let hs_test = HsTest::of(&hs_view, &thresholds).unwrap();
+    let lut_test = LutTest::of(&lut).unwrap();
+    // Field green (r 40, g 140, b 50), white, black; then with high bits set.
+    for colour in [0x0032_8c28u32, 0x00eb_ebeb, 0] {
+        let expected = thresholds.test(colour);
+        for high in [0, 0x0100_0000, 0xff00_0000] {
+            let index = colour | high;
+            assert_eq!(
+                (thresholds.test(index), lut_test.test(index), hs_test.test(index)),
+                (expected, expected, expected),
+                "{index:#x}"
+            );
+        }
+    }
+    assert_eq!(thresholds.test(0x0032_8c28), GREEN);
+}

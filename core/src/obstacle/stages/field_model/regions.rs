@@ -237,10 +237,9 @@ pub(super) fn find_field(
     // 4. The candidates' shape: edges shared with field, runs down each
     // column (their depth on the ground, whether they start at the first
     // ground row), runs along each row (their width on the ground).
-    let is_candidate = |value: u16| (value as usize) < MAX_CANDIDATES;
     for index in 0..cells {
         let here = slot(index);
-        if !is_candidate(here) {
+        if here as usize >= candidates.len() {
             continue;
         }
         let neighbours = [
@@ -254,8 +253,9 @@ pub(super) fn find_field(
             .flatten()
             .filter(|&other| flags[other] & FIELD != 0)
             .count() as u16;
-        let candidate = &mut candidates[here as usize];
-        candidate.border_edges = candidate.border_edges.saturating_add(edges);
+        if let Some(candidate) = candidates.get_mut(here as usize) {
+            candidate.border_edges = candidate.border_edges.saturating_add(edges);
+        }
     }
     let (step, last_y) = (layout.step, layout.height - 1);
     for column in 0..layout.columns {
@@ -266,7 +266,7 @@ pub(super) fn find_field(
             while row < layout.rows && slot((row * layout.columns + column) as usize) == here {
                 row += 1;
             }
-            if !is_candidate(here) {
+            if here as usize >= candidates.len() {
                 continue;
             }
             let (x, top) = layout.pixel(column, start);
@@ -280,7 +280,9 @@ pub(super) fn find_field(
                 let (x, above) = layout.pixel(column, start - 1);
                 !geometry.sees_ground(Point2::new(x as f32, above as f32))
             };
-            let candidate = &mut candidates[here as usize];
+            let Some(candidate) = candidates.get_mut(here as usize) else {
+                continue;
+            };
             candidate.column_runs += 1;
             candidate.top_runs += reaches as u16;
             candidate.deep_runs += deep as u16;
