@@ -179,7 +179,11 @@ fn every_colour_test_ignores_the_bits_above_a_colour_and_agrees() {
         for high in [0, 0x0100_0000, 0xff00_0000] {
             let index = colour | high;
             assert_eq!(
-                (thresholds.test(index), lut_test.test(index), hs_test.test(index)),
+                (
+                    thresholds.test(index),
+                    lut_test.test(index),
+                    hs_test.test(index)
+                ),
                 (expected, expected, expected),
                 "{index:#x}"
             );
