@@ -416,19 +416,14 @@ fn colour_rows_in_order<CF, CM, T>(
 
 /// Writes `test(colour)` for each pixel of `pixels` (interleaved, three
 /// bytes; `BGR`: blue first) into `out`, where `colour` is the pixel's
-/// 24-bit index `(b << 16) | (g << 8) | r`; returns the AND of what it
-/// wrote ([`GREEN`] when every pixel is).
+/// 24-bit index `(b << 16) | (g << 8) | r`.
 ///
 /// Colour indices come from 4-byte loads: four pixels are twelve bytes, and
 /// each pixel's three bytes lie in a 4-byte window of them (the first three
 /// pixels at their window's start, the last at its end), read little-endian
 /// (RGB) or big-endian (BGR) so that red lands in bits 0..8.
 #[inline(always)]
-pub(crate) fn colour_span<const BGR: bool, T: ColourTest>(
-    pixels: &[u8],
-    out: &mut [u8],
-    test: &T,
-) -> u8 {
+pub(crate) fn colour_span<const BGR: bool, T: ColourTest>(pixels: &[u8], out: &mut [u8], test: &T) {
     let at_start = |bytes: [u8; 4]| {
         if BGR {
             u32::from_be_bytes(bytes) >> 8
@@ -443,7 +438,6 @@ pub(crate) fn colour_span<const BGR: bool, T: ColourTest>(
             u32::from_le_bytes(bytes) >> 8
         }
     };
-    let mut all = GREEN;
     for (chunk, out) in pixels.chunks_exact(12).zip(out.chunks_exact_mut(4)) {
         // `chunks_exact` gives these lengths; the arrays let the windows
         // below go unchecked.
@@ -456,20 +450,16 @@ pub(crate) fn colour_span<const BGR: bool, T: ColourTest>(
             bytes.copy_from_slice(&chunk[at..at + 4]);
             bytes
         };
-        let tested = [
+        *out = [
             test.test(at_start(window(0))),
             test.test(at_start(window(3))),
             test.test(at_start(window(6))),
             test.test(at_end(window(8))),
         ];
-        *out = tested;
-        all &= tested[0] & tested[1] & tested[2] & tested[3];
     }
     let done = (pixels.len() / 12 * 4).min(out.len());
     let rest = pixels.get(done * 3..).unwrap_or_default();
     for (pixel, out) in rest.chunks_exact(3).zip(out.iter_mut().skip(done)) {
         *out = test.test(at_end([0, pixel[0], pixel[1], pixel[2]]));
-        all &= *out;
     }
-    all
 }
