@@ -277,3 +277,67 @@ fn shadows_are_flagged_from_level_to_steep_pitch() {
         }
     }
 }
+
+/// A white box standing just inside the centre circle, its front face on
+/// the line's inner edge, so that the arc runs along its foot in the image:
+/// the foot walk reaches the line's near edge, 5 cm in front of the box
+/// (a median foot error of 4.6 cm without the lift), unless the line is
+/// recognised beside the box and the foot is lifted to its far edge. At 30°
+/// and 45° pitch, 640×480 and 1440×1088, with the box straight ahead (the
+/// arc across the view) and 15° round the circle (the arc at a slant under
+/// the box's face), the median distance of the foot points (not flagged as
+/// shadows, within 0.3 m) to the footprint's boundary is held to 2 cm with
+/// the fixed thresholds (0.4 to 1.1 cm measured; the arc curves away from
+/// the flat face, 1.1 cm at its corners). The field model counts the
+/// blended pixel at the line's far edge as non-green, a row higher (see the
+/// robots test): 0.9 to 2.1 cm measured, held to 2.5 cm. The nearest
+/// point, which may come from a column at the box's edge whose walk ends on
+/// its limit inside the line, is printed.
+#[test]
+fn a_robot_touching_a_line_has_its_feet_on_its_footprint() {
+    const LINE_INNER_EDGE_M: f32 = 0.75 - 0.025;
+    const SIZE_M: f32 = 0.25;
+    let (robot_x, robot_y) = (-2.0f32, 0.0f32);
+    for camera in [CAMERA, "blackfly_wide.yaml"] {
+        for pitch in [30.0f32, 45.0] {
+            let geometry = geometry(camera, 0.55, 0.0, pitch, 0.0);
+            for round_deg in [180.0f32, 165.0] {
+                let angle = round_deg.to_radians();
+                let centre_m = LINE_INNER_EDGE_M - SIZE_M / 2.0;
+                let block = Block::square(
+                    centre_m * angle.cos() - robot_x,
+                    centre_m * angle.sin() - robot_y,
+                    SIZE_M,
+                    0.5,
+                    [220, 220, 225],
+                );
+                for (mode, config) in configs() {
+                    let found = run(&geometry, robot_x, robot_y, &[block], &config);
+                    let mut errors: Vec<f32> = found
+                        .points
+                        .iter()
+                        .filter(|p| !p.shadow)
+                        .map(|p| block.distance_to_footprint(p.ground.x(), p.ground.y()))
+                        .filter(|e| *e < 0.3)
+                        .collect();
+                    assert!(errors.len() >= 20, "{} points", errors.len());
+                    errors.sort_by(f32::total_cmp);
+                    let median = errors[errors.len() / 2];
+                    let front = block.x_min.hypot(block.y_min.abs().min(block.y_max.abs()));
+                    let nearest = found
+                        .points
+                        .iter()
+                        .map(|p| p.distance_m)
+                        .fold(f32::INFINITY, f32::min);
+                    let case = format!("{camera}, pitch {pitch}°, {round_deg}° round, {mode}");
+                    println!(
+                        "{case}: median foot error {median:.3} m over {} points; nearest {nearest:.3} m, front {front:.3} m",
+                        errors.len()
+                    );
+                    let bound = if mode == "fixed" { 0.02 } else { 0.025 };
+                    assert!(median <= bound, "{case}: median foot error {median} m");
+                }
+            }
+        }
+    }
+}

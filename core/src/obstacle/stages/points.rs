@@ -63,6 +63,8 @@ where
         distance,
         geometry,
         max_range_m: config.max_range_m,
+        line_width_m: config.line_width_m,
+        width,
         height,
         saturation,
         saturated: core::cell::Cell::new(false),
@@ -162,6 +164,8 @@ struct FootWalk<'a, CD> {
     distance: &'a Image<CD, u16>,
     geometry: &'a CameraGeometry,
     max_range_m: f32,
+    line_width_m: f32,
+    width: u32,
     height: u32,
     /// Where the distance image saturates, if it does.
     saturation: Option<u16>,
@@ -184,7 +188,12 @@ impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
         if self.saturation == Some(start) {
             self.saturated.set(true);
         }
-        let foot = walk_down(y, start, self.height, |below| distance_at(x, below) == 0);
+        let mut foot = walk_down(y, start, self.height, |below| distance_at(x, below) == 0);
+        if let Some(band) = LineBand::at(self.geometry, x, y, self.line_width_m) {
+            foot = foot_above_line(x, y, start, foot, self.width, self.height, band, |x, y| {
+                distance_at(x, y) == 0
+            });
+        }
         add_foot(self.geometry, self.max_range_m, x, foot, label, out);
     }
 }
@@ -216,6 +225,166 @@ pub(crate) fn walk_down(
         foot = below as f32;
     }
     foot
+}
+
+/// Widest obstacle whose middle columns still find the line on both sides
+/// of it, metres: a line under a wider one is found from its outer columns
+/// only.
+const LINE_REACH_M: f32 = 0.8;
+
+/// A band thinner than this many times a line's thinnest band below a pixel
+/// (the line across the camera's view) can be a line: lines up to about 70°
+/// from across the view.
+const LINE_OBLIQUE_FACTOR: f32 = 3.0;
+
+/// What a field line below a pixel looks like: how many rows its band can
+/// be high in one column, and how many columns to either side a line under
+/// an object is looked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LineBand {
+    /// Rows of non-green a line's band can span in one column.
+    pub(crate) rows: u32,
+    /// Columns searched to either side.
+    pub(crate) reach: u32,
+}
+
+impl LineBand {
+    /// The band of a line `line_width_m` wide at pixel `(x, row)`; `None`
+    /// where the pixel sees no ground or the scale there is not finite.
+    pub(crate) fn at(
+        geometry: &CameraGeometry,
+        x: u32,
+        row: u32,
+        line_width_m: f32,
+    ) -> Option<Self> {
+        let scale = geometry
+            .local_scale(Point2::new(x as f32, row as f32))
+            .ok()?;
+        // Moving one row down the image moves the ground point by J⁻¹·(0, 1);
+        // a line's band is thinnest in the column when the line crosses that
+        // direction at right angles: w / |J⁻¹·(0, 1)| rows.
+        let ground_per_row = scale.jacobian.inverse() * glam::Vec2::Y;
+        let thinnest = line_width_m / ground_per_row.length();
+        let rows = LINE_OBLIQUE_FACTOR * thinnest + 2.0;
+        let reach = LINE_REACH_M * scale.max_stretch_px_per_m + 8.0;
+        if !(rows.is_finite() && reach.is_finite()) {
+            return None;
+        }
+        // Saturating casts: a pixel near the horizon gives huge values.
+        Some(Self {
+            rows: rows as u32,
+            reach: reach as u32,
+        })
+    }
+}
+
+/// The foot walk from survivor `(x, y)` (distance `start`) ended at `foot`,
+/// half a row above green. When the last stretch of that walk is a field
+/// line passing under the object, the foot is moved up to the line's far
+/// edge: a line is thin on the ground, so it cannot be the object's base.
+///
+/// The line is found beside the object. To either side, the walk's green
+/// row is followed column by column as the lower edge of a non-green band
+/// (green below, non-green above, moving at most 2 rows a column) up to
+/// `band.reach` columns, until a column where green lies at most
+/// `band.rows` above that edge: the line there is free of the object. The
+/// band's top and bottom in this column are interpolated between the free
+/// columns found on both sides; if the bottom is the walk's green row
+/// (within 1.5 rows), the foot becomes half a row above the band's top,
+/// never above `y` and rounded to half rows. A line found on one side only,
+/// or none, leaves the foot as it is.
+///
+/// Reads only rows `y + 1 − start/5 ..= y + 2·(start/5) + 2` (those of the
+/// walk, and as many above it as the survivor lies inside the object), so
+/// that the row-streaming driver holds every row it reads.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn foot_above_line(
+    x: u32,
+    y: u32,
+    start: u16,
+    foot: f32,
+    width: u32,
+    height: u32,
+    band: LineBand,
+    mut is_green: impl FnMut(u32, u32) -> bool,
+) -> f32 {
+    // Only a walk that ended on green (half a row above it) can end on a line.
+    let green_row = foot + 0.5;
+    if libm::floorf(green_row) != green_row || green_row <= y as f32 {
+        return foot;
+    }
+    let green_row = green_row as u32;
+    let depth = (start / UNITS_PER_PX) as u32;
+    let rows = (y + 1).saturating_sub(depth)..=(y + 2 * depth + 2).min(height.saturating_sub(1));
+    let mut at = |column: u32, row: u32| -> Option<bool> {
+        (column < width && rows.contains(&row)).then(|| is_green(column, row))
+    };
+    let Some(left) = free_band(x, false, green_row, band, &mut at) else {
+        return foot;
+    };
+    let Some(right) = free_band(x, true, green_row, band, &mut at) else {
+        return foot;
+    };
+    let t = (x - left.column) as f32 / (right.column - left.column) as f32;
+    let lerp = |a: u32, b: u32| a as f32 + (b as f32 - a as f32) * t;
+    let bottom = lerp(left.bottom, right.bottom);
+    if (bottom - green_row as f32).abs() > 2.5 {
+        return foot;
+    }
+    let top = lerp(left.top, right.top);
+    let half_rows = libm::roundf((top - 0.5 - y as f32) * 2.0).max(0.0);
+    (y as f32 + half_rows / 2.0).min(foot)
+}
+
+/// A column where a line's band is free of the object: its top row (the
+/// first non-green) and its bottom (the first green row below it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FreeBand {
+    column: u32,
+    top: u32,
+    bottom: u32,
+}
+
+/// [`foot_above_line`]'s search to one side (`right`: increasing columns)
+/// from column `x`, whose band ends at `green_row`; `at` answers `None`
+/// outside the rows and columns it may read.
+fn free_band(
+    x: u32,
+    right: bool,
+    green_row: u32,
+    band: LineBand,
+    at: &mut impl FnMut(u32, u32) -> Option<bool>,
+) -> Option<FreeBand> {
+    let mut bottom = green_row;
+    for step in 1..=band.reach {
+        let column = if right {
+            x.checked_add(step)?
+        } else {
+            x.checked_sub(step)?
+        };
+        // The band's lower edge: green, with non-green above it.
+        bottom = [0i64, -1, 1, -2, 2]
+            .into_iter()
+            .filter_map(|d| u32::try_from(bottom as i64 + d).ok())
+            .find(|&row| {
+                row >= 1 && at(column, row) == Some(true) && at(column, row - 1) == Some(false)
+            })?;
+        // Free: green within `band.rows` above the lower edge.
+        for row in (bottom.saturating_sub(band.rows.saturating_add(1))..bottom - 1).rev() {
+            match at(column, row) {
+                Some(true) => {
+                    return Some(FreeBand {
+                        column,
+                        top: row + 1,
+                        bottom,
+                    })
+                }
+                Some(false) => continue,
+                None => break,
+            }
+        }
+    }
+    None
 }
 
 /// Projects the foot `(x, foot)` of cluster `label` to the ground and adds
@@ -276,6 +445,65 @@ mod tests {
             }
         }
         events
+    }
+
+    /// A 30-column mask, rows top to bottom: `#` non-green, `.` green, and
+    /// the foot the lift gives for a walk down column 15 from row 8
+    /// (distance 3 px: rows 6..=16 readable).
+    fn lifted(rows: &[&str]) -> f32 {
+        let mask: Vec<Vec<bool>> = rows
+            .iter()
+            .map(|row| row.bytes().map(|b| b == b'.').collect())
+            .collect();
+        let height = mask.len() as u32;
+        let is_green = |x: u32, y: u32| mask[y as usize][x as usize];
+        let (y, start) = (8, 3 * UNITS_PER_PX);
+        let foot = walk_down(y, start, height, |below| is_green(15, below));
+        let band = LineBand { rows: 4, reach: 12 };
+        foot_above_line(15, y, start, foot, 30, height, band, is_green)
+    }
+
+    /// An object of columns 10..20 down to row 11; rows 12..15 (3 rows) a
+    /// line across the view or not.
+    fn object_over(line: &'static str, base: &'static str) -> Vec<&'static str> {
+        let object = "..........##########..........";
+        let mut rows = std::vec![object; 12];
+        rows.extend([line; 3]);
+        rows.extend([base; 5]);
+        rows
+    }
+
+    #[test]
+    fn a_line_under_an_object_is_not_its_base() {
+        let green = "..............................";
+        // The walk crosses the line to its near edge (row 14, foot 14.5);
+        // the line, free on both sides, ends at the object's base.
+        let line = "##############################";
+        assert_eq!(lifted(&object_over(line, green)), 11.5);
+        // A line at a slant: its far edge interpolated, row 12 at column 15.
+        let mut slanted = object_over(line, green);
+        slanted[11] = "#########.##########..........";
+        slanted[14] = "..........##########.#########";
+        assert_eq!(lifted(&slanted), 11.5);
+    }
+
+    #[test]
+    fn an_object_that_reaches_the_green_keeps_its_foot() {
+        let green = "..............................";
+        let object = "..........##########..........";
+        // No line: the object's own base at row 14.
+        assert_eq!(lifted(&object_over(object, green)), 14.5);
+        // A line on one side only, ending under the object.
+        assert_eq!(
+            lifted(&object_over("##################............", green)),
+            14.5
+        );
+        // Beside the object a band taller than a line's (4 rows): another
+        // object, not a line.
+        let mut tall = object_over("##############################", green);
+        tall[10] = "##############################";
+        tall[11] = "##############################";
+        assert_eq!(lifted(&tall), 14.5);
     }
 
     proptest::proptest! {

@@ -64,7 +64,7 @@ use crate::obstacle::stages::colour::GreenLut;
 use crate::obstacle::stages::distance::{distance_transform, guard_rows, window_len, UNITS_PER_PX};
 use crate::obstacle::stages::field_colour::FieldColour;
 use crate::obstacle::stages::objects;
-use crate::obstacle::stages::points::{add_foot, walk_down};
+use crate::obstacle::stages::points::{add_foot, foot_above_line, walk_down, LineBand};
 use crate::obstacle::stages::row_clusters::RowLabeller;
 use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
 use crate::obstacle::stages::GreenFilter;
@@ -370,12 +370,28 @@ pub fn detect_rows<
                     });
                 }
                 let mut error = None;
-                let foot = walk_down(end_row, start, height, |below| {
-                    mask.is_green(column, below).unwrap_or_else(|e| {
+                // A row the window does not hold reads as green, and the
+                // error is returned.
+                let mut is_green = |x: u32, y: u32| {
+                    mask.is_green(x, y).unwrap_or_else(|e| {
                         error = Some(e);
                         true
                     })
-                });
+                };
+                let foot = walk_down(end_row, start, height, |below| is_green(column, below));
+                let foot = match LineBand::at(geometry, column, end_row, config.line_width_m) {
+                    Some(band) => foot_above_line(
+                        column,
+                        end_row,
+                        start,
+                        foot,
+                        width,
+                        height,
+                        band,
+                        &mut is_green,
+                    ),
+                    None => foot,
+                };
                 if let Some(error) = error {
                     return Err(error);
                 }
