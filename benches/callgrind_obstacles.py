@@ -39,9 +39,11 @@ STAGES = {
     # The field model (the default `[green] mode = "auto"`): sampling,
     # seed, regions and colours; then the one pass that filters with the
     # seed's test and the model (the green filter of auto mode).
-    "field model samples": ["FieldModelParts::sample_frame"],
-    "field model build": ["FieldModelParts::build"],
-    "field model filter": ["FieldModel::filter"],
+    # A method reads `Type::method` or, in an impl block of another module
+    # than the type's, `<impl crate::path::Type>::method`.
+    "field model samples": ["FieldModelParts::sample_frame", "FieldModelParts>::sample_frame"],
+    "field model build": ["FieldModelParts::build", "FieldModelParts>::build"],
+    "field model filter": ["FieldModel::filter", "FieldModel>::filter"],
     "green filter": ["obstacle::stages::colour::green_mask"],
     "opening": ["obstacle::stages::opening::open"],
     "distance transform": ["obstacle::stages::distance::distance_transform"],

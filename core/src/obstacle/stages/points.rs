@@ -4,7 +4,7 @@
 //! ground and the range filter into the bounded point list.
 
 use super::distance::UNITS_PER_PX;
-use crate::coords::{Ground, Point2, Polar};
+use crate::coords::{Ground, Pixel, Point2, Polar};
 use crate::image::Image;
 use crate::obstacle::{ObstacleConfig, ObstaclePoint, Obstacles};
 use crate::projection::CameraGeometry;
@@ -62,8 +62,7 @@ where
     let foot = FootWalk {
         distance,
         geometry,
-        max_range_m: config.max_range_m,
-        line_width_m: config.line_width_m,
+        config,
         width,
         height,
         saturation,
@@ -163,8 +162,7 @@ fn scan_column<CD: AsRef<[u16]>, const N: usize, const K: usize>(
 struct FootWalk<'a, CD> {
     distance: &'a Image<CD, u16>,
     geometry: &'a CameraGeometry,
-    max_range_m: f32,
-    line_width_m: f32,
+    config: &'a ObstacleConfig,
     width: u32,
     height: u32,
     /// Where the distance image saturates, if it does.
@@ -188,13 +186,20 @@ impl<CD: AsRef<[u16]>> FootWalk<'_, CD> {
         if self.saturation == Some(start) {
             self.saturated.set(true);
         }
-        let mut foot = walk_down(y, start, self.height, |below| distance_at(x, below) == 0);
-        if let Some(band) = LineBand::at(self.geometry, x, y, self.line_width_m) {
-            foot = foot_above_line(x, y, start, foot, self.width, self.height, band, |x, y| {
-                distance_at(x, y) == 0
-            });
-        }
-        add_foot(self.geometry, self.max_range_m, x, foot, label, out);
+        let foot = walk_down(y, start, self.height, |below| distance_at(x, below) == 0);
+        let Some(foot) = foot_off_line(
+            self.geometry,
+            self.config,
+            x,
+            y,
+            start,
+            foot,
+            (self.width, self.height),
+            |x, y| distance_at(x, y) == 0,
+        ) else {
+            return;
+        };
+        add_foot(self.geometry, self.config.max_range_m, x, foot, label, out);
     }
 }
 
@@ -225,6 +230,30 @@ pub(crate) fn walk_down(
         foot = below as f32;
     }
     foot
+}
+
+/// The foot walk's end `foot` from survivor `(x, y)` (distance `start`),
+/// lifted off a field line under the object ([`foot_above_line`], with the
+/// line's band at that pixel); `None` for a foot beyond `config`'s range or
+/// above the horizon, which gives no point (a lifted foot lies farther), so
+/// that its line is not looked for. Both drivers call this, so their points
+/// stay equal.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn foot_off_line(
+    geometry: &CameraGeometry,
+    config: &ObstacleConfig,
+    x: u32,
+    y: u32,
+    start: u16,
+    foot: f32,
+    (width, height): (u32, u32),
+    is_green: impl FnMut(u32, u32) -> bool,
+) -> Option<f32> {
+    ground_within(geometry, config.max_range_m, Point2::new(x as f32, foot))?;
+    Some(match LineBand::at(geometry, x, y, config.line_width_m) {
+        Some(band) => foot_above_line(x, y, start, foot, width, height, band, is_green),
+        None => foot,
+    })
 }
 
 /// Widest obstacle whose middle columns still find the line on both sides
@@ -286,13 +315,15 @@ impl LineBand {
 /// The line is found beside the object. To either side, the walk's green
 /// row is followed column by column as the lower edge of a non-green band
 /// (green below, non-green above, moving at most 2 rows a column) up to
-/// `band.reach` columns, until a column where green lies at most
-/// `band.rows` above that edge: the line there is free of the object. The
-/// band's top and bottom in this column are interpolated between the free
-/// columns found on both sides; if the bottom is the walk's green row
-/// (within 1.5 rows), the foot becomes half a row above the band's top,
-/// never above `y` and rounded to half rows. A line found on one side only,
-/// or none, leaves the foot as it is.
+/// `band.reach` columns, until a column where the row `band.rows + 1` above
+/// that edge (or the first readable row, if that is lower) is green: the
+/// line there is free of the object, and its top is the highest row of the
+/// non-green run that ends at the edge. Inside the object a column costs
+/// that one read beyond the edge's. The band's top and bottom in this column are
+/// interpolated between the free columns found on both sides; if the bottom
+/// is the walk's green row (within 2.5 rows), the foot becomes half a row
+/// above the band's top, never above `y` and rounded to half rows. A line
+/// found on one side only, or none, leaves the foot as it is.
 ///
 /// Reads only rows `y + 1 − start/5 ..= y + 2·(start/5) + 2` (those of the
 /// walk, and as many above it as the survivor lies inside the object), so
@@ -319,10 +350,10 @@ pub(crate) fn foot_above_line(
     let mut at = |column: u32, row: u32| -> Option<bool> {
         (column < width && rows.contains(&row)).then(|| is_green(column, row))
     };
-    let Some(left) = free_band(x, false, green_row, band, &mut at) else {
+    let Some(left) = free_band(x, false, green_row, band, *rows.start(), &mut at) else {
         return foot;
     };
-    let Some(right) = free_band(x, true, green_row, band, &mut at) else {
+    let Some(right) = free_band(x, true, green_row, band, *rows.start(), &mut at) else {
         return foot;
     };
     let t = (x - left.column) as f32 / (right.column - left.column) as f32;
@@ -353,6 +384,7 @@ fn free_band(
     right: bool,
     green_row: u32,
     band: LineBand,
+    first_readable: u32,
     at: &mut impl FnMut(u32, u32) -> Option<bool>,
 ) -> Option<FreeBand> {
     let mut bottom = green_row;
@@ -369,20 +401,22 @@ fn free_band(
             .find(|&row| {
                 row >= 1 && at(column, row) == Some(true) && at(column, row - 1) == Some(false)
             })?;
-        // Free: green within `band.rows` above the lower edge.
-        for row in (bottom.saturating_sub(band.rows.saturating_add(1))..bottom - 1).rev() {
-            match at(column, row) {
-                Some(true) => {
-                    return Some(FreeBand {
-                        column,
-                        top: row + 1,
-                        bottom,
-                    })
-                }
-                Some(false) => continue,
-                None => break,
-            }
+        // Free: green `band.rows` above the lower edge (or at the first
+        // readable row, if that is lower), one read a column inside the
+        // object; then the band's top, the first non-green row up from it.
+        let probe = bottom.saturating_sub(band.rows + 1).max(first_readable);
+        if probe + 1 >= bottom || at(column, probe) != Some(true) {
+            continue;
         }
+        let top = (probe + 1..bottom - 1)
+            .rev()
+            .find(|&row| at(column, row) == Some(true))
+            .map_or(probe + 1, |green| green + 1);
+        return Some(FreeBand {
+            column,
+            top,
+            bottom,
+        });
     }
     None
 }
@@ -398,17 +432,16 @@ pub(crate) fn add_foot<const N: usize, const K: usize>(
     out: &mut Obstacles<N, K>,
 ) {
     let pixel = Point2::new(x as f32, foot);
-    let Ok(ground) = geometry.pixel_to_ground(pixel) else {
+    let Some((
+        ground,
+        Polar {
+            distance_m,
+            bearing_rad,
+        },
+    )) = ground_within(geometry, max_range_m, pixel)
+    else {
         return;
     };
-    let ground = Point2::<Ground>::new(ground.x(), ground.y());
-    let Polar {
-        distance_m,
-        bearing_rad,
-    } = ground.polar();
-    if distance_m > max_range_m {
-        return;
-    }
     out.free_space.add(bearing_rad, distance_m);
     let point = ObstaclePoint {
         pixel,
@@ -421,6 +454,19 @@ pub(crate) fn add_foot<const N: usize, const K: usize>(
     if out.points.push(point).is_err() {
         out.dropped_points += 1;
     }
+}
+
+/// The ground point of a foot pixel and its polar form, if it lies within
+/// `max_range_m` (`None` above the horizon or beyond).
+fn ground_within(
+    geometry: &CameraGeometry,
+    max_range_m: f32,
+    pixel: Point2<Pixel>,
+) -> Option<(Point2<Ground>, Polar)> {
+    let ground = geometry.pixel_to_ground(pixel).ok()?;
+    let ground = Point2::<Ground>::new(ground.x(), ground.y());
+    let polar = ground.polar();
+    (polar.distance_m <= max_range_m).then_some((ground, polar))
 }
 
 #[cfg(test)]

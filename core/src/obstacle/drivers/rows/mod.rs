@@ -64,7 +64,7 @@ use crate::obstacle::stages::colour::GreenLut;
 use crate::obstacle::stages::distance::{distance_transform, guard_rows, window_len, UNITS_PER_PX};
 use crate::obstacle::stages::field_colour::FieldColour;
 use crate::obstacle::stages::objects;
-use crate::obstacle::stages::points::{add_foot, foot_above_line, walk_down, LineBand};
+use crate::obstacle::stages::points::{add_foot, foot_off_line, walk_down};
 use crate::obstacle::stages::row_clusters::RowLabeller;
 use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
 use crate::obstacle::stages::GreenFilter;
@@ -379,19 +379,18 @@ pub fn detect_rows<
                     })
                 };
                 let foot = walk_down(end_row, start, height, |below| is_green(column, below));
-                let foot = match LineBand::at(geometry, column, end_row, config.line_width_m) {
-                    Some(band) => foot_above_line(
-                        column,
-                        end_row,
-                        start,
-                        foot,
-                        width,
-                        height,
-                        band,
-                        &mut is_green,
-                    ),
-                    None => foot,
-                };
+                // A foot out of range stays as it is: it gives no point.
+                let foot = foot_off_line(
+                    geometry,
+                    config,
+                    column,
+                    end_row,
+                    start,
+                    foot,
+                    (width, height),
+                    &mut is_green,
+                )
+                .unwrap_or(foot);
                 if let Some(error) = error {
                     return Err(error);
                 }
