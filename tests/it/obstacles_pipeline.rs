@@ -287,7 +287,7 @@ fn shadows_are_flagged_from_level_to_steep_pitch() {
 /// arc across the view) and 15° round the circle (the arc at a slant under
 /// the box's face), the median distance of the foot points (not flagged as
 /// shadows, within 0.3 m) to the footprint's boundary is held to 2 cm with
-/// the fixed thresholds (0.4 to 1.1 cm measured; the arc curves away from
+/// the fixed thresholds (0.7 to 1.1 cm measured; the arc curves away from
 /// the flat face, 1.1 cm at its corners). The field model counts the
 /// blended pixel at the line's far edge as non-green, a row higher (see the
 /// robots test): 0.9 to 2.1 cm measured, held to 2.5 cm. The nearest
