@@ -105,6 +105,7 @@ fn ten_thousand_frames_with_flat_memory() {
         overlay_every: 0,
         max_frames: 0,
         threads: 1,
+        view: None,
     };
     let summary = run(
         &options,

@@ -45,4 +45,6 @@ pub mod pose_error;
 pub mod pose_file;
 pub mod report;
 pub mod run;
+pub mod stage_images;
 pub mod synth;
+pub mod view;

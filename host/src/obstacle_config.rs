@@ -82,10 +82,17 @@ pub enum ConfigError {
         #[source]
         source: Box<ConfigError>,
     },
-    /// Not TOML, an unknown key or a value of the wrong type (the parser's
-    /// message, with the line).
-    #[error(transparent)]
-    Toml(#[from] toml::de::Error),
+    /// Not TOML, an unknown key or a value of the wrong type: the parser's
+    /// message, on one line, with where it is.
+    #[error("TOML parse error at line {line}, column {column}: {message}")]
+    Toml {
+        /// The line, from 1.
+        line: usize,
+        /// The column, from 1 (characters).
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
     /// A word setting that is none of its choices.
     #[error("{key} must be {allowed}, not {got:?}")]
     Choice {
@@ -111,7 +118,16 @@ pub enum ConfigError {
 
 /// Parses TOML text into a checked configuration.
 pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> {
-    let file: File = toml::from_str(text)?;
+    let file: File = toml::from_str(text).map_err(|error| {
+        let at = error.span().map_or(0, |span| span.start.min(text.len()));
+        let before = text.get(..at).unwrap_or_default();
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        ConfigError::Toml {
+            line: before.matches('\n').count() + 1,
+            column: before[line_start..].chars().count() + 1,
+            message: error.message().trim().replace('\n', " "),
+        }
+    })?;
     let defaults = ObstacleConfig::adaptive();
     let channel_order = match file.channel_order.as_deref() {
         None | Some("rgb") => ChannelOrder::Rgb,
@@ -204,6 +220,47 @@ pub fn parse_detector_config(text: &str) -> Result<ObstacleConfig, ConfigError> 
     Ok(config)
 }
 
+/// The `DETECTOR.toml` text of `config`, every key written:
+/// [`parse_detector_config`] reads it back to `config`.
+pub fn config_text(config: &ObstacleConfig) -> String {
+    let channel_order = match config.channel_order {
+        ChannelOrder::Rgb => "rgb",
+        ChannelOrder::Bgr => "bgr",
+    };
+    let opening_element = match config.opening_element {
+        Element::Square => "square",
+        Element::Cross => "cross",
+    };
+    let mode = match config.green_mode {
+        GreenMode::Auto => "auto",
+        GreenMode::Fixed => "fixed",
+    };
+    // `{:?}` writes an f32 so that it reads back to the same value.
+    let mut text = format!(
+        "channel_order = \"{channel_order}\"\n\
+         opening_element = \"{opening_element}\"\n\
+         opening_radius = {}\n\
+         line_width_m = {:?}\n\
+         line_margin_px = {:?}\n\
+         junction_factor = {:?}\n\
+         max_range_m = {:?}\n\
+         column_step = {}\n\
+         [green]\n\
+         mode = \"{mode}\"\n",
+        config.opening_radius,
+        config.line_width_m,
+        config.line_margin_px,
+        config.junction_factor,
+        config.max_range_m,
+        config.column_step,
+    );
+    let keys = ["h_min", "h_max", "s_min", "s_max", "v_min", "v_max"];
+    for (key, value) in keys.iter().zip(config.thresholds.to_array()) {
+        text.push_str(&format!("{key} = {value}\n"));
+    }
+    text
+}
+
 /// Reads a `DETECTOR.toml`, or the defaults when `path` is `None`.
 pub fn load_detector_config(path: Option<&Path>) -> Result<ObstacleConfig, ConfigError> {
     let Some(path) = path else {
@@ -222,6 +279,34 @@ pub fn load_detector_config(path: Option<&Path>) -> Result<ObstacleConfig, Confi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_written_text_reads_back_to_the_same_config() {
+        let mut config = ObstacleConfig::adaptive();
+        assert_eq!(
+            parse_detector_config(&config_text(&config)).unwrap(),
+            config
+        );
+        config.green_mode = GreenMode::Fixed;
+        config.channel_order = ChannelOrder::Bgr;
+        config.opening_element = Element::Cross;
+        config.thresholds.h_min = 41;
+        config.line_margin_px = 0.1;
+        config.junction_factor = core::f32::consts::SQRT_2;
+        assert_eq!(
+            parse_detector_config(&config_text(&config)).unwrap(),
+            config
+        );
+    }
+
+    #[test]
+    fn a_toml_error_is_one_line_with_its_place() {
+        let error = parse_detector_config("max_range_m = 3.0\n[green]\nh_min = 300\n").unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "TOML parse error at line 3, column 9: invalid value: integer `300`, expected u8"
+        );
+    }
 
     #[test]
     fn defaults_and_overrides() {

@@ -364,6 +364,15 @@ impl ObstacleRunner {
     pub fn field_model(&self) -> Option<FieldModel<'_>> {
         self.field_model.model()
     }
+
+    /// A copy of the field model's storage (about 50 KB), if it holds a
+    /// model: for a view of the frame after the runner has moved on.
+    pub fn field_model_copy(&self) -> Option<Box<FieldModelStorage<HOST_CELLS>>> {
+        self.field_model
+            .model()
+            .is_some()
+            .then(|| self.field_model.clone())
+    }
 }
 
 #[cfg(test)]

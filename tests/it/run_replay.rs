@@ -225,6 +225,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
         overlay_every: 0,
         max_frames: 0,
         threads: 1,
+        view: None,
     };
     let mut source = ReplaySource::open(frames.path()).unwrap();
     let mut lines = Vec::new();

@@ -71,6 +71,10 @@ pub struct ReplaySource {
     dir: PathBuf,
     files: Vec<PathBuf>,
     next: usize,
+    /// Whether the replay starts again after its last frame.
+    looping: bool,
+    /// Frames delivered before this pass (looping).
+    before: usize,
 }
 
 impl ReplaySource {
@@ -96,7 +100,17 @@ impl ReplaySource {
             dir: dir.to_owned(),
             files,
             next: 0,
+            looping: false,
+            before: 0,
         })
+    }
+
+    /// The same replay, started again after its last frame, without end
+    /// (`run --loop`); a frame without a sidecar time keeps counting on at
+    /// 30 frames a second.
+    pub fn looping(mut self) -> Self {
+        self.looping = true;
+        self
     }
 }
 
@@ -112,10 +126,14 @@ impl FrameSource for ReplaySource {
 
 impl ReplaySource {
     fn read_next(&mut self) -> anyhow::Result<Option<Frame>> {
+        if self.looping && self.next == self.files.len() {
+            self.before += self.files.len();
+            self.next = 0;
+        }
         let Some(path) = self.files.get(self.next).cloned() else {
             return Ok(None);
         };
-        let index = self.next;
+        let index = self.before + self.next;
         self.next += 1;
         let name = path
             .file_stem()

@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use pitchvision_core::obstacle::stages::distance::UNITS_PER_PX;
-use pitchvision_core::obstacle::stages::field_model::green_mask_with_model;
 use pitchvision_core::obstacle::ObstacleConfig;
-use pitchvision_core::{CameraGeometry, HorizonCrossing, Image, ScaleGridConfig};
+use pitchvision_core::{CameraGeometry, HorizonCrossing, ScaleGridConfig};
 
 use super::load_geometry;
 use crate::image_file::{load_rgb, save_grey, save_rgb_image, RgbImage};
@@ -17,7 +15,7 @@ use crate::maps::ScaleMaps;
 use crate::obstacle_config::load_detector_config;
 use crate::obstacles::{HostObstacles, ObstacleRunner};
 use crate::report::{GreenJson, ObstaclesJson};
-use crate::{npy, overlay};
+use crate::{npy, overlay, stage_images};
 
 #[derive(Debug, Args)]
 pub(super) struct ScaleMapArgs {
@@ -226,74 +224,30 @@ pub(super) fn dump_stages(
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let (width, height) = (frame.width(), frame.height());
-    let mut green = vec![0u8; width as usize * height as usize];
-    // What this frame's green filter did: in `[green] mode = "auto"` the
-    // estimated thresholds and the field model, not the configured ones.
-    green_mask_with_model(
-        &frame.view(),
-        &found.green.thresholds,
-        runner
-            .field_model()
-            .filter(|_| found.field_model.is_some())
-            .as_ref(),
-        config.channel_order,
-        &mut Image::new(&mut green[..], width, height)?,
-    )?;
+    let model = runner.field_model();
+    let green = stage_images::green(frame, found, model.as_ref(), config)?;
     save_grey(&dir.join("green.png"), width, height, green)?;
-    // The field model's cells, white where field.
-    if let Some(model) = runner.field_model().filter(|_| found.field_model.is_some()) {
-        let mut cells = vec![0u8; width as usize * height as usize];
-        model.draw_cells(&mut Image::new(&mut cells[..], width, height)?);
+    if let Some(model) = model.filter(|_| found.field_model.is_some()) {
+        let cells = stage_images::field_cells(&model, width, height)?;
         save_grey(&dir.join("field_model.png"), width, height, cells)?;
     }
+    let workspace = runner.workspace();
     save_grey(
         &dir.join("opened.png"),
         width,
         height,
-        runner.workspace().mask().to_vec(),
+        workspace.mask().to_vec(),
     )?;
-    // Rows above the band the detector processed hold no distance: NaN.
-    let band_start = found.band_start_row as usize * width as usize;
-    let distance: Vec<f32> = runner
-        .workspace()
-        .distance()
-        .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            if i < band_start {
-                f32::NAN
-            } else if *d == u16::MAX {
-                f32::INFINITY
-            } else {
-                *d as f32 / UNITS_PER_PX as f32
-            }
-        })
-        .collect();
+    let distance = stage_images::distance_px(workspace.distance(), width, found.band_start_row);
     npy::write_f32(
         &dir.join("distance.npy"),
         width as usize,
         height as usize,
         &distance,
     )?;
-    // The same distances to look at: four grey levels a pixel, white from
-    // 64 px; black above the band.
-    let distance_grey = distance
-        .iter()
-        .map(|d| {
-            if d.is_nan() {
-                0
-            } else {
-                (4.0 * d).round().min(255.0) as u8
-            }
-        })
-        .collect();
+    let distance_grey = stage_images::distance_grey(&distance);
     save_grey(&dir.join("distance.png"), width, height, distance_grey)?;
-    let survivors = runner
-        .workspace()
-        .labels()
-        .iter()
-        .map(|l| if *l != 0 { 255 } else { 0 })
-        .collect();
+    let survivors = stage_images::survivors(workspace.labels());
     save_grey(&dir.join("survivors.png"), width, height, survivors)?;
     let overlay = overlay::draw(frame, geometry, runner.workspace().labels(), found);
     save_rgb_image(&dir.join("overlay.png"), &overlay)?;

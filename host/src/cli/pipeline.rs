@@ -3,17 +3,19 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
 
 use anyhow::Context;
 use clap::Args;
 
 use crate::camera_info::load_camera;
-use crate::capture::{open_source, CaptureSettings};
+use crate::capture::{open_source, CaptureSettings, FrameSource, ReplaySource};
 use crate::detector::{Detector, DetectorConfig};
 use crate::obstacle_config::load_detector_config;
 use crate::pose_file::load_pose;
 use crate::run::udp_pose::PoseStream;
 use crate::run::{self, Emit, PoseSource, RunOptions};
+use crate::view::{self, ViewServer};
 
 #[derive(Debug, Args)]
 pub(super) struct RunArgs {
@@ -55,6 +57,14 @@ pub(super) struct RunArgs {
     /// Stop after N frames (0: at the end of the source).
     #[arg(long, default_value_t = 0)]
     max_frames: u64,
+    /// Serve the live view (a page with every stage, the detections and
+    /// the field-colour settings) on ADDR, `127.0.0.1:8080` without one;
+    /// after a replay it serves the last frame until Ctrl-C.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = view::DEFAULT_ADDRESS)]
+    view: Option<String>,
+    /// Replay the directory again and again (until Ctrl-C or --max-frames).
+    #[arg(long = "loop")]
+    replay_loop: bool,
 }
 
 pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
@@ -103,20 +113,42 @@ pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Resul
         _ => capture,
     };
     let stop = run::stop_on_signals();
-    let mut source = open_source(&args.source, &capture, stop.clone())?;
+    let mut source: Box<dyn FrameSource> = if args.replay_loop {
+        anyhow::ensure!(
+            !live,
+            "--loop replays a directory, and {} is a camera",
+            args.source
+        );
+        let dir = args.source.strip_prefix("dir:").unwrap_or(&args.source);
+        Box::new(ReplaySource::open(Path::new(dir))?.looping())
+    } else {
+        open_source(&args.source, &capture, stop.clone())?
+    };
     let mut detector = match &args.model {
         Some(model) => Some(Detector::load(model, DetectorConfig::default())?),
+        None => None,
+    };
+    let obstacles = load_detector_config(args.config.as_deref())?;
+    let view = match &args.view {
+        Some(address) => {
+            let server = ViewServer::start(address, obstacles)?;
+            // On stderr, which the JSON lines do not use: a test or a
+            // script reads the port chosen for `:0` here.
+            eprintln!("view: http://{}/", server.address());
+            Some(server)
+        }
         None => None,
     };
     let options = RunOptions {
         camera,
         poses,
-        obstacles: load_detector_config(args.config.as_deref())?,
+        obstacles,
         out: args.out.clone(),
         emit,
         overlay_every: args.overlay_every,
         max_frames: args.max_frames,
         threads: args.threads,
+        view: view.as_ref().map(ViewServer::state),
     };
     let summary = run::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
     let text = serde_json::to_string_pretty(&summary)?;
@@ -125,6 +157,12 @@ pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Resul
         writeln!(out, "{text}")?;
     } else {
         eprintln!("{text}");
+    }
+    if view.is_some() && !stop.load(Ordering::SeqCst) {
+        eprintln!("view: the run has ended; serving its last frame until Ctrl-C");
+        while !stop.load(Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
     }
     Ok(())
 }

@@ -37,6 +37,7 @@ use crate::detector::{Detection, Detector, StageTimes};
 use crate::image_file::save_rgb_image;
 use crate::obstacles::ObstacleRunner;
 use crate::report::{GreenJson, ObstaclesJson};
+use crate::view::{RunStats, Snapshot, ViewState};
 use latency::LatencyHistogram;
 
 /// Where the JSON lines go.
@@ -130,6 +131,9 @@ pub struct RunOptions {
     /// Threads of the obstacle detector's pixel stages
     /// ([`ObstacleRunner::set_threads`]).
     pub threads: usize,
+    /// The live view to publish to ([`crate::view`]), which may also
+    /// change the obstacle settings from one frame to the next.
+    pub view: Option<Arc<ViewState>>,
 }
 
 /// Counts and latencies of a run.
@@ -214,6 +218,11 @@ pub fn run(
     };
     let mut summary = RunSummary::default();
     let mut latencies = LatencyHistogram::default();
+    // The settings, which the live view may change between frames.
+    let mut obstacles = options.obstacles;
+    // The last processed frame not yet shown to the view, shown (found
+    // again) when the run ends.
+    let mut unshown: Option<Unshown> = None;
     while !stop.load(Ordering::SeqCst)
         && (options.max_frames == 0 || summary.frames < options.max_frames)
     {
@@ -233,6 +242,16 @@ pub fn run(
             }
         };
         summary.frames += 1;
+        if let Some(config) = options.view.as_ref().and_then(|view| view.take_config()) {
+            obstacles = config;
+            for runner in &mut runners {
+                runner.use_tables(&obstacles);
+            }
+            log::info!(
+                "view: new obstacle settings from this frame ({})",
+                frame.name
+            );
+        }
         let pose = match (&options.poses, frame.pose) {
             (PoseSource::Fixed(pose), _) => Some(*pose),
             (PoseSource::Sidecar, pose) => pose,
@@ -292,7 +311,7 @@ pub fn run(
             None => {
                 let mut runner = ObstacleRunner::new(intrinsics.width, intrinsics.height);
                 runner.set_threads(options.threads);
-                runner.use_tables(&options.obstacles);
+                runner.use_tables(&obstacles);
                 runners.push(runner);
                 runners.last_mut().expect("just pushed")
             }
@@ -309,7 +328,7 @@ pub fn run(
                 (now - stage_start).as_secs_f64() * 1e3;
             stage_start = now;
         };
-        let found = match runner.detect_observed(&view, &geometry, &options.obstacles, observe) {
+        let found = match runner.detect_observed(&view, &geometry, &obstacles, observe) {
             Ok(found) => found,
             Err(error) => {
                 summary.skipped_bad_frame += 1;
@@ -319,7 +338,7 @@ pub fn run(
         };
         let obstacles_ms = obstacles_start.elapsed().as_secs_f64() * 1e3;
         let (detections, detector_times) = match detector.as_deref_mut() {
-            Some(d) => match d.detect(&view, options.obstacles.channel_order, &geometry) {
+            Some(d) => match d.detect(&view, obstacles.channel_order, &geometry) {
                 Ok((detections, times)) => (Some(detections), Some(times)),
                 Err(error) => {
                     // The obstacles of the frame still go out; the line has
@@ -366,6 +385,52 @@ pub fn run(
             let path = dir.join("overlays").join(format!("{}.png", frame.name));
             save_rgb_image(&path, &overlay)?;
         }
+        if let Some(view) = &options.view {
+            view.record(run_stats(&summary, &latencies, Some(text)), true);
+            let detections = line.detections;
+            if view.wants_snapshot() {
+                let detections = detections.as_deref();
+                let shot = Snapshot::capture(
+                    &frame.name,
+                    &frame.rgb,
+                    &geometry,
+                    &found,
+                    detections,
+                    &obstacles,
+                    runner,
+                );
+                view.publish(shot);
+                unshown = None;
+            } else {
+                // Frame and boxes move; the obstacles (a large inline
+                // struct) are found again at the end, should this frame be
+                // the last.
+                unshown = Some(Unshown {
+                    frame,
+                    geometry,
+                    detections,
+                    config: obstacles,
+                });
+            }
+        }
+    }
+    if let (Some(view), Some(last)) = (&options.view, unshown) {
+        let size = (last.frame.rgb.width(), last.frame.rgb.height());
+        if let Some(runner) = runners.iter_mut().find(|r| r.size() == size) {
+            // The last frame once more, for its stage images.
+            match runner.detect(&last.frame.rgb.view(), &last.geometry, &last.config) {
+                Ok(found) => view.publish(Snapshot::capture(
+                    &last.frame.name,
+                    &last.frame.rgb,
+                    &last.geometry,
+                    &found,
+                    last.detections.as_deref(),
+                    &last.config,
+                    runner,
+                )),
+                Err(error) => log::error!("view: the last frame: {error}"),
+            }
+        }
     }
     sink.flush()?;
     summary.latency_ms_p50 = latencies.quantile_ms(0.5);
@@ -379,6 +444,25 @@ pub fn run(
         summary.malformed_pose_packets = stream.malformed();
     }
     Ok(summary)
+}
+
+/// A processed frame the view has not been shown.
+struct Unshown {
+    frame: Frame,
+    geometry: CameraGeometry,
+    detections: Option<Vec<Detection>>,
+    config: ObstacleConfig,
+}
+
+/// The view's counts after a frame.
+fn run_stats(summary: &RunSummary, latencies: &LatencyHistogram, line: Option<String>) -> RunStats {
+    RunStats {
+        frames: summary.frames,
+        processed: summary.processed,
+        skipped: summary.skipped_no_pose + summary.skipped_bad_frame,
+        latency_ms: [latencies.quantile_ms(0.5), latencies.quantile_ms(0.95)],
+        last_line: line,
+    }
 }
 
 /// A stop flag set by SIGINT and SIGTERM (installed once per process).

@@ -11,6 +11,7 @@ use crate::projection::CameraGeometry;
 /// The field model's memory for up to `CELLS` cells: zeroed when new (a
 /// `static` lands in `.bss`). Between frames it keeps the last model, which
 /// the row-streaming driver applies to the next frame.
+#[derive(Clone)]
 pub struct FieldModelStorage<const CELLS: usize> {
     thumbnail: [[u8; 3]; CELLS],
     labels: [u16; CELLS],
