@@ -30,10 +30,11 @@ test-rust:
 	cargo test --workspace --features $(LIVE_FEATURES)
 
 # The whole test suite: unit tests, integration tests over fixtures/, doc
-# tests, the capture backends (Aravis against its fake GigE camera), and the
-# Python tests of train/ (installs PyTorch, about 3 GB, when missing).
+# tests, the capture backends (Aravis against its fake GigE camera), the live
+# view in headless Chromium, and the Python tests of train/ (installs
+# PyTorch, about 3 GB, and Debian's chromium, when missing).
 test:
-	scripts/setup --live --train
+	scripts/setup --live --train --browser
 	cargo test --workspace --features $(LIVE_FEATURES)
 	cargo build -q
 	python3 -m pytest -q train/tests
