@@ -22,7 +22,7 @@ def export_checkpoint(path, out):
     if "args" not in checkpoint:
         raise SystemExit(f"{path}: no run options in it (written before --resume existed)")
     run = checkpoint["args"]
-    model = train.build_model(run["variant"], run["width"])
+    model = train.build_model(run["variant"], run["width"], darknet=run.get("init") == "coco")
     model.load_state_dict(checkpoint["model"])
     train.export(model, run["variant"], checkpoint["anchors"], 320, 416, out, data=run["data"])
     return checkpoint.get("epoch"), run["epochs"]

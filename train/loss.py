@@ -34,7 +34,28 @@ def giou(a, b):
 
 def yolo_loss(outputs, targets, anchors, strides=(32, 16), classes=3):
     """outputs: (head32, head16) raw logits; targets: M x [batch, class, x0, y0, x1, y1] px;
-    anchors: 6 x 2 tensor sorted by area (the head at stride 32 owns 3..5)."""
+    anchors: 6 x 2 tensor sorted by area (the head at stride 32 owns 3..5).
+    Returns (the batch's loss, its terms for the log)."""
+    terms = loss_terms(outputs, targets, anchors, strides, classes)
+    return combine(terms, outputs[0].shape[0], terms[3], 1)
+
+
+def combine(terms, batch, positives, shards):
+    """The loss of one of `shards` equal shards of a batch of `batch`
+    images that holds `positives` positives in all, such that the mean of
+    the shards' losses (what data-parallel training differentiates) is the
+    whole batch's loss; with one shard, the batch's own. Returns (loss,
+    the shard's terms for the log)."""
+    loss_box, loss_obj, loss_cls, _ = terms
+    positives = max(positives, 1)
+    total = batch * (shards * BOX * loss_box / positives + loss_obj + shards * CLASS * loss_cls / positives)
+    parts = {"box": float(loss_box.detach() / positives), "obj": float(loss_obj.detach()), "cls": float(loss_cls.detach() / positives)}
+    return total, parts
+
+
+def loss_terms(outputs, targets, anchors, strides=(32, 16), classes=3):
+    """(box 1 - GIoU summed over positives, weighted objectness BCE as a
+    mean over cells, class BCE summed over positives, the positives)."""
     device = outputs[0].device
     head_anchors = (anchors[3:6], anchors[0:3])
     gt_wh = targets[:, 4:6] - targets[:, 2:4]
@@ -74,8 +95,4 @@ def yolo_loss(outputs, targets, anchors, strides=(32, 16), classes=3):
                 loss_cls = loss_cls + F.binary_cross_entropy_with_logits(p[:, 5:], one_hot, reduction="sum")
                 positives += len(gt_index)
         loss_obj = loss_obj + OBJECT[h] * F.binary_cross_entropy_with_logits(pred[..., 4], obj_target)
-    positives = max(positives, 1)
-    batch = outputs[0].shape[0]
-    total = batch * (BOX * loss_box / positives + loss_obj + CLASS * loss_cls / positives)
-    parts = {"box": float(loss_box.detach() / positives), "obj": float(loss_obj.detach()), "cls": float(loss_cls.detach() / positives)}
-    return total, parts
+    return loss_box, loss_obj, loss_cls, positives

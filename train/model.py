@@ -21,18 +21,26 @@ from torch import nn
 import torch.nn.functional as F
 
 
-def conv(cin, cout, k):
+def _conv(cin, cout, k, eps=1e-5):
     return nn.Sequential(
         nn.Conv2d(cin, cout, k, 1, k // 2, bias=False),
-        nn.BatchNorm2d(cout),
+        nn.BatchNorm2d(cout, eps=eps),
         nn.LeakyReLU(0.1, inplace=True),
     )
 
 
 class YoloV3Tiny(nn.Module):
-    def __init__(self, in_channels=3, classes=3, width=1.0, late_s=False):
+    def __init__(self, in_channels=3, classes=3, width=1.0, late_s=False, darknet=False):
         super().__init__()
         c = lambda n: max(4, int(round(n * width)))
+        # Darknet's numerics (train/darknet.py): batch norm's epsilon 1e-6,
+        # and the stride-1 pool's right and bottom edge padded by repeating
+        # the edge, which for a maximum is darknet's ignoring of the outside.
+        # Without it (the render-trained models): epsilon 1e-5, zero padding.
+        self.darknet = darknet
+        eps = 1e-6 if darknet else 1e-5
+        conv = lambda cin, cout, k: _conv(cin, cout, k, eps)
+        pad = nn.ReplicationPad2d((0, 1, 0, 1)) if darknet else nn.ZeroPad2d((0, 1, 0, 1))
         self.classes = classes
         self.late_s = late_s
         out = 3 * (5 + classes)
@@ -59,7 +67,7 @@ class YoloV3Tiny(nn.Module):
         self.stage2 = nn.Sequential(
             nn.MaxPool2d(2, 2),
             conv(c(256), c(512), 3),
-            nn.ZeroPad2d((0, 1, 0, 1)), nn.MaxPool2d(2, 1),
+            pad, nn.MaxPool2d(2, 1),
             conv(c(512), c(1024), 3),
             conv(c(1024), c(256), 1),  # layer 13
         )

@@ -20,6 +20,11 @@ weights, the optimiser, the schedule position, the log and the random
 generators' state; the same command with --resume OUT/last.pt goes on from
 there, and gives the weights an uninterrupted run would (test_smoke.py).
 
+--init coco starts the full-width network from darknet's COCO weights
+(darknet.py). Under torchrun (`torchrun --nproc_per_node N train/train.py
+...`) N processes train with DistributedDataParallel, --batch the global
+batch (Processes); one process with --shards N computes what they do.
+
 Both variants use identical data, schedule, anchors and seeds: the sample
 order and every augmentation parameter come from one numpy generator seeded
 with --seed, which the S channel does not consume. AdamW (lr 1e-3, weight
@@ -31,6 +36,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import pathlib
 import sys
 import time
@@ -41,7 +47,7 @@ import torch
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from anchors import kmeans_anchors  # noqa: E402
 from data import Frames, has_split  # noqa: E402
-from loss import yolo_loss  # noqa: E402
+from loss import combine, loss_terms, yolo_loss  # noqa: E402
 from model import YoloV3Tiny  # noqa: E402
 
 CLASSES = ["ball", "goalpost", "robot"]
@@ -63,9 +69,24 @@ def network_input(images, variant):
     return images[:, [0, 3, 2]] if variant == "rbs" else images
 
 
-def build_model(variant, width):
+def build_model(variant, width, darknet=False):
     spec = VARIANTS[variant]
-    return YoloV3Tiny(spec["inputs"], len(CLASSES), width, late_s=spec["fusion"] == "stride8")
+    return YoloV3Tiny(spec["inputs"], len(CLASSES), width, late_s=spec["fusion"] == "stride8", darknet=darknet)
+
+
+def coco_init(args):
+    """The model and anchors of `--init coco`: COCO's YOLOv3-tiny at full
+    width (train/darknet.py), S's kernels zero, ball and robot rows from
+    sports ball and person, COCO's anchors."""
+    from darknet import coco_start
+
+    if args.width != 1.0:
+        raise SystemExit(f"--init coco is the full-width network: --width 1, not {args.width:g}")
+    if args.variant == "rbs":
+        raise SystemExit("--init coco: rbs replaces the green plane COCO's kernels read; use rgb, rgbs or late")
+    spec = VARIANTS[args.variant]
+    model, anchors = coco_start(spec["inputs"], CLASSES, late_s=spec["fusion"] == "stride8")
+    return model, torch.from_numpy(anchors)
 
 
 def parse():
@@ -92,7 +113,8 @@ def parse():
                    help="train on S planes from perturbed poses: each sample one of K copies "
                    "(NAME.s.pose0.npy …, from `pitchvision dataset s-planes --pose-copies K`)")
     p.add_argument("--init", help="start from this checkpoint (OUT/last.pt of an earlier run: its weights and "
-                   "anchors), to fine-tune a model pretrained on renders on a team's frames")
+                   "anchors), to fine-tune a model pretrained on renders on a team's frames; or 'coco': "
+                   "from COCO's YOLOv3-tiny (train/darknet.py; --width 1)")
     p.add_argument("--resume", help="continue a stopped run from its OUT/last.pt: weights, optimiser, "
                    "schedule position, log and random state; the run's options must be given again unchanged")
     p.add_argument("--stop-after-epoch", type=int, default=0,
@@ -100,6 +122,10 @@ def parse():
     p.add_argument("--max-minutes", type=float, default=0,
                    help="stop after the last epoch expected to end within this many minutes of this "
                    "invocation (data loading included), leaving OUT/last.pt for --resume (0: no limit)")
+    p.add_argument("--shards", type=int, default=1,
+                   help="split each batch into this many interleaved shards, each through the network on its "
+                   "own (batch-norm statistics per shard), as that many data-parallel processes do; under "
+                   "torchrun the processes are the shards (default 1: the batch whole)")
     p.add_argument("--out", required=True)
     p.add_argument("--export", help="ONNX file to write")
     args = p.parse_args()
@@ -118,13 +144,108 @@ def parse():
 # The options that define a run's result: a resumed run must repeat them.
 # --threads, --out, --export and the stopping options may change.
 RUN_OPTIONS = ("data", "weights", "val", "variant", "channels", "width", "epochs", "batch", "lr", "seed",
-               "anchor_seed", "limit", "iterations", "s_pose_copies", "init")
+               "anchor_seed", "limit", "iterations", "s_pose_copies", "init", "shards")
+# What a checkpoint written before an option existed ran with.
+OPTION_DEFAULTS = {"shards": 1}
+
+
+class Processes:
+    """The data-parallel processes of a run: torchrun's environment (RANK,
+    WORLD_SIZE, LOCAL_RANK), NCCL on GPUs and gloo on CPUs; a plain run is
+    process 0 of 1. Every process draws the same epoch order and the same
+    augmentations from the shared seed and takes its interleaved share of
+    each batch (`rank::world`, as DistributedSampler splits); gradients are
+    averaged by DistributedDataParallel; process 0 alone logs, checkpoints
+    and exports."""
+
+    def __init__(self):
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        local = int(os.environ.get("LOCAL_RANK", "0"))
+        cuda = torch.cuda.is_available()
+        self.device = torch.device(f"cuda:{local}" if cuda else "cpu")
+        if self.world > 1:
+            import torch.distributed as dist
+
+            if cuda:
+                torch.cuda.set_device(self.device)
+            dist.init_process_group("nccl" if cuda else "gloo")
+            self.dist = dist
+
+    @property
+    def lead(self):
+        return self.rank == 0
+
+    def wrap(self, model):
+        """The model on this process's device, under DDP when there are several."""
+        model = model.to(self.device)
+        if self.world == 1:
+            return model
+        from torch.nn.parallel import DistributedDataParallel
+
+        ids = [self.device.index] if self.device.type == "cuda" else None
+        return DistributedDataParallel(model, device_ids=ids)
+
+    def sum(self, values):
+        """`values` (floats) summed over the processes."""
+        tensor = torch.tensor(values, dtype=torch.float64, device=self.device)
+        if self.world > 1:
+            self.dist.all_reduce(tensor)
+        return tensor.tolist()
+
+    def decide(self, flag):
+        """Process 0's `flag`, on every process."""
+        if self.world == 1:
+            return flag
+        tensor = torch.tensor([int(flag)], device=self.device)
+        self.dist.broadcast(tensor, 0)
+        return bool(tensor.item())
+
+    def close(self):
+        if self.world > 1:
+            self.dist.destroy_process_group()
+
+
+def sharded_step(model, images, targets, anchors, variant, shards, processes):
+    """The loss of one batch to differentiate, and the whole batch's loss
+    and terms for the log. The batch is cut into `shards` interleaved
+    shards (`processes.world` of them under torchrun, one a process); each
+    goes through the network alone, and the loss's normalisation (the
+    positives of the whole batch) is shared, so that the mean of the
+    shards' losses is the batch's loss (loss.combine)."""
+    batch = len(images)
+    if processes.world > 1:
+        mine = [processes.rank]
+        shards = processes.world
+    else:
+        mine = range(shards)
+    pieces = []
+    for shard in mine:
+        keep = targets[:, 0].long() % shards == shard
+        shard_targets = targets[keep].clone()
+        shard_targets[:, 0] = torch.div(shard_targets[:, 0], shards, rounding_mode="floor")
+        outputs = model(network_input(images[shard::shards], variant))
+        pieces.append(loss_terms(outputs, shard_targets, anchors))
+    if shards == 1:
+        loss, parts = combine(pieces[0], batch, pieces[0][3], 1)
+        return loss, float(loss.detach()), parts
+    box, obj, cls, positives = processes.sum([
+        sum(float(p[0].detach()) for p in pieces), sum(float(p[1].detach()) for p in pieces),
+        sum(float(p[2].detach()) for p in pieces), sum(p[3] for p in pieces)])
+    losses = [combine(p, batch, positives, shards)[0] for p in pieces]
+    loss = sum(losses) / len(losses)
+    p = max(positives, 1)
+    parts = {"box": box / p, "obj": obj / shards, "cls": cls / p}
+    from loss import BOX, CLASS
+
+    total = batch * (BOX * parts["box"] + parts["obj"] + CLASS * parts["cls"])
+    return loss, total, parts
 
 
 def read_checkpoint(path, option):
     """A checkpoint file, or an error naming `option` and the file."""
     try:
-        return torch.load(path, weights_only=False)
+        return torch.load(path, weights_only=False, map_location="cpu")
     except (OSError, RuntimeError, EOFError) as error:
         raise SystemExit(f"{option} {path}: cannot read the checkpoint: {error}")
 
@@ -138,9 +259,11 @@ def resumed_state(path, args):
                          "existed); start it with --init instead")
     started = checkpoint["args"]
     changed = [f"--{k.replace('_', '-')} {started.get(k)!r} -> {getattr(args, k)!r}"
-               for k in RUN_OPTIONS if started.get(k) != getattr(args, k)]
+               for k in RUN_OPTIONS if k != "init" and started.get(k, OPTION_DEFAULTS.get(k)) != getattr(args, k)]
     if changed:
         raise SystemExit(f"--resume {path}: options differ from the run's: " + ", ".join(changed))
+    # Where the run started is the checkpoint's to say.
+    args.init = started.get("init")
     return checkpoint
 
 
@@ -151,12 +274,13 @@ def anchors_for(frames, out, seed):
     return torch.tensor(anchors.round(2), dtype=torch.float32)
 
 
-def evaluate_loss(model, frames, anchors, batch, variant):
+def evaluate_loss(model, frames, anchors, batch, variant, device="cpu"):
     model.eval()
     totals, count = {"box": 0.0, "obj": 0.0, "cls": 0.0, "total": 0.0}, 0
     with torch.no_grad():
         for start in range(0, len(frames), batch):
             images, targets = frames.batch(range(start, min(start + batch, len(frames))))
+            images, targets = images.to(device), targets.to(device)
             loss, parts = yolo_loss(model(network_input(images, variant)), targets, anchors)
             n = len(images)
             totals["total"] += float(loss) / n * n
@@ -212,7 +336,7 @@ def ball_radius_m(data):
     return values.pop() if len(values) == 1 else None
 
 
-def export(model, variant, anchors, height, width, path, data=None):
+def export(model, variant, anchors, height, width, path, data=None, classes=None):
     import onnx
 
     model.eval()
@@ -225,7 +349,7 @@ def export(model, variant, anchors, height, width, path, data=None):
     fmt = lambda rows: ",".join(f"{v:g}" for row in rows for v in row)
     props = {
         "pitchvision.version": "1",
-        "pitchvision.classes": ",".join(CLASSES),
+        "pitchvision.classes": ",".join(classes or CLASSES),
         "pitchvision.anchors": fmt(anchors[3:6].tolist()) + ";" + fmt(anchors[0:3].tolist()),
         "pitchvision.strides": "32,16",
         "pitchvision.input": spec["input"],
@@ -271,6 +395,24 @@ def plot(log_rows, path, title):
 
 def main():
     args = parse()
+    processes = Processes()
+    try:
+        run(args, processes)
+    finally:
+        processes.close()
+
+
+def run(args, processes):
+    if args.shards < 1 or args.batch % args.shards:
+        raise SystemExit(f"--shards {args.shards} must be at least 1 and divide --batch {args.batch}")
+    if processes.world > 1:
+        if args.shards not in (1, processes.world):
+            raise SystemExit(f"--shards {args.shards} under torchrun with {processes.world} processes: "
+                             "the processes are the shards")
+        args.shards = processes.world
+        if args.batch % args.shards:
+            raise SystemExit(f"--batch {args.batch} does not split into {processes.world} processes")
+    lead = processes.lead
     if args.threads:
         torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -291,13 +433,19 @@ def main():
     if val_root is None:
         raise SystemExit("no validation set: give --val (a rendered set with a val split, or a team's folder)")
     val = Frames(val_root, "val", args.channels, limit and max(limit // 4, 2))
-    print(f"{len(train)} training frames from {len(args.data)} sets and {len(val)} validation frames "
-          f"loaded in {time.time() - started:.0f} s", flush=True)
+    if lead:
+        print(f"{len(train)} training frames from {len(args.data)} sets and {len(val)} validation frames "
+              f"loaded in {time.time() - started:.0f} s" + (f", {processes.world} processes on "
+                                                             f"{processes.device.type}" if processes.world > 1 else ""),
+              flush=True)
     height, width = train.rgb[0].shape[:2]
-    model = build_model(args.variant, args.width)
     resumed = resumed_state(args.resume, args) if args.resume else None
+    model = build_model(args.variant, args.width, darknet=args.init == "coco")
     source = args.resume or args.init
-    if source:
+    if args.init == "coco" and resumed is None:
+        model, anchors = coco_init(args)
+        (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": "coco"}) + "\n")
+    elif source:
         checkpoint = resumed if resumed is not None else read_checkpoint(args.init, "--init")
         try:
             model.load_state_dict(checkpoint["model"])
@@ -305,10 +453,12 @@ def main():
             raise SystemExit(f"{source}: not a checkpoint of this model (--channels, --width): {error}")
         anchors = checkpoint["anchors"]
         # A resumed run keeps the anchors file its first part wrote.
-        if args.init or not (out / "anchors.json").exists():
+        if resumed is None or not (out / "anchors.json").exists():
             (out / "anchors.json").write_text(json.dumps({"anchors": anchors.tolist(), "from": str(source)}) + "\n")
     else:
         anchors = anchors_for(train, out, args.seed if args.anchor_seed is None else args.anchor_seed)
+    anchors = anchors.to(processes.device)
+    network = processes.wrap(model)
     decay = [p for n, p in model.named_parameters() if p.ndim == 4]
     no_decay = [p for n, p in model.named_parameters() if p.ndim != 4]
     optimiser = torch.optim.AdamW([{"params": decay, "weight_decay": 5e-4}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
@@ -320,8 +470,10 @@ def main():
         torch.set_rng_state(resumed["torch_rng"])
         log_rows, iteration, earlier_wall = resumed["log_rows"], resumed["iteration"], resumed["wall_s"]
         first_epoch = resumed["epoch"] + 1
-        print(f"resumed after epoch {resumed['epoch']} (iteration {iteration}) from {args.resume}", flush=True)
-    per_epoch = math.ceil(len(train) / args.batch)
+        if lead:
+            print(f"resumed after epoch {resumed['epoch']} (iteration {iteration}) from {args.resume}", flush=True)
+    # Shards need whole batches: an epoch's last, short one is left out.
+    per_epoch = math.ceil(len(train) / args.batch) if args.shards == 1 else max(len(train) // args.batch, 1)
     total = args.iterations or per_epoch * args.epochs
     warmup = min(200, total // 5 + 1)
 
@@ -336,27 +488,35 @@ def main():
     for epoch in range(first_epoch, epochs + 1):
         order = train.epoch_order(rng, args.weights)
         sums, seen, epoch_start = {"total": 0.0, "box": 0.0, "obj": 0.0, "cls": 0.0}, 0, time.time()
-        for start in range(0, len(order), args.batch):
+        for start in range(0, per_epoch * args.batch, args.batch):
             if iteration >= total:
                 break
             for group in optimiser.param_groups:
                 group["lr"] = lr_at(iteration)
             images, targets = train.batch(order[start : start + args.batch], rng)
-            loss, parts = yolo_loss(model(network_input(images, args.variant)), targets, anchors)
+            images, targets = images.to(processes.device), targets.to(processes.device)
+            loss, whole, parts = sharded_step(network, images, targets, anchors, args.variant, args.shards, processes)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
             optimiser.step()
-            if not torch.isfinite(loss):
-                raise SystemExit(f"loss is {float(loss)} at iteration {iteration}")
+            if not math.isfinite(whole):
+                raise SystemExit(f"loss is {whole} at iteration {iteration}")
             n = len(images)
-            sums["total"] += float(loss.detach())
+            sums["total"] += whole
             for k, v in parts.items():
                 sums[k] += v * n
             seen += n
             iteration += 1
         seconds = time.time() - epoch_start
-        val_loss = evaluate_loss(model, val, anchors, args.batch, args.variant)
+        if not lead:
+            # Process 0 evaluates, logs and saves; the others wait for its
+            # word on stopping.
+            if processes.decide(False):
+                stopped = True
+                break
+            continue
+        val_loss = evaluate_loss(model, val, anchors, args.batch, args.variant, processes.device)
         row = {"epoch": epoch, "iterations": iteration, "images_per_s": seen / seconds, "lr": lr_at(iteration - 1)}
         row.update({f"train_{k}": v / max(seen, 1) for k, v in sums.items()})
         row.update({f"val_{k}": v for k, v in val_loss.items()})
@@ -369,17 +529,19 @@ def main():
         wall = earlier_wall + time.time() - started
         # Written whole, then renamed: a run killed while saving keeps the
         # previous epoch's state.
-        torch.save({"model": model.state_dict(), "anchors": anchors, "args": vars(args), "epoch": epoch,
+        torch.save({"model": model.state_dict(), "anchors": anchors.cpu(), "args": vars(args), "epoch": epoch,
                     "iteration": iteration, "optimiser": optimiser.state_dict(), "rng": rng.bit_generator.state,
                     "pose_rng": train.pose_rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                     "log_rows": log_rows, "wall_s": wall}, out / "last.pt.partial")
         (out / "last.pt.partial").replace(out / "last.pt")
         per_epoch_s = (time.time() - loop_start) / (epoch - first_epoch + 1)
         expected_next = time.time() - started + per_epoch_s
-        if epoch < epochs and (epoch == args.stop_after_epoch
-                               or (args.max_minutes and expected_next > args.max_minutes * 60)):
+        if processes.decide(epoch < epochs and (epoch == args.stop_after_epoch
+                                                or (args.max_minutes and expected_next > args.max_minutes * 60))):
             stopped = True
             break
+    if not lead:
+        return
     if stopped:
         print(f"stopped after epoch {epoch} of {epochs}: continue with the same options and "
               f"--resume {out / 'last.pt'}", flush=True)
@@ -390,7 +552,7 @@ def main():
     (out / "summary.json").write_text(json.dumps(summary) + "\n")
     print(json.dumps(summary), flush=True)
     if args.export:
-        export(model, args.variant, anchors, height, width, args.export, args.data)
+        export(model.cpu(), args.variant, anchors.cpu(), height, width, args.export, args.data)
         print(f"exported {args.export}", flush=True)
 
 
