@@ -87,6 +87,12 @@ class Frames:
             if not label.exists():
                 raise SystemExit(f"{path}: no labels {label}")
             rows = np.loadtxt(label, ndmin=2) if label.stat().st_size else np.zeros((0, 5))
+            # Ignored regions (`pitchvision dataset inputs --ignore`), class -1.
+            regions = label.with_name(label.name[: -len(".txt")] + ".ignore.txt")
+            if regions.exists() and regions.stat().st_size:
+                more = np.loadtxt(regions, ndmin=2)
+                more[:, 0] = -1
+                rows = np.concatenate([rows.reshape(-1, 5), more])
             boxes = np.zeros((len(rows), 5))
             if len(rows):
                 boxes[:, 0] = rows[:, 0]

@@ -53,10 +53,28 @@ def combine(terms, batch, positives, shards):
     return total, parts
 
 
+def ignored_cells(regions, batch, gh, gw, stride, device):
+    """Objectness weights (batch x 3 x gh x gw): 0 in the cells whose centre
+    lies inside one of the image's `regions` (rows [image, -1, x0, y0, x1,
+    y1] px), 1 elsewhere."""
+    weight = torch.ones(batch, 3, gh, gw, device=device)
+    cx = (torch.arange(gw, device=device) + 0.5) * stride
+    cy = (torch.arange(gh, device=device) + 0.5) * stride
+    for image, _, x0, y0, x1, y1 in regions.tolist():
+        inside = ((cy >= y0) & (cy < y1))[:, None] & ((cx >= x0) & (cx < x1))[None, :]
+        weight[int(image), :, inside] = 0.0
+    return weight
+
+
 def loss_terms(outputs, targets, anchors, strides=(32, 16), classes=3):
     """(box 1 - GIoU summed over positives, weighted objectness BCE as a
     mean over cells, class BCE summed over positives, the positives)."""
     device = outputs[0].device
+    # Ignored regions (class -1: people beside the field, whole goals):
+    # no objectness loss in the cells whose centre they hold, unless a
+    # positive is there; nothing else.
+    regions = targets[targets[:, 1] < 0]
+    targets = targets[targets[:, 1] >= 0]
     head_anchors = (anchors[3:6], anchors[0:3])
     gt_wh = targets[:, 4:6] - targets[:, 2:4]
     gt_centre = (targets[:, 2:4] + targets[:, 4:6]) / 2
@@ -72,6 +90,7 @@ def loss_terms(outputs, targets, anchors, strides=(32, 16), classes=3):
         b, _, gh, gw = output.shape
         pred = output.view(b, 3, 5 + classes, gh, gw).permute(0, 1, 3, 4, 2)
         obj_target = torch.zeros(pred.shape[:4], device=device)
+        weight = ignored_cells(regions, b, gh, gw, stride, device) if len(regions) else None
         if len(targets):
             ratio = gt_wh[:, None] / owned[None]  # M x 3 x 2
             fits = torch.max(ratio, 1 / ratio).max(2).values < 4.0
@@ -91,8 +110,10 @@ def loss_terms(outputs, targets, anchors, strides=(32, 16), classes=3):
                 g = giou(boxes, t[:, 2:6])
                 loss_box = loss_box + (1 - g).sum()
                 obj_target[bi, anchor_index, gy, gx] = g.detach().clamp(min=0)
+                if weight is not None:
+                    weight[bi, anchor_index, gy, gx] = 1.0
                 one_hot = F.one_hot(t[:, 1].long(), classes).float()
                 loss_cls = loss_cls + F.binary_cross_entropy_with_logits(p[:, 5:], one_hot, reduction="sum")
                 positives += len(gt_index)
-        loss_obj = loss_obj + OBJECT[h] * F.binary_cross_entropy_with_logits(pred[..., 4], obj_target)
+        loss_obj = loss_obj + OBJECT[h] * F.binary_cross_entropy_with_logits(pred[..., 4], obj_target, weight=weight)
     return loss_box, loss_obj, loss_cls, positives

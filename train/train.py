@@ -268,7 +268,8 @@ def resumed_state(path, args):
 
 
 def anchors_for(frames, out, seed):
-    wh = np.concatenate([b[:, 3:5] - b[:, 1:3] for b in frames.boxes if len(b)])
+    # Ignored regions (class -1) are not objects to fit.
+    wh = np.concatenate([b[b[:, 0] >= 0, 3:5] - b[b[:, 0] >= 0, 1:3] for b in frames.boxes if len(b)])
     anchors, mean_iou = kmeans_anchors(wh, seed=seed)
     (out / "anchors.json").write_text(json.dumps({"anchors": anchors.round(2).tolist(), "mean_iou": mean_iou}) + "\n")
     return torch.tensor(anchors.round(2), dtype=torch.float32)

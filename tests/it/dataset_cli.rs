@@ -350,13 +350,18 @@ fn coco_labels_give_what_the_yolo_files_give() {
     let coco = d.join("coco_train.json").display().to_string();
     let report = dataset(&["check", &path, "--coco", &coco]).unwrap();
     assert!(report.contains("4 frames"), "{report}");
-    let net_labels = || -> Vec<Vec<f64>> {
+    // The files of the split whose names end in `suffix`, sorted.
+    let files_ending = |suffix: &str| -> Vec<std::path::PathBuf> {
         let mut files: Vec<_> = std::fs::read_dir(d.join("images/train"))
             .unwrap()
             .map(|e| e.unwrap().path())
-            .filter(|p| p.to_string_lossy().ends_with(".net.txt"))
+            .filter(|p| p.to_string_lossy().ends_with(suffix))
             .collect();
         files.sort();
+        files
+    };
+    let net_labels = || -> Vec<Vec<f64>> {
+        let files = files_ending(".net.txt");
         assert_eq!(files.len(), 4);
         files
             .iter()
@@ -383,4 +388,55 @@ fn coco_labels_give_what_the_yolo_files_give() {
             assert!((a[k] - b[k]).abs() < 1e-5, "{a:?} vs {b:?}");
         }
     }
+    // Robots as an ignored region: out of the labels, into
+    // NAME.net.ignore.txt at the same place, class 0 (the first region).
+    let report = dataset(&[
+        "inputs",
+        &path,
+        "--size",
+        "160x128",
+        "--coco",
+        &coco,
+        "--classes",
+        "ball,goalpost",
+        "--ignore",
+        "robot",
+    ])
+    .unwrap();
+    let robots: Vec<&Vec<f64>> = from_yolo.iter().filter(|l| l[0] == 2.0).collect();
+    assert!(!robots.is_empty());
+    assert!(
+        report.contains(&format!("{} boxes of ignored regions", robots.len())),
+        "{report}"
+    );
+    assert!(net_labels().iter().all(|l| l[0] != 2.0));
+    let region_files = || files_ending(".net.ignore.txt");
+    let mut regions: Vec<Vec<f64>> = region_files()
+        .iter()
+        .flat_map(|f| {
+            let text = std::fs::read_to_string(f).unwrap();
+            text.lines()
+                .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+                .collect::<Vec<Vec<f64>>>()
+        })
+        .collect();
+    assert_eq!(region_files().len(), 4);
+    regions.sort_by(|a, b| a[1].partial_cmp(&b[1]).unwrap());
+    let mut robots: Vec<Vec<f64>> = robots.into_iter().cloned().collect();
+    robots.sort_by(|a, b| a[1].partial_cmp(&b[1]).unwrap());
+    assert_eq!(regions.len(), robots.len());
+    for (region, robot) in regions.iter().zip(&robots) {
+        assert_eq!(region[0], 0.0);
+        for k in 1..5 {
+            assert!(
+                (region[k] - robot[k]).abs() < 1e-5,
+                "{region:?} vs {robot:?}"
+            );
+        }
+    }
+    // Without --ignore, no regions of that run stay behind.
+    dataset(&["inputs", &path, "--size", "160x128", "--coco", &coco]).unwrap();
+    assert!(region_files().is_empty());
+    // Regions need COCO categories.
+    assert!(dataset(&["inputs", &path, "--ignore", "robot"]).is_err());
 }

@@ -63,7 +63,14 @@ pub fn check(dir: &Path, labels: &LabelSource, classes: &[String]) -> anyhow::Re
                 anyhow::Error::from(error)
             ));
         }
-        let found = match labels.frame(dir, &entry.image, &entry.labels, (width, height), classes) {
+        let found = match labels.frame(
+            dir,
+            &entry.image,
+            &entry.labels,
+            (width, height),
+            classes,
+            &[],
+        ) {
             Ok(found) => found,
             Err(problem) => {
                 report.missing_labels += 1;

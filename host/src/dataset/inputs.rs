@@ -12,6 +12,32 @@ pub fn input_paths(image: &Path) -> (PathBuf, PathBuf) {
     )
 }
 
+/// `NAME.png` → `NAME.net.ignore.txt`, the ignored regions in the network's
+/// coordinates.
+pub fn regions_path(image: &Path) -> PathBuf {
+    image.with_extension("net.ignore.txt")
+}
+
+/// The label lines `found`, moved into the letterboxed input, one a line.
+fn letterboxed_lines(
+    found: &[(String, String)],
+    letterbox: &Letterbox,
+    camera: (u32, u32),
+    check: impl Fn(&str) -> Option<String>,
+) -> anyhow::Result<String> {
+    let mut text = String::new();
+    for (at, line) in found {
+        if let Some(problem) = check(line) {
+            anyhow::bail!("{at}: {problem} (`pitchvision dataset check` lists every problem)");
+        }
+        let moved = letterboxed_label(line, letterbox, camera)
+            .with_context(|| format!("{at}: not a label line"))?;
+        text.push_str(&moved);
+        text.push('\n');
+    }
+    Ok(text)
+}
+
 /// The frame letterboxed into the network input as the detector does it
 /// ([`letterbox_rgb`]), as 8-bit RGB: the core's resampling yields whole
 /// values before its final division by 255, so they come back exactly.
@@ -72,7 +98,7 @@ pub fn letterboxed_label(line: &str, letterbox: &Letterbox, camera: (u32, u32)) 
 pub(super) fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut builder = SChannelBuilder::default();
     let source = LabelSource::new(args.coco.as_deref())?;
-    let (mut frames, mut with_s, mut ignored) = (0, 0, 0);
+    let (mut frames, mut with_s, mut ignored, mut regions) = (0, 0, 0, 0);
     for entry in entries(&args.dir)? {
         let name = entry.image.display().to_string();
         let frame = load_rgb(&entry.image)?;
@@ -96,20 +122,29 @@ pub(super) fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::
                 &entry.labels,
                 camera_size,
                 &args.classes,
+                &args.ignore,
             )
             .map_err(|problem| anyhow::anyhow!("{name}: {problem}"))?;
         ignored += found.ignored;
-        let mut labels = String::new();
-        for (at, line) in &found.lines {
-            if let Some(problem) = check_label(line, &args.classes) {
-                anyhow::bail!("{at}: {problem} (`pitchvision dataset check` lists every problem)");
-            }
-            let moved = letterboxed_label(line, &letterbox, camera_size)
-                .with_context(|| format!("{at}: not a label line"))?;
-            labels.push_str(&moved);
-            labels.push('\n');
-        }
+        regions += found.regions.len();
+        let labels = letterboxed_lines(&found.lines, &letterbox, camera_size, |line| {
+            check_label(line, &args.classes)
+        })?;
+        let region_lines = letterboxed_lines(&found.regions, &letterbox, camera_size, |line| {
+            check_label(line, &args.ignore)
+        })?;
         let (image_path, labels_path) = input_paths(&entry.image);
+        let region_path = regions_path(&entry.image);
+        if args.ignore.is_empty() {
+            // No regions of an earlier run stay beside labels of this one.
+            if region_path.exists() {
+                std::fs::remove_file(&region_path)
+                    .with_context(|| format!("cannot remove {}", region_path.display()))?;
+            }
+        } else {
+            std::fs::write(&region_path, region_lines)
+                .with_context(|| format!("cannot write {}", region_path.display()))?;
+        }
         save_rgb(
             &image_path,
             args.size.0,
@@ -131,7 +166,7 @@ pub(super) fn inputs_command(args: &InputsArgs, out: &mut dyn Write) -> anyhow::
     anyhow::ensure!(frames > 0, "{}: no frames", args.dir.display());
     writeln!(
         out,
-        "{}: {frames} frames at {}×{} (NAME.net.png, NAME.net.txt), {with_s} with an S plane (NAME.s.npy), {} without a pose (RGB only), {ignored} COCO boxes of other categories left out",
+        "{}: {frames} frames at {}×{} (NAME.net.png, NAME.net.txt), {with_s} with an S plane (NAME.s.npy), {} without a pose (RGB only), {regions} boxes of ignored regions (NAME.net.ignore.txt), {ignored} COCO boxes of other categories left out",
         args.dir.display(),
         args.size.0,
         args.size.1,

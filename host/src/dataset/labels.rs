@@ -4,8 +4,10 @@
 //! with `bbox = [x, y, w, h]` in pixels, `categories`). Either way a frame's
 //! labels come out as YOLO lines in the model's class order, so checking and
 //! letterboxing read one form. COCO categories outside the model's list
-//! (TORSO-21's line intersections, say) are left out and counted; an image
-//! the COCO file does not list has no labels.
+//! (TORSO-21's line intersections, say) are left out and counted, except
+//! the categories named as ignored regions (people beside the field, whole
+//! goals): their boxes come out apart, neither objects nor background for
+//! training. An image the COCO file does not list has no labels.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -22,6 +24,9 @@ pub struct FrameLabels {
     pub lines: Vec<(String, String)>,
     /// COCO boxes of categories outside the model's list, left out.
     pub ignored: usize,
+    /// `(where, line)` of the boxes of the ignored-region categories, as
+    /// YOLO lines whose class is the category's place in that list.
+    pub regions: Vec<(String, String)>,
 }
 
 /// The label source of a dataset.
@@ -44,8 +49,8 @@ impl LabelSource {
     }
 
     /// The labels of the frame `image` (of `width × height`) of the dataset
-    /// in `dir`, whose YOLO file would be `yolo`; `Err` with a message when
-    /// it has none.
+    /// in `dir`, whose YOLO file would be `yolo`, with the COCO categories
+    /// `regions` as ignored regions; `Err` with a message when it has none.
     pub fn frame(
         &self,
         dir: &Path,
@@ -53,6 +58,7 @@ impl LabelSource {
         yolo: &Path,
         (width, height): (u32, u32),
         classes: &[String],
+        regions: &[String],
     ) -> Result<FrameLabels, String> {
         match self {
             Self::Yolo => {
@@ -69,9 +75,12 @@ impl LabelSource {
                         )
                     })
                     .collect();
-                Ok(FrameLabels { lines, ignored: 0 })
+                Ok(FrameLabels {
+                    lines,
+                    ..FrameLabels::default()
+                })
             }
-            Self::Coco(coco) => coco.frame(dir, image, (width, height), classes),
+            Self::Coco(coco) => coco.frame(dir, image, (width, height), classes, regions),
         }
     }
 }
@@ -158,6 +167,7 @@ impl CocoLabels {
         image: &Path,
         (width, height): (u32, u32),
         classes: &[String],
+        regions: &[String],
     ) -> Result<FrameLabels, String> {
         let relative = image
             .strip_prefix(dir)
@@ -181,13 +191,17 @@ impl CocoLabels {
             ));
         }
         let mut labels = FrameLabels::default();
+        let named = |list: &[String], category: &str| {
+            list.iter().position(|c| c.eq_ignore_ascii_case(category))
+        };
         for (id, category, [x, y, w, h]) in &frame.boxes {
-            let Some(class) = classes
-                .iter()
-                .position(|c| c.eq_ignore_ascii_case(category))
-            else {
-                labels.ignored += 1;
-                continue;
+            let (into, class) = match (named(classes, category), named(regions, category)) {
+                (Some(class), _) => (&mut labels.lines, class),
+                (None, Some(region)) => (&mut labels.regions, region),
+                (None, None) => {
+                    labels.ignored += 1;
+                    continue;
+                }
             };
             let (fw, fh) = (width as f64, height as f64);
             let line = format!(
@@ -197,9 +211,7 @@ impl CocoLabels {
                 w / fw,
                 h / fh
             );
-            labels
-                .lines
-                .push((format!("{} annotation {id}", self.file.display()), line));
+            into.push((format!("{} annotation {id}", self.file.display()), line));
         }
         Ok(labels)
     }
@@ -241,6 +253,7 @@ mod tests {
                 Path::new("unused.txt"),
                 (200, 100),
                 &classes(),
+                &[],
             )
             .unwrap();
         let lines: Vec<&str> = found.lines.iter().map(|(_, l)| l.as_str()).collect();
@@ -258,10 +271,24 @@ mod tests {
         // image the file does not list has no labels.
         let moved = dir.path().join("elsewhere/frame.png");
         assert!(source
-            .frame(dir.path(), &moved, Path::new("x"), (200, 100), &classes())
+            .frame(
+                dir.path(),
+                &moved,
+                Path::new("x"),
+                (200, 100),
+                &classes(),
+                &[]
+            )
             .is_ok());
         let error = source
-            .frame(dir.path(), &image, Path::new("x"), (640, 480), &classes())
+            .frame(
+                dir.path(),
+                &image,
+                Path::new("x"),
+                (640, 480),
+                &classes(),
+                &[],
+            )
             .unwrap_err();
         assert!(error.contains("says 200×100"), "{error}");
         let error = source
@@ -271,9 +298,27 @@ mod tests {
                 Path::new("x"),
                 (1, 1),
                 &classes(),
+                &[],
             )
             .unwrap_err();
         assert!(error.contains("not in"), "{error}");
+        // A category named as an ignored region comes out apart, its class
+        // its place in that list.
+        let regions = ["human", "l-intersection"].map(String::from);
+        let found = source
+            .frame(
+                dir.path(),
+                &image,
+                Path::new("x"),
+                (200, 100),
+                &classes(),
+                &regions,
+            )
+            .unwrap();
+        assert_eq!(found.lines.len(), 2);
+        assert_eq!(found.ignored, 0);
+        let regions: Vec<&str> = found.regions.iter().map(|(_, l)| l.as_str()).collect();
+        assert_eq!(regions, ["1 0.012500 0.025000 0.025000 0.050000"]);
     }
 
     #[test]

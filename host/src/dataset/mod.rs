@@ -91,6 +91,11 @@ struct InputsArgs {
     /// Labels from this COCO file instead of YOLO files.
     #[arg(long)]
     coco: Option<PathBuf>,
+    /// COCO categories that are ignored regions (people, whole goals):
+    /// neither objects nor background in training; their boxes go to
+    /// NAME.net.ignore.txt (YOLO lines, the class their place here).
+    #[arg(long, value_delimiter = ',', requires = "coco")]
+    ignore: Vec<String>,
 }
 
 #[derive(Debug, Args)]
