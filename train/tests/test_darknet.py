@@ -3,8 +3,8 @@ exported and run by `pitchvision detect`, it finds what OpenCV's darknet
 reader finds (fixtures/reference/darknet_coco_opencv.json, written by
 OpenCV 4.10 with make_darknet_reference.py); the RGB-S network started
 from it computes the RGB one; its heads start from sports ball and person;
-`train.py --init coco` trains and exports; bad cfg and weights files are
-refused by name."""
+`train.py --init coco` trains and exports; float16 weights (fp16.py) keep
+the detections; bad cfg and weights files are refused by name."""
 import json
 import pathlib
 import subprocess
@@ -39,10 +39,10 @@ def coco():
     return darknet.coco_model()
 
 
-def test_the_coco_model_detects_what_opencv_detects(tmp_path, coco):
-    model, anchors, names, (width, height) = coco
-    onnx_path = tmp_path / "coco.onnx"
-    train.export(model, "rgb", anchors, height, width, onnx_path, classes=names)
+def detections_match_opencv(onnx_path, tmp_path, size, box_tolerance, score_tolerance):
+    """Asserts that `pitchvision detect` with the model finds OpenCV's
+    detections on every crop; returns how many it compared."""
+    width, height = size
     reference = json.loads(REFERENCE.read_text())
     camera = tmp_path / "camera.yaml"
     camera.write_text(CAMERA)
@@ -60,16 +60,33 @@ def test_the_coco_model_detects_what_opencv_detects(tmp_path, coco):
         unmatched = list(found)
         for want in expected:
             match = next((d for d in unmatched if d["class"] == want["class"]
-                          and max(abs(a - b) for a, b in zip(d["bbox"], want["xyxy"])) <= BOX_TOLERANCE_PX
-                          and abs(d["score"] - want["score"]) <= SCORE_TOLERANCE), None)
+                          and max(abs(a - b) for a, b in zip(d["bbox"], want["xyxy"])) <= box_tolerance
+                          and abs(d["score"] - want["score"]) <= score_tolerance), None)
             if match is None:
                 # Only a box at the threshold may fall on the other side.
-                assert want["score"] < score_min + SCORE_TOLERANCE, f"{name}: OpenCV's {want} not found in {found}"
+                assert want["score"] < score_min + score_tolerance, f"{name}: OpenCV's {want} not found in {found}"
             else:
                 unmatched.remove(match)
                 compared += 1
-        assert all(d["score"] < score_min + SCORE_TOLERANCE for d in unmatched), f"{name}: beyond OpenCV's: {unmatched}"
+        assert all(d["score"] < score_min + score_tolerance for d in unmatched), f"{name}: beyond OpenCV's: {unmatched}"
     assert compared == sum(len(v) for v in reference["frames"].values()) >= 8
+    return compared
+
+
+def test_the_coco_model_detects_what_opencv_detects_in_float32_and_float16_weights(tmp_path, coco):
+    model, anchors, names, size = coco
+    onnx_path = tmp_path / "coco.onnx"
+    train.export(model, "rgb", anchors, size[1], size[0], onnx_path, classes=names)
+    detections_match_opencv(onnx_path, tmp_path, size, BOX_TOLERANCE_PX, SCORE_TOLERANCE)
+    # Half the file, the weights rounded to float16: within 0.5 px and
+    # 0.01 of OpenCV's float32 network (measured: 0.059 px, 0.0013).
+    import onnx
+    from fp16 import to_fp16
+
+    half = tmp_path / "coco.fp16.onnx"
+    onnx.save(to_fp16(onnx.load(str(onnx_path))), str(half))
+    assert half.stat().st_size < 0.55 * onnx_path.stat().st_size
+    detections_match_opencv(half, tmp_path, size, 0.5, 0.01)
 
 
 def test_rgbs_from_coco_starts_as_rgb_and_its_heads_from_ball_and_person(coco):
