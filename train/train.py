@@ -337,7 +337,27 @@ def ball_radius_m(data):
     return values.pop() if len(values) == 1 else None
 
 
-def export(model, variant, anchors, height, width, path, data=None, classes=None):
+def provenance(args):
+    """The metadata saying how a model was trained: where it started, the
+    data mix, the epochs and the commit of train/ (with `+changes` when
+    train/ differs from it)."""
+    import subprocess
+
+    here = pathlib.Path(__file__).resolve().parent
+    git = lambda *a: subprocess.run(["git", "-C", str(here), *a], capture_output=True, text=True)
+    commit = git("rev-parse", "HEAD").stdout.strip() or "unknown"
+    if git("status", "--porcelain", "--", str(here)).stdout.strip():
+        commit += "+changes"
+    weights = args.weights or ["frames"] * len(args.data)
+    return {
+        "pitchvision.init": args.init or "random",
+        "pitchvision.data_mix": ";".join(f"{d}={w}" for d, w in zip(args.data, weights)),
+        "pitchvision.epochs": str(args.epochs if not args.iterations else f"{args.iterations} iterations"),
+        "pitchvision.trained_at": commit,
+    }
+
+
+def export(model, variant, anchors, height, width, path, data=None, classes=None, info=None):
     import onnx
 
     model.eval()
@@ -365,6 +385,7 @@ def export(model, variant, anchors, height, width, path, data=None, classes=None
     radius = ball_radius_m(data)
     if radius is not None:
         props["pitchvision.ball_radius_m"] = radius
+    props.update(info or {})
     onnx.helper.set_model_props(m, props)
     onnx.checker.check_model(m)
     onnx.save(m, str(path))
@@ -553,7 +574,8 @@ def run(args, processes):
     (out / "summary.json").write_text(json.dumps(summary) + "\n")
     print(json.dumps(summary), flush=True)
     if args.export:
-        export(model.cpu(), args.variant, anchors.cpu(), height, width, args.export, args.data)
+        export(model.cpu(), args.variant, anchors.cpu(), height, width, args.export, args.data,
+               info=provenance(args))
         print(f"exported {args.export}", flush=True)
 
 

@@ -138,6 +138,11 @@ def test_init_coco_trains_and_exports_with_cocos_anchors(tmp_path, coco):
     meta = onnxruntime.InferenceSession(str(model)).get_modelmeta().custom_metadata_map
     fmt = lambda rows: ",".join(f"{v:g}" for row in rows for v in row)
     assert meta["pitchvision.anchors"] == fmt(anchors[3:6].tolist()) + ";" + fmt(anchors[0:3].tolist())
+    # How it was trained.
+    assert meta["pitchvision.init"] == "coco"
+    assert meta["pitchvision.data_mix"] == f"{data}=frames"
+    assert meta["pitchvision.epochs"] == "2 iterations"
+    assert len(meta["pitchvision.trained_at"].split("+")[0]) == 40
     refused = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), "--data", str(data), "--variant",
                               "rgbs", "--init", "coco", "--width", "0.5", "--out", str(tmp_path / "half")],
                              capture_output=True, text=True)
