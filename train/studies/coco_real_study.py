@@ -16,13 +16,15 @@ Scored, for each model, with `pitchvision eval` at the defaults:
   not seen);
 - the held-out MSL recordings (data/real/msl/val: 149 frames of 15
   recordings no training frame comes from);
-- a rendered SPL test split (plain look, the renderer's default
-  distractor balls);
+- a rendered test split of the league (plain look, the renderer's
+  default distractor balls; `--rendered`);
 - the Rome frame (../shared/real, read only), where it exists: what is
   detected at 0.25.
 The models: the given one, COCO before fine-tuning (train/darknet.py's
 start: ball and robot from sports ball and person, goal post fresh) and
-the shipped SPL RGB model (fixtures/models/yolov3_tiny_rgb_spl.onnx).
+the shipped quarter-width RGB model of the league (`--baseline`: the SPL
+one by default; for KidSize, fixtures/models/yolov3_tiny_rgb.onnx with a
+KidSize test split rendered with seed 313 and no --league).
 """
 import argparse
 import pathlib
@@ -69,19 +71,21 @@ def main():
     parser.add_argument("model", type=pathlib.Path)
     parser.add_argument("--real", type=pathlib.Path, default=ROOT / "data" / "real")
     parser.add_argument("--rendered", type=pathlib.Path, default=ROOT / "data" / "spl_test")
+    parser.add_argument("--baseline", type=pathlib.Path, default=ROOT / "fixtures" / "models" / "yolov3_tiny_rgb_spl.onnx",
+                        help="the shipped quarter-width model to compare with (the KidSize one: yolov3_tiny_rgb.onnx)")
     parser.add_argument("--out", type=pathlib.Path, required=True)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         start = pathlib.Path(tmp) / "coco_start.onnx"
         coco_start(start)
         models = [("fine-tuned", args.model), ("COCO, before fine-tuning", start),
-                  ("shipped SPL RGB, quarter width", ROOT / "fixtures" / "models" / "yolov3_tiny_rgb_spl.onnx")]
+                  (f"shipped {args.baseline.stem}, quarter width", args.baseline)]
         rows = [(name, figures(path, args)) for name, path in models]
     lines = [f"# {args.model.name}: COCO start, fine-tuned on renders and real frames", "",
              "Written by `train/studies/coco_real_study.py` (its docstring gives the commands).", "",
              "| model | HULKs ball AP@0.5 | HULKs robot AP@0.5 | HULKs balls / robots found at 0.25 | "
              "HULKs detections a frame on nothing | MSL held-out AP@0.5 ball / robot / goal post | "
-             "rendered SPL mAP@0.5 / @0.7 / @0.9 | Rome frame at 0.25 |",
+             "rendered test mAP@0.5 / @0.7 / @0.9 | Rome frame at 0.25 |",
              "|---|---|---|---|---|---|---|---|"]
     for name, (hulks, msl, rendered, rome) in rows:
         nothing = hulks["unmatched"]["per_frame"]
