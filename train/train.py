@@ -47,7 +47,7 @@ import torch
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from anchors import kmeans_anchors  # noqa: E402
 from data import Frames, has_split  # noqa: E402
-from loss import combine, loss_terms, yolo_loss  # noqa: E402
+from loss import BOX, CLASS, combine, loss_terms, yolo_loss  # noqa: E402
 from model import YoloV3Tiny  # noqa: E402
 
 CLASSES = ["ball", "goalpost", "robot"]
@@ -236,8 +236,6 @@ def sharded_step(model, images, targets, anchors, variant, shards, processes):
     loss = sum(losses) / len(losses)
     p = max(positives, 1)
     parts = {"box": box / p, "obj": obj / shards, "cls": cls / p}
-    from loss import BOX, CLASS
-
     total = batch * (BOX * parts["box"] + parts["obj"] + CLASS * parts["cls"])
     return loss, total, parts
 
