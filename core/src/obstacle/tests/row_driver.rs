@@ -92,23 +92,36 @@ fn streaming_refuses_what_it_cannot_do_exactly() {
     );
     assert_eq!(result, Err(RowsError::Source("cable pulled")));
     let narrow = Image::with_layout(&pixels[..], 32, 96, 3, 192).unwrap();
-    let buffers =
-        rows::RowsBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).unwrap();
-    let result = rows::detect_rows(
-        &mut rows::ImageRows::new(&narrow),
-        &geometry,
-        &config,
-        &layout,
-        &mut grid,
-        buffers,
-        None,
-        &mut out,
+    // Rows of another width are refused wherever they are read: narrow rows
+    // and wider rows (never read in part) in the band, and narrow rows
+    // above it, which a camera that sees no ground reads and drops.
+    let wide_pixels = vec![0u8; 66 * 3 * 96];
+    let wide = Image::with_layout(&wide_pixels[..], 66, 96, 3, 198).unwrap();
+    let sky = CameraGeometry::new(
+        camera(64, 96, false),
+        CameraPose::from_height_and_angles(0.5, 0.0, -1.2, 0.0).unwrap(),
     );
-    assert_eq!(
-        result,
-        Err(RowsError::Detector(ObstacleError::FrameMismatch {
-            width: 64,
-            height: 96
-        }))
-    );
+    for (rows_frame, geometry) in [(&narrow, &geometry), (&wide, &geometry), (&narrow, &sky)] {
+        let buffers =
+            rows::RowsBuffers::split(&layout, 64, 1, &mut bytes, &mut words, &mut ends).unwrap();
+        let result = rows::detect_rows(
+            &mut rows::ImageRows::new(rows_frame),
+            geometry,
+            &config,
+            &layout,
+            &mut grid,
+            buffers,
+            None,
+            &mut out,
+        );
+        assert_eq!(
+            result,
+            Err(RowsError::Detector(ObstacleError::FrameMismatch {
+                width: 64,
+                height: 96
+            })),
+            "{} px rows",
+            rows_frame.width()
+        );
+    }
 }

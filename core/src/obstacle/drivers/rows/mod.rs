@@ -121,6 +121,22 @@ impl<C: AsRef<[u8]>> LineSource for ImageRows<'_, C> {
     }
 }
 
+/// The source's next row, which must hold `width` pixels of three bytes: a
+/// row of another length (a source of another size than the camera's) is
+/// refused as [`ObstacleError::FrameMismatch`], as the frame driver refuses
+/// such a frame, never read in part.
+pub(super) fn read_row<S: LineSource>(
+    source: &mut S,
+    width: u32,
+    height: u32,
+) -> Result<&[u8], RowsError<S::Error>> {
+    let row = source.next_row().map_err(RowsError::Source)?;
+    if row.len() != (width as usize).saturating_mul(3) {
+        return Err(ObstacleError::FrameMismatch { width, height }.into());
+    }
+    Ok(row)
+}
+
 /// Runs the detector on a frame delivered row by row; the result is
 /// [`crate::obstacle::detect`]'s for the same frame (see the module documentation),
 /// or an error. `green_lut` (built for the configured thresholds) replaces
@@ -220,7 +236,7 @@ pub fn detect_rows<
     };
     // Rows above the window: read and dropped.
     for _ in 0..raw_start {
-        source.next_row().map_err(RowsError::Source)?;
+        read_row(source, width, height)?;
     }
     let RowsBuffers {
         opened,

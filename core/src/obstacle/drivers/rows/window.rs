@@ -2,7 +2,7 @@
 //! each source row through the green filter, each chunk of rows through
 //! the opening, as far ahead as the foot walk reaches.
 
-use super::LineSource;
+use super::{read_row, LineSource};
 use crate::image::Image;
 use crate::obstacle::stages::colour::GREEN;
 use crate::obstacle::stages::field_model::Sampler;
@@ -88,7 +88,7 @@ impl OpenedWindow<'_> {
             self.raw_lo = keep_lo;
             while self.raw_hi < need_hi {
                 let at = (self.raw_hi - self.raw_lo) as usize * width;
-                let row = source.next_row().map_err(RowsError::Source)?;
+                let row = read_row(source, width as u32, self.height)?;
                 if let Some(sampler) = green.sampler.as_mut() {
                     sampler.sample_row(self.raw_hi, row, config.channel_order);
                 }
@@ -151,7 +151,7 @@ impl OpenedWindow<'_> {
         green: &mut RowGreen<'_>,
     ) -> Result<(), RowsError<S::Error>> {
         while self.raw_hi < self.height {
-            let row = source.next_row().map_err(RowsError::Source)?;
+            let row = read_row(source, self.width as u32, self.height)?;
             if let Some(sampler) = green.sampler.as_mut() {
                 sampler.sample_row(self.raw_hi, row, config.channel_order);
             }
