@@ -247,7 +247,10 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                 let (x, y) = (node_position(column, width), node_position(row, height));
                 let node = self.nodes[(row * columns + column) as usize];
                 let sample = self.sample_of_ray(node.ray);
+                // A node out of range fails the whole grid: it is left
+                // uncomputed, so that no fill reads the nodes before it.
                 if sample.scale > MAX_SCALE_PX_PER_M {
+                    self.geometry = None;
                     return Err(ScaleMapError::ScaleOutOfRange {
                         x,
                         y,
@@ -255,6 +258,7 @@ impl<const NODES: usize> ScaleGrid<NODES> {
                     });
                 }
                 if sample.line_width > MAX_LINE_WIDTH_PX {
+                    self.geometry = None;
                     return Err(ScaleMapError::LineWidthOutOfRange {
                         x,
                         y,

@@ -350,6 +350,20 @@ fn bad_requests_are_errors() {
         grid.compute(&close, 64, 64, MapTransform::IDENTITY, config),
         Err(ScaleMapError::ScaleOutOfRange { .. }) | Err(ScaleMapError::LineWidthOutOfRange { .. })
     ));
+    // A compute that fails leaves no grid to fill, not the last good
+    // grid's nodes mixed with the failed one's.
+    let mut good = vec![0u32; 64 * 64];
+    let mut good = Image::new(&mut good[..], 64, 64).unwrap();
+    grid.compute(&geometry, 64, 64, MapTransform::IDENTITY, config)
+        .unwrap();
+    assert_eq!(grid.fill(&mut good, Evaluation::Interpolated), Ok(()));
+    assert!(grid
+        .compute(&close, 64, 64, MapTransform::IDENTITY, config)
+        .is_err());
+    assert_eq!(
+        grid.fill(&mut good, Evaluation::Interpolated),
+        Err(ScaleMapError::NotComputed)
+    );
 }
 
 #[test]
