@@ -6,7 +6,7 @@
 //! objectness `σ(to)`, class probabilities `σ(tc)` (YOLOv3's independent
 //! logistic classifiers). A box's score is objectness × its best class.
 
-use super::contract::Head;
+use super::contract::{Head, OutputLayout};
 
 /// A detection before or after NMS, network pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,25 +29,76 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
-/// Appends the boxes of one head whose score reaches `threshold`.
+/// The boxes of a model's outputs (in the layout's order) whose score
+/// reaches `threshold`, before NMS, in place of `out`'s: every head
+/// decoded, or the rows of the decoded tensor. Returns how many cells or
+/// rows reached the threshold with a box that is not one (a NaN or an
+/// infinity, a negative size): left out, and counted so that the caller can
+/// say so.
+pub fn decode_outputs(
+    layout: &OutputLayout,
+    outputs: &[Vec<f32>],
+    classes: usize,
+    threshold: f32,
+    out: &mut Vec<Candidate>,
+) -> usize {
+    out.clear();
+    match layout {
+        OutputLayout::Heads(heads) => heads
+            .iter()
+            .zip(outputs)
+            .map(|(head, data)| decode_head(data, head, classes, threshold, out))
+            .sum(),
+        OutputLayout::Decoded(_) => outputs
+            .first()
+            .map_or(0, |data| decode_rows(data, classes, threshold, out)),
+    }
+}
+
+/// Appends the box of centre `(cx, cy)` and size `(w, h)` if it is one:
+/// finite, with edges in order; whether it was.
+fn push_box(out: &mut Vec<Candidate>, class: usize, score: f32, [cx, cy, w, h]: [f32; 4]) -> bool {
+    let c = Candidate {
+        class,
+        score,
+        x0: cx - w / 2.0,
+        y0: cy - h / 2.0,
+        x1: cx + w / 2.0,
+        y1: cy + h / 2.0,
+    };
+    let is_box = [c.score, c.x0, c.y0, c.x1, c.y1]
+        .iter()
+        .all(|v| v.is_finite())
+        && c.x0 <= c.x1
+        && c.y0 <= c.y1;
+    if is_box {
+        out.push(c);
+    }
+    is_box
+}
+
+/// Appends the boxes of one head whose score reaches `threshold`; returns
+/// the cells left out for a box that is not one (see [`decode_outputs`]).
 pub fn decode_head(
     data: &[f32],
     head: &Head,
     classes: usize,
     threshold: f32,
     out: &mut Vec<Candidate>,
-) {
+) -> usize {
     let (gw, gh) = (head.grid_width, head.grid_height);
     let cells = gw * gh;
     let per_anchor = 5 + classes;
     if data.len() < 3 * per_anchor * cells {
-        return;
+        return 0;
     }
+    let mut broken = 0;
     let at = |anchor: usize, k: usize, cell: usize| data[(anchor * per_anchor + k) * cells + cell];
     for (anchor, &(anchor_w, anchor_h)) in head.anchors.iter().enumerate() {
         for cell in 0..cells {
             let objectness = sigmoid(at(anchor, 4, cell));
-            if objectness < threshold {
+            // NaN never reaches a threshold (a cell of NaN is no detection).
+            if objectness.is_nan() || objectness < threshold {
                 continue;
             }
             let (class, probability) = (0..classes)
@@ -57,7 +108,7 @@ pub fn decode_head(
                     |best, x| if x.1 > best.1 { x } else { best },
                 );
             let score = objectness * probability;
-            if score < threshold {
+            if score.is_nan() || score < threshold {
                 continue;
             }
             let (gx, gy) = ((cell % gw) as f32, (cell / gw) as f32);
@@ -66,21 +117,23 @@ pub fn decode_head(
             let cy = (sigmoid(at(anchor, 1, cell)) + gy) * stride;
             let w = anchor_w * at(anchor, 2, cell).clamp(-20.0, 10.0).exp();
             let h = anchor_h * at(anchor, 3, cell).clamp(-20.0, 10.0).exp();
-            out.push(Candidate {
-                class,
-                score,
-                x0: cx - w / 2.0,
-                y0: cy - h / 2.0,
-                x1: cx + w / 2.0,
-                y1: cy + h / 2.0,
-            });
+            broken += usize::from(!push_box(out, class, score, [cx, cy, w, h]));
         }
     }
+    broken
 }
 
 /// Appends the rows of a decoded `[N, 5 + classes]` tensor whose score
-/// reaches `threshold` (centre, size, objectness, class scores; activated).
-pub fn decode_rows(data: &[f32], classes: usize, threshold: f32, out: &mut Vec<Candidate>) {
+/// reaches `threshold` (centre, size, objectness, class scores; activated);
+/// returns the rows left out for a box that is not one (see
+/// [`decode_outputs`]).
+pub fn decode_rows(
+    data: &[f32],
+    classes: usize,
+    threshold: f32,
+    out: &mut Vec<Candidate>,
+) -> usize {
+    let mut broken = 0;
     for row in data.chunks_exact(5 + classes) {
         let (class, probability) =
             row[5..]
@@ -94,18 +147,17 @@ pub fn decode_rows(data: &[f32], classes: usize, threshold: f32, out: &mut Vec<C
                     }
                 });
         let score = row[4] * probability;
-        if score >= threshold && row[..4].iter().all(|v| v.is_finite()) {
-            let (cx, cy, w, h) = (row[0], row[1], row[2], row[3]);
-            out.push(Candidate {
-                class,
-                score,
-                x0: cx - w / 2.0,
-                y0: cy - h / 2.0,
-                x1: cx + w / 2.0,
-                y1: cy + h / 2.0,
-            });
+        if score.is_nan() || score < threshold {
+            continue;
         }
+        broken += usize::from(!push_box(
+            out,
+            class,
+            score,
+            [row[0], row[1], row[2], row[3]],
+        ));
     }
+    broken
 }
 
 /// Intersection over union of two candidates.
@@ -204,8 +256,26 @@ mod tests {
             set(&mut data, k, v);
         }
         let mut out = Vec::new();
-        decode_head(&data, &head(), classes, 0.25, &mut out);
+        assert_eq!(decode_head(&data, &head(), classes, 0.25, &mut out), 0);
         assert_eq!(out.len(), 1);
+        // A NaN objectness is no detection; a confident cell whose box is
+        // NaN, or infinite, is left out and counted.
+        let at = |anchor: usize, k: usize, cell: usize| (anchor * per_anchor + k) * cells + cell;
+        let mut broken = data.clone();
+        broken[at(0, 4, 3)] = f32::NAN;
+        // Anchor 2, cell 1: confident, with x NaN.
+        broken[at(2, 4, 1)] = 5.0;
+        broken[at(2, 5, 1)] = 5.0;
+        broken[at(2, 0, 1)] = f32::NAN;
+        // Anchor 0, cell 2: confident, with an anchor too wide for f32.
+        let mut huge = head();
+        huge.anchors[0] = (f32::MAX, 20.0);
+        broken[at(0, 4, 2)] = 5.0;
+        broken[at(0, 5, 2)] = 5.0;
+        broken[at(0, 2, 2)] = 5.0;
+        let mut kept = Vec::new();
+        assert_eq!(decode_head(&broken, &huge, classes, 0.25, &mut kept), 2);
+        assert_eq!(kept, out);
         let c = out[0];
         assert_eq!(c.class, 2);
         let expected_score = (1.0 / (1.0 + (-4f32).exp())) * (1.0 / (1.0 + (-3f32).exp()));

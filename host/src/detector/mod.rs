@@ -28,7 +28,7 @@ use serde::Serialize;
 
 use crate::maps::{HostScaleGrid, RayTableCache};
 use contract::{ModelContract, ModelError, OutputLayout};
-use decode::{decode_head, decode_rows, non_maximum_suppression, Candidate};
+use decode::{decode_outputs, non_maximum_suppression, Candidate};
 
 /// Refinement tolerance of the S channel's grid: 3 % of S, a small error
 /// next to what a network resolves (the same in training and inference, which
@@ -400,26 +400,18 @@ impl Detector {
         let outputs = outputs?;
         times.inference_ms = start.elapsed().as_secs_f64() * 1e3;
         let start = Instant::now();
-        self.candidates.clear();
-        let classes = self.contract.classes.len();
-        match &self.contract.layout {
-            OutputLayout::Heads(heads) => {
-                for (head, data) in heads.iter().zip(&outputs) {
-                    decode_head(
-                        data,
-                        head,
-                        classes,
-                        self.config.confidence,
-                        &mut self.candidates,
-                    );
-                }
-            }
-            OutputLayout::Decoded(_) => decode_rows(
-                &outputs[0],
-                classes,
-                self.config.confidence,
-                &mut self.candidates,
-            ),
+        let broken = decode_outputs(
+            &self.contract.layout,
+            &outputs,
+            self.contract.classes.len(),
+            self.config.confidence,
+            &mut self.candidates,
+        );
+        if broken > 0 {
+            log::warn!(
+                "the model gave {broken} confident boxes that are not boxes (NaN, infinite or \
+                 of negative size); left out"
+            );
         }
         times.decode_ms = start.elapsed().as_secs_f64() * 1e3;
         let start = Instant::now();
