@@ -92,19 +92,25 @@ pub fn rgb_image(data: Vec<u8>, width: u32, height: u32) -> Result<RgbImage, Ima
 
 /// Reads a PNG or JPEG file (grey, RGBA and 16-bit images are converted).
 pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageFileError> {
-    let read = |source| ImageFileError::Read {
+    let bytes = std::fs::read(path).map_err(|source| ImageFileError::Read {
         path: path.to_owned(),
         source,
+    })?;
+    decode_rgb(path, &bytes)
+}
+
+/// Decodes the bytes of a PNG or JPEG file read from `path` (the name in
+/// errors; the format is guessed from the bytes), as [`load_rgb`] does.
+pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, ImageFileError> {
+    let decode = |message: String| ImageFileError::Decode {
+        path: path.to_owned(),
+        message,
     };
-    let image = image::ImageReader::open(path)
-        .map_err(read)?
+    let image = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(read)?
+        .map_err(|error| decode(error.to_string()))?
         .decode()
-        .map_err(|error| ImageFileError::Decode {
-            path: path.to_owned(),
-            message: error.to_string(),
-        })?
+        .map_err(|error| decode(error.to_string()))?
         .into_rgb8();
     let (width, height) = (image.width(), image.height());
     rgb_image(image.into_raw(), width, height)

@@ -15,7 +15,7 @@ use pitchvision_core::{CameraModel, CameraPose};
 
 use crate::camera_info::CameraInfo;
 
-use crate::image_file::{load_rgb, RgbImage};
+use crate::image_file::{decode_rgb, ImageFileError, RgbImage};
 use crate::pose_file::parse_pose;
 
 /// One captured frame.
@@ -135,19 +135,46 @@ impl ReplaySource {
         };
         let index = self.before + self.next;
         self.next += 1;
-        let name = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("frame")
-            .to_owned();
-        let rgb = load_rgb(&path)?;
+        let image = std::fs::read(&path).map_err(|source| ImageFileError::Read {
+            path: path.clone(),
+            source,
+        })?;
         let sidecar = path.with_extension("json");
-        let (pose, timestamp, camera) = if sidecar.is_file() {
-            let text = std::fs::read_to_string(&sidecar)
-                .with_context(|| format!("cannot read {}", sidecar.display()))?;
-            let value: serde_json::Value = serde_json::from_str(&text)
+        let text = if sidecar.is_file() {
+            Some(
+                std::fs::read_to_string(&sidecar)
+                    .with_context(|| format!("cannot read {}", sidecar.display()))?,
+            )
+        } else {
+            None
+        };
+        replay_frame(&path, index, &image, text.as_deref()).map(Some)
+    }
+}
+
+/// The frame a replay delivers for the image file `path`, from the file's
+/// bytes and its sidecar's text (`None`: no sidecar), the `index`-th of the
+/// replay. A sidecar's pose or camera that is refused is logged and left
+/// out (the frame then runs without it); a sidecar that is not JSON, or an
+/// image that does not decode, is an error naming its file.
+pub fn replay_frame(
+    path: &Path,
+    index: usize,
+    image: &[u8],
+    sidecar_text: Option<&str>,
+) -> anyhow::Result<Frame> {
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("frame")
+        .to_owned();
+    let rgb = decode_rgb(path, image)?;
+    let sidecar = path.with_extension("json");
+    let (pose, timestamp, camera) = match sidecar_text {
+        Some(text) => {
+            let value: serde_json::Value = serde_json::from_str(text)
                 .with_context(|| format!("sidecar {}", sidecar.display()))?;
-            let pose = match parse_pose(&text) {
+            let pose = match parse_pose(text) {
                 Ok(pose) => Some(pose),
                 Err(error) => {
                     log::warn!("{}: {:#}", sidecar.display(), anyhow::Error::from(error));
@@ -156,7 +183,7 @@ impl ReplaySource {
             };
             let camera = value
                 .get("camera")
-                .map(|_| CameraInfo::from_yaml(&text).and_then(|c| c.to_model()));
+                .map(|_| CameraInfo::from_yaml(text).and_then(|c| c.to_model()));
             let camera = match camera {
                 Some(Ok(camera)) => Some(camera),
                 Some(Err(error)) => {
@@ -174,16 +201,15 @@ impl ReplaySource {
                 value.get("timestamp_s").and_then(|t| t.as_f64()),
                 camera,
             )
-        } else {
-            (None, None, None)
-        };
-        Ok(Some(Frame {
-            name,
-            timestamp_s: timestamp.unwrap_or(index as f64 / 30.0),
-            rgb,
-            pose,
-            camera,
-            sidecar: Some(sidecar),
-        }))
-    }
+        }
+        None => (None, None, None),
+    };
+    Ok(Frame {
+        name,
+        timestamp_s: timestamp.unwrap_or(index as f64 / 30.0),
+        rgb,
+        pose,
+        camera,
+        sidecar: Some(sidecar),
+    })
 }
