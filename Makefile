@@ -1,5 +1,5 @@
 # The two commands of the README: `make demo` and `make test`.
-.PHONY: demo test test-rust robot train train-run setup bench accuracy fixtures
+.PHONY: demo test test-rust robot train train-run setup bench accuracy fixtures fuzz
 
 CAMERA ?= fixtures/cameras/blackfly_wide.yaml
 POSE ?= fixtures/poses/walking.json
@@ -52,6 +52,13 @@ train:
 train-run:
 	scripts/setup --train
 	train/seed_run.sh
+
+# Coverage-guided fuzzing (AFL++ through cargo-afl) of every entry point,
+# FUZZ_SECONDS a target (default 60): executions, edges and crashes per
+# target; fails on any crash or broken oracle (scripts/fuzz,
+# docs/reliability.md).
+fuzz:
+	scripts/fuzz
 
 # The binary for the robot, with the V4L2 and Aravis backends.
 robot:
