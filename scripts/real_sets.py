@@ -23,7 +23,8 @@ The frames have no pose, so each sidecar carries a nominal camera only (for
 the size check); they train RGB models, or RGB-S models only where an S
 plane is supplied (`--nominal-pose H,PITCH` writes one from that assumed
 camera height in metres and pitch in degrees, with the nominal focal
-length `--focal`; an assumption, not a measurement).
+length `--focal` for the MSL frames and the NAO head camera's for the HULKs
+frames; an assumption, not a measurement).
 """
 import argparse
 import hashlib
@@ -40,6 +41,9 @@ HULKS = ROOT / "fixtures" / "real" / "hulks"
 MSL_CATEGORIES = ["ball", "robot", "human", "parking", "goalpost"]
 MSL_IGNORED = ["human", "parking"]
 VAL_MD5_BYTE_BELOW = 52
+# The NAO V6 head camera's focal length at 640x480 (fixtures/cameras/nao_640x480.yaml):
+# the HULKs frames come from that camera, so only its pose is assumed.
+NAO_FOCAL_PX = 600.0
 
 
 def recording(name):
@@ -59,8 +63,8 @@ def camera(width, height, focal):
             "distortion_coefficients": {"rows": 1, "cols": 5, "data": [0.0] * 5}}
 
 
-def sidecar(width, height, args):
-    side = {"camera": camera(width, height, args.focal)}
+def sidecar(width, height, args, focal=None):
+    side = {"camera": camera(width, height, focal or args.focal)}
     if args.nominal_pose:
         height_m, pitch = (float(v) for v in args.nominal_pose.split(","))
         side["pose"] = {"height_m": height_m, "pitch_deg": pitch, "roll_deg": 0.0, "yaw_deg": 0.0}
@@ -123,7 +127,8 @@ def hulks(out, args):
     for image in sorted((HULKS / "images").glob("*.png")):
         shutil.copyfile(image, folder / image.name)
         width, height = image_size(image)
-        (folder / (image.stem + ".json")).write_text(json.dumps(sidecar(width, height, args)) + "\n")
+        side = sidecar(width, height, args, NAO_FOCAL_PX * width / 640)
+        (folder / (image.stem + ".json")).write_text(json.dumps(side) + "\n")
     inputs(args.binary, folder, HULKS / "boxes.coco.json", ["goal"], args.size)
     shutil.copyfile(ROOT / "fixtures" / "real" / "README.md", folder / "NOTICE")
 

@@ -100,13 +100,20 @@ pub fn load_rgb(path: &Path) -> Result<RgbImage, ImageFileError> {
 }
 
 /// Decodes the bytes of a PNG or JPEG file read from `path` (the name in
-/// errors; the format is guessed from the bytes), as [`load_rgb`] does.
+/// errors; the format is the bytes' or else the name's), as [`load_rgb`]
+/// does.
 pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, ImageFileError> {
     let decode = |message: String| ImageFileError::Decode {
         path: path.to_owned(),
         message,
     };
-    let image = image::ImageReader::new(std::io::Cursor::new(bytes))
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes));
+    // The name's format where the bytes say none (a PNG whose signature is
+    // broken is decoded as a PNG, and its decoder says what is wrong).
+    if let Ok(format) = image::ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    let image = reader
         .with_guessed_format()
         .map_err(|error| decode(error.to_string()))?
         .decode()
