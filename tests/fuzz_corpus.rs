@@ -9,7 +9,12 @@
 use std::path::Path;
 
 use pitchvision_fuzz::seeds::{all, fixtures};
+use pitchvision_fuzz::targets::obstacles::points_found;
+use pitchvision_fuzz::targets::scale_map::computed;
 use pitchvision_fuzz::{CountingAllocator, Target};
+use pitchvision_host::camera_info::CameraInfo;
+use pitchvision_host::obstacle_config::parse_detector_config;
+use pitchvision_host::run::udp_pose::parse_packet;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -25,6 +30,36 @@ fn every_seed_passes_every_oracle() {
                 panic!("{}/{}: {violation}", target.name(), seed.name);
             }
         }
+    }
+}
+
+#[test]
+fn the_seeds_reach_the_end_of_each_pipeline() {
+    let seeds = all(&fixtures()).unwrap();
+    let of = |target| seeds.iter().filter(move |s| s.target == target);
+    // Every obstacle seed runs the whole pipeline, and most find points.
+    let points: Vec<usize> = of(Target::Obstacles)
+        .map(|s| points_found(&s.bytes).unwrap_or_else(|| panic!("{}: refused", s.name)))
+        .collect();
+    let with_points = points.iter().filter(|&&n| n > 0).count();
+    assert!(
+        with_points * 2 > points.len(),
+        "points per seed: {points:?}"
+    );
+    for seed in of(Target::ScaleMap) {
+        assert_eq!(computed(&seed.bytes), Ok(true), "{}", seed.name);
+    }
+    for seed in of(Target::Config) {
+        parse_detector_config(std::str::from_utf8(&seed.bytes).unwrap()).unwrap();
+    }
+    for seed in of(Target::CameraInfo) {
+        let text = std::str::from_utf8(&seed.bytes).unwrap();
+        CameraInfo::from_yaml(text)
+            .and_then(|c| c.to_model())
+            .unwrap();
+    }
+    for seed in of(Target::PosePacket) {
+        parse_packet(&seed.bytes).unwrap();
     }
 }
 

@@ -117,6 +117,9 @@ pub fn all(fixtures: &Path) -> anyhow::Result<Vec<Seed>> {
         // The scale map of the frame's camera and pose at 160 × 120.
         let mut bytes = vec![159, 119, (k % 3) as u8];
         bytes.extend(encode_geometry(160, 120, focal * 2.5, height_m, pitch));
+        let grid = pitchvision_core::ScaleGridConfig::DEFAULT;
+        bytes.extend(encode_value(grid.line_width_m, 0.0, 0.3));
+        bytes.extend(encode_value(grid.refine_tolerance, 0.0, 0.1));
         add(Target::ScaleMap, stem(frame), bytes);
         // Replay: the frame as a small PNG, with and without its sidecar.
         let mut png = Vec::new();

@@ -30,7 +30,7 @@ use pitchvision_core::obstacle::{
     ObstacleConfig, Obstacles, Strips,
 };
 use pitchvision_core::scale_map::ScaleGrid;
-use pitchvision_core::{CameraGeometry, ChannelOrder, Image};
+use pitchvision_core::{CameraGeometry, ChannelOrder, Image, ImageError};
 
 use crate::alloc_count::allocations_in;
 use crate::bytes::Bytes;
@@ -101,6 +101,11 @@ fn read_case(bytes: &mut Bytes<'_>) -> (Case, Option<CameraGeometry>) {
     (case, geometry)
 }
 
+/// The RGB view of a case's pixels.
+fn rgb_view(pixels: &[u8], width: u32, height: u32) -> Result<Image<&[u8], u8>, ImageError> {
+    Image::with_layout(pixels, width, height, 3, 3 * width as usize)
+}
+
 /// The frame driver's storage.
 struct FrameStorage {
     mask: Vec<u8>,
@@ -157,6 +162,30 @@ struct StripStorage {
     row: Vec<u8>,
 }
 
+/// The obstacle points the frame driver finds on one target input; `None`
+/// where its geometry is refused or the driver fails (how the seeds are
+/// checked to reach the pipeline's end).
+pub fn points_found(data: &[u8]) -> Option<usize> {
+    let (case, geometry) = read_case(&mut Bytes::new(data));
+    let (width, height) = (case.width, case.height);
+    let frame = rgb_view(&case.pixels, width, height).ok()?;
+    let mut grid = Box::new(ScaleGrid::<NODES>::new());
+    let mut storage = FrameStorage::new(width, height);
+    let mut found = Box::new(Found::new());
+    let buffers = storage.buffers(width, height).ok()?;
+    detect_observed(
+        &frame,
+        &geometry?,
+        &case.config,
+        &mut *grid,
+        buffers,
+        &mut found,
+        |_| {},
+    )
+    .ok()?;
+    Some(found.points.len())
+}
+
 /// Runs one target input.
 pub fn run(data: &[u8]) -> Result<(), Violation> {
     let mut bytes = Bytes::new(data);
@@ -172,7 +201,7 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
         strip_rows,
         pixels,
     } = case;
-    let frame = Image::new(&pixels[..], width, height)
+    let frame = rgb_view(&pixels, width, height)
         .map_err(|e| Violation(format!("frame view refused: {e}")))?;
     let mut grid = Box::new(ScaleGrid::<NODES>::new());
 

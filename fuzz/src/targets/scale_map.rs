@@ -51,12 +51,18 @@ impl Maps {
 
 /// Runs one target input.
 pub fn run(data: &[u8]) -> Result<(), Violation> {
+    computed(data).map(|_| ())
+}
+
+/// [`run`], and whether the grid was computed and filled (how the seeds
+/// are checked to reach the fills).
+pub fn computed(data: &[u8]) -> Result<bool, Violation> {
     let mut bytes = Bytes::new(data);
     let width = 1 + u32::from(bytes.byte()) % MAX_WIDTH;
     let height = 1 + u32::from(bytes.byte()) % MAX_HEIGHT;
     let flags = bytes.byte();
     let Some(geometry) = super::read_geometry(&mut bytes, width, height) else {
-        return Ok(());
+        return Ok(false);
     };
     let wanted = match flags % 3 {
         0 => GridMaps::Both,
@@ -68,7 +74,7 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
         let (x, y) = (bytes.value(-100.0, 100.0), bytes.value(-100.0, 100.0));
         match MapTransform::new(scale, x, y) {
             Ok(transform) => transform,
-            Err(_) => return Ok(()),
+            Err(_) => return Ok(false),
         }
     } else {
         MapTransform::IDENTITY
@@ -114,9 +120,10 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
             height,
             Evaluation::Interpolated,
         );
-        return check(refused.is_err(), || {
+        check(refused.is_err(), || {
             "a fill after a failed compute succeeded".into()
-        });
+        })?;
+        return Ok(false);
     }
     let (fills, allocated) = allocations_in(|| {
         (
@@ -174,7 +181,7 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
             )?;
         }
     }
-    Ok(())
+    Ok(true)
 }
 
 /// Fills the maps the grid computes (`maps`) with `evaluation`.
