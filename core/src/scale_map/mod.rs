@@ -38,7 +38,9 @@
 //!
 //! A node value beyond its format is an error ([`ScaleMapError::ScaleOutOfRange`],
 //! [`ScaleMapError::LineWidthOutOfRange`]), never a silent clamp. Interpolated
-//! values are convex combinations of node values and so stay in range. Worst
+//! values are convex combinations of node values and so stay in range. An
+//! exact pixel (of a refined cell, or of [`Evaluation::Exact`]) that no node
+//! bounds, beyond the format, stores the format's largest value. Worst
 //! case error of a plain cell: the refinement tolerance at the cell centre
 //! (measured over the image by `make accuracy`, `docs/performance.md`) plus
 //! half a unit

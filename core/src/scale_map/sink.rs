@@ -128,7 +128,12 @@ fn write_pixel<C: AsRef<[T]> + AsMut<[T]>, T: MapElement>(
         return;
     }
     let value = if sample.sees_ground() {
-        T::Format::from_raw((to_fixed::<T::Format>(sample) + (1 << (EXTRA_BITS - 1))) >> EXTRA_BITS)
+        // Saturating: a sample beyond the format (an exact pixel whose S or
+        // L no node bounds) stores the format's largest value, not a
+        // wrapped one.
+        T::Format::from_raw(
+            to_fixed::<T::Format>(sample).saturating_add(1 << (EXTRA_BITS - 1)) >> EXTRA_BITS,
+        )
     } else {
         T::Format::NO_GROUND
     };

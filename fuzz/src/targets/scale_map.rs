@@ -13,10 +13,12 @@
 //! - computing and filling twice gives the same maps;
 //! - for a pinhole camera (whose horizon is a straight line, so that a cell
 //!   with its four corners on one side lies on that side) at least 5 cm
-//!   above the field, mapped to itself, the interpolated maps mark exactly
-//!   the pixels the exact evaluation marks as seeing no ground. Through a
-//!   map transform a cell can be larger than the whole image and miss it
-//!   with all four corners; a camera a hair above the field underflows.
+//!   above the field, with focal lengths of a pixel or more, mapped to
+//!   itself, the interpolated maps mark exactly the pixels the exact
+//!   evaluation marks as seeing no ground. Through a map transform a cell
+//!   can be larger than the whole image and miss it with all four corners;
+//!   a camera a hair above the field, or a focal length of 10⁻³⁰ px,
+//!   underflows.
 
 use pitchvision_core::scale_map::{
     Evaluation, GridMaps, MapTransform, ScaleGrid, ScaleGridConfig, NO_GROUND_LINE_WIDTH,
@@ -162,7 +164,10 @@ pub fn computed(data: &[u8]) -> Result<bool, Violation> {
     )?;
     let pinhole = matches!(geometry.model().distortion(), Distortion::None);
     let height_m = geometry.pose().camera_to_ground().translation().z;
-    if pinhole && transform == MapTransform::IDENTITY && height_m >= MIN_HEIGHT_M {
+    let intrinsics = geometry.model().intrinsics();
+    let focal_px = intrinsics.fx.min(intrinsics.fy);
+    if pinhole && transform == MapTransform::IDENTITY && height_m >= MIN_HEIGHT_M && focal_px >= 1.0
+    {
         for (i, (&s, &e)) in first.scale.iter().zip(&exact.scale).enumerate() {
             let (x, y) = (i as u32 % width, i as u32 / width);
             check((s == NO_GROUND_SCALE) == (e == NO_GROUND_SCALE), || {
