@@ -12,9 +12,11 @@
 //! Oracles:
 //! - no driver allocates;
 //! - with fixed thresholds all three give the same points, objects,
-//!   clusters and free space, or all three fail; with the field model the
-//!   frame and strips drivers agree (the rows driver filters with the
-//!   model of the frame before, so it differs by design);
+//!   clusters and free space, or all three fail, but for the rows
+//!   driver's documented refusal of lines wider than its distance bound
+//!   (`Saturated`); with the field model the frame and strips drivers agree
+//!   (the rows driver filters with the model of the frame before, so it
+//!   differs by design);
 //! - every point lies inside the frame, with finite ground coordinates,
 //!   distance and bearing; no free-space bin is NaN; the band starts
 //!   inside the frame.
@@ -27,7 +29,7 @@ use pitchvision_core::obstacle::stages::field_model::FieldModelStorage;
 use pitchvision_core::obstacle::stages::row_clusters::ColumnEnds;
 use pitchvision_core::obstacle::{
     detect_in_strips, detect_observed, detect_rows, BufferSlices, Buffers, GreenMode,
-    ObstacleConfig, Obstacles, Strips,
+    ObstacleConfig, ObstacleError, Obstacles, RowsError, Strips,
 };
 use pitchvision_core::scale_map::ScaleGrid;
 use pitchvision_core::{CameraGeometry, ChannelOrder, Image, ImageError};
@@ -316,7 +318,14 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
     }
     inside(&whole, width, height, "frame")?;
     same(&whole, &in_strips, "strips", true)?;
-    if config.green_mode == GreenMode::Fixed {
+    // The rows driver refuses a frame whose lines are wider than its
+    // distance bound allows (`Saturated`: it cannot run the frame again
+    // whole, so it never answers inexactly); any other failure is a fault.
+    let refused = matches!(
+        rows_result,
+        Err(RowsError::Detector(ObstacleError::Saturated { .. }))
+    );
+    if config.green_mode == GreenMode::Fixed && !refused {
         check(rows_result.is_ok(), || {
             format!("frame driver succeeded, rows driver {rows_result:?}")
         })?;
