@@ -54,6 +54,19 @@ def with_nominal_pose(rendered, out):
     return out
 
 
+def hulks_with_sidecars(real, out):
+    """The HULKs frames laid out as their COCO file names say
+    (`images/NAME.png`), each with real_sets.py's nominal sidecar where
+    `eval` looks for it (`meta/NAME.json`)."""
+    (out / "images").mkdir(parents=True)
+    (out / "meta").mkdir()
+    for sidecar in sorted((real / "hulks").glob("*.json")):
+        frame = sidecar.with_suffix(".png")
+        (out / "images" / frame.name).symlink_to(frame.resolve())
+        shutil.copyfile(sidecar, out / "meta" / sidecar.name)
+    return out
+
+
 def maps(report):
     return " / ".join(f"{ap(report, t, None):.3f}" for t in (0.5, 0.7, 0.9))
 
@@ -89,7 +102,8 @@ def main():
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         nominal = with_nominal_pose(args.rendered, pathlib.Path(tmp) / "nominal")
-        rows = [row("RGB-S", args.model, args, nominal, args.real / "hulks"),
+        hulks = hulks_with_sidecars(args.real, pathlib.Path(tmp) / "hulks")
+        rows = [row("RGB-S", args.model, args, nominal, hulks),
                 row("RGB", args.rgb, args, None, ROOT / "fixtures" / "real" / "hulks")]
     lines = [f"# {args.model.name} against {args.rgb.name}: RGB-S and RGB at full width, from COCO", "",
              "Written by `train/studies/rgbs_real_study.py` (its docstring gives the commands and the",
