@@ -22,22 +22,25 @@ demo: setup
 
 # The live capture backends, on in the tests and in `make robot`.
 LIVE_FEATURES = pitchvision-host/aravis,pitchvision-host/v4l2
+# What the tests build: the live backends and the ROS 2 output.
+TEST_FEATURES = $(LIVE_FEATURES),pitchvision-host/ros2
 
 # The Rust suite alone (no PyTorch download): unit, integration and doc
 # tests, with the capture backends.
 test-rust:
 	scripts/setup --live
-	cargo test --workspace --features $(LIVE_FEATURES)
+	cargo test --workspace --features $(TEST_FEATURES)
 
 # The whole test suite: unit tests, integration tests over fixtures/, doc
 # tests, the capture backends (Aravis against its fake GigE camera), the live
-# view in headless Chromium, and the Python tests of train/ (installs
-# PyTorch, about 3 GB, and Debian's chromium, when missing).
+# view in headless Chromium, the ROS 2 output and pose input against Cyclone
+# DDS, and the Python tests of train/ (installs PyTorch, about 3 GB, Debian's
+# chromium and Cyclone DDS for Python, when missing).
 test:
-	scripts/setup --live --train --browser
-	cargo test --workspace --features $(LIVE_FEATURES)
-	cargo build -q
-	python3 -m pytest -q train/tests
+	scripts/setup --live --train --browser --ros2
+	cargo test --workspace --features $(TEST_FEATURES)
+	cargo build -q --features pitchvision-host/ros2
+	python3 -m pytest -q train/tests tests/ros2
 
 # Trains YOLOv3-tiny RGB and RGB-S on the synthetic set (rendered first when
 # missing) and writes the ONNX models to fixtures/models/ (train/run_all.sh;
@@ -60,10 +63,10 @@ train-run:
 fuzz:
 	scripts/fuzz
 
-# The binary for the robot, with the V4L2 and Aravis backends.
+# The binary for the robot, with the V4L2 and Aravis backends and ROS 2.
 robot:
 	scripts/setup --live
-	cargo build --release --features $(LIVE_FEATURES)
+	cargo build --release --features $(LIVE_FEATURES),pitchvision-host/ros2
 
 bench:
 	cargo bench --bench scale_map

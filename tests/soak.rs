@@ -106,6 +106,7 @@ fn ten_thousand_frames_with_flat_memory() {
         max_frames: 0,
         threads: 1,
         view: None,
+        publisher: None,
     };
     let summary = run(
         &options,

@@ -44,6 +44,8 @@ pub mod overlay;
 pub mod pose_error;
 pub mod pose_file;
 pub mod report;
+#[cfg(feature = "ros2")]
+pub mod ros2;
 pub mod run;
 pub mod stage_images;
 pub mod synth;

@@ -175,7 +175,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
 
     use pitchvision_core::obstacle::ObstacleConfig;
     use pitchvision_host::capture::ReplaySource;
-    use pitchvision_host::run::udp_pose::PoseStream;
+    use pitchvision_host::run::pose_stream::PoseStream;
     use pitchvision_host::run::{run as run_frames, Emit, PoseSource, RunOptions};
 
     // Three frames without sidecars: replay times 0, 1/30 and 2/30 s.
@@ -202,22 +202,20 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
         r#"{"timestamp_s": 0.0383, "height_m": 0.55, "pitch_deg": 30, "roll_deg": 0, "yaw_deg": 0}"#,
         r#"{"timestamp_s": "soon"}"#,
     ] {
-        sender.send_to(packet.as_bytes(), stream.address()).unwrap();
+        sender
+            .send_to(packet.as_bytes(), stream.address().unwrap())
+            .unwrap();
     }
-    for _ in 0..100 {
-        if stream.received() + stream.malformed() == 3 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
+    assert!(stream.wait_for(3, std::time::Duration::from_secs(1)));
     let options = RunOptions {
         camera: Some(
             pitchvision_host::camera_info::load_camera(&fixture("cameras/wide_640x480.yaml"))
                 .unwrap(),
         ),
-        poses: PoseSource::Udp {
+        poses: PoseSource::Stream {
             stream,
             max_skew_s: 0.02,
+            wait: std::time::Duration::ZERO,
         },
         obstacles: ObstacleConfig::default(),
         out: None,
@@ -226,6 +224,7 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
         max_frames: 0,
         threads: 1,
         view: None,
+        publisher: None,
     };
     let mut source = ReplaySource::open(frames.path()).unwrap();
     let mut lines = Vec::new();
@@ -242,6 +241,6 @@ fn udp_poses_are_matched_by_time_and_missing_ones_counted() {
         (3, 2, 1),
         "{summary:?}"
     );
-    assert_eq!(summary.malformed_pose_packets, 1);
+    assert_eq!(summary.refused_poses, 1);
     assert_eq!(String::from_utf8(lines).unwrap().lines().count(), 2);
 }

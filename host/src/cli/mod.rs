@@ -68,9 +68,11 @@ enum Command {
     Dataset(crate::dataset::DatasetArgs),
 }
 
-/// Installs the logger (`RUST_LOG`, default `info`) once.
+/// Installs the logger (`RUST_LOG`, default `info`) once. DDS's own log
+/// (RustDDS, ros2-client) is off unless `RUST_LOG` names it: their errors
+/// reach pitchvision as results, and their shutdown is noisy.
 pub fn init_logging() {
-    let env = env_logger::Env::default().default_filter_or("info");
+    let env = env_logger::Env::default().default_filter_or("info,rustdds=off,ros2_client=off");
     let _ = env_logger::Builder::from_env(env).try_init();
 }
 

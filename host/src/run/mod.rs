@@ -4,8 +4,9 @@
 //! - Frames: replay of a directory (deterministic, every frame), or a live
 //!   camera ([`crate::capture`]) behind [`crate::capture::LiveSource`] (newest frame
 //!   only, reconnection with backoff).
-//! - Poses: fixed, per-frame sidecars, or the live UDP stream
-//!   ([`udp_pose`]) matched by capture time within a maximum skew.
+//! - Poses: fixed, per-frame sidecars, or a live stream ([`pose_stream`]:
+//!   UDP datagrams, [`udp_pose`], or a ROS 2 topic with feature `ros2`)
+//!   matched by capture time within a maximum skew.
 //! - Output: one JSON line per processed frame (timestamp, pose, obstacle
 //!   points, free space, detections, per-stage timings) to stdout, a file or
 //!   UDP datagrams ([`Emit`]); overlays every Nth frame; a summary at the end.
@@ -18,6 +19,7 @@
 //! made once per frame size and latencies go into a fixed histogram.
 
 pub mod latency;
+pub mod pose_stream;
 pub mod udp_pose;
 
 use std::io::Write;
@@ -102,13 +104,15 @@ pub enum PoseSource {
     Fixed(CameraPose),
     /// Each frame's sidecar.
     Sidecar,
-    /// The live UDP stream; a frame takes the pose nearest its timestamp
-    /// within `max_skew_s`.
-    Udp {
+    /// A live stream (UDP or ROS 2); a frame takes the pose nearest its
+    /// timestamp within `max_skew_s`.
+    Stream {
         /// The receiver.
-        stream: udp_pose::PoseStream,
+        stream: pose_stream::PoseStream,
         /// Largest accepted difference between frame and pose times, seconds.
         max_skew_s: f64,
+        /// How long a frame may wait for a pose stamped at or after it.
+        wait: std::time::Duration,
     },
 }
 
@@ -134,6 +138,30 @@ pub struct RunOptions {
     /// The live view to publish to ([`crate::view`]), which may also
     /// change the obstacle settings from one frame to the next.
     pub view: Option<Arc<ViewState>>,
+    /// A second output of every processed frame (the ROS 2 topics).
+    pub publisher: Option<Box<dyn FramePublisher>>,
+}
+
+/// What a [`FramePublisher`] gets of a processed frame: the contents of its
+/// JSON line.
+pub struct PublishedFrame<'a> {
+    /// Frame name.
+    pub name: &'a str,
+    /// Capture time, seconds.
+    pub timestamp_s: f64,
+    /// The obstacle detector's result.
+    pub obstacles: &'a ObstaclesJson,
+    /// The network's detections, if it ran on this frame.
+    pub detections: Option<&'a [Detection]>,
+}
+
+/// An output besides the JSON lines.
+pub trait FramePublisher {
+    /// Sends one frame's results; an error is counted and logged, and the
+    /// run goes on.
+    fn publish(&self, frame: &PublishedFrame<'_>) -> anyhow::Result<()>;
+    /// Called once at the end of the run.
+    fn finish(&self) {}
 }
 
 /// Counts and latencies of a run.
@@ -155,14 +183,16 @@ pub struct RunSummary {
     pub latency_ms_p99: f64,
     /// Whether the run ended on SIGINT/SIGTERM.
     pub interrupted: bool,
-    /// Malformed datagrams on the UDP pose stream.
-    pub malformed_pose_packets: u64,
+    /// Messages the live pose stream refused: malformed, not finite, not
+    /// rigid, of the wrong frames, or stale (each also logged).
+    pub refused_poses: u64,
     /// Frames a live camera captured but replaced by newer ones before
     /// processing (the latest-frame policy).
     pub dropped_stale: u64,
     /// Times a live camera was lost and reopened.
     pub reconnects: u64,
-    /// JSON lines that could not be sent (UDP errors, oversized lines).
+    /// JSON lines or published frames that could not be sent (UDP errors,
+    /// oversized lines, ROS 2 write errors).
     pub emit_errors: u64,
     /// Frames whose detector run failed (their lines carry no detections).
     pub detector_errors: u64,
@@ -255,9 +285,14 @@ pub fn run(
         let pose = match (&options.poses, frame.pose) {
             (PoseSource::Fixed(pose), _) => Some(*pose),
             (PoseSource::Sidecar, pose) => pose,
-            (PoseSource::Udp { stream, max_skew_s }, _) => {
-                stream.pose_at(frame.timestamp_s, *max_skew_s)
-            }
+            (
+                PoseSource::Stream {
+                    stream,
+                    max_skew_s,
+                    wait,
+                },
+                _,
+            ) => stream.pose_at_waiting(frame.timestamp_s, *max_skew_s, *wait),
         };
         let Some(pose) = pose else {
             summary.skipped_no_pose += 1;
@@ -372,6 +407,18 @@ pub fn run(
             summary.emit_errors += 1;
             log::error!("{}: JSON line not sent: {error:#}", frame.name);
         }
+        if let Some(publisher) = &options.publisher {
+            let published = PublishedFrame {
+                name: &frame.name,
+                timestamp_s: frame.timestamp_s,
+                obstacles: &line.obstacles,
+                detections: line.detections.as_deref(),
+            };
+            if let Err(error) = publisher.publish(&published) {
+                summary.emit_errors += 1;
+                log::error!("{}: not published: {error:#}", frame.name);
+            }
+        }
         if let (Some(dir), true) = (
             &options.out,
             options.overlay_every > 0
@@ -433,6 +480,9 @@ pub fn run(
         }
     }
     sink.flush()?;
+    if let Some(publisher) = &options.publisher {
+        publisher.finish();
+    }
     summary.latency_ms_p50 = latencies.quantile_ms(0.5);
     summary.latency_ms_p95 = latencies.quantile_ms(0.95);
     summary.latency_ms_p99 = latencies.quantile_ms(0.99);
@@ -440,8 +490,8 @@ pub fn run(
     summary.dropped_stale = stats.dropped_stale;
     summary.reconnects = stats.reconnects;
     summary.interrupted = stop.load(Ordering::SeqCst);
-    if let PoseSource::Udp { stream, .. } = &options.poses {
-        summary.malformed_pose_packets = stream.malformed();
+    if let PoseSource::Stream { stream, .. } = &options.poses {
+        summary.refused_poses = stream.refused();
     }
     Ok(summary)
 }
