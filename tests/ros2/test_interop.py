@@ -277,3 +277,63 @@ def test_poses_from_cyclone_dds_are_matched_and_bad_ones_counted(tmp_path):
         for got_row, want_row in zip(line["pose"], matrix):
             for got, want in zip(got_row, want_row):
                 assert abs(got - want) < 1e-6, (line["pose"], matrix)
+
+
+def test_tf_poses_and_empty_obstacle_arrays_without_a_model(tmp_path):
+    # A frame with no obstacle first: its array goes out empty.
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for k, name in enumerate(["lines_only_640x480", "robots_near_640x480", "ball_near_640x480"]):
+        (frames / f"{k}.png").write_bytes((FRAMES / f"{name}.png").read_bytes())
+    out = tmp_path / "out"
+    domain = domain_id()
+    participant = DomainParticipant(domain)
+    reader = DataReader(
+        participant, Topic(participant, "rt/obstacles_relative", msgs.ObstacleArray3D), qos=reliable()
+    )
+    writer = DataWriter(participant, Topic(participant, "rt/tf", msgs.TFMessage), qos=reliable())
+    process = subprocess.Popen(
+        [
+            str(BINARY), "run",
+            "--source", f"dir:{frames}",
+            "--camera", str(ROOT / "fixtures" / "cameras" / "wide_640x480.yaml"),
+            "--pose-source", "ros2-tf",
+            "--max-pose-wait-ms", "30000",
+            "--out", str(out),
+            "--overlay-every", "0",
+            "--ros2",
+            "--ros2-wait-subscribers", "30",
+        ],
+        env=env_for(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while writer.get_publication_matched_status().current_count == 0:
+            assert time.monotonic() < deadline, "pitchvision's /tf subscription was never matched"
+            assert process.poll() is None, process.communicate()[1][-4000:]
+            time.sleep(0.05)
+        odom, _ = camera_transform(0.0, 0.0, parent="odom", child="base_footprint")
+        first, first_matrix = camera_transform(0.0, 30.0)
+        second, second_matrix = camera_transform(0.0333, 34.0, parent="/base_footprint")
+        last, _ = camera_transform(0.2, 30.0)
+        for transforms in [[odom, first], [second, odom], [last]]:
+            writer.write(msgs.TFMessage(transforms=transforms))
+        stdout, stderr = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, stderr[-4000:]
+    summary = json.loads((out / "summary.json").read_text())
+    # Other pairs on /tf are ignored, not refused.
+    assert (summary["processed"], summary["skipped_no_pose"], summary["refused_poses"]) == (2, 1, 0), summary
+    lines = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
+    for line, matrix in zip(lines, [first_matrix, second_matrix]):
+        for got_row, want_row in zip(line["pose"], matrix):
+            for got, want in zip(got_row, want_row):
+                assert abs(got - want) < 1e-6, (line["pose"], matrix)
+    arrays = take_all(reader, len(lines))
+    assert len(arrays) == len(lines) == 2
+    for array, line in zip(arrays, lines):
+        assert abs(seconds(array.header.stamp) - line["timestamp_s"]) < 1e-9
+        assert len(array.obstacles) == len(line["obstacles"]["objects"])
+    assert len(lines[0]["obstacles"]["objects"]) == 0 and len(lines[1]["obstacles"]["objects"]) > 0
