@@ -60,6 +60,7 @@ fn run_view(c: &mut Criterion) {
         max_frames: 0,
         threads: 1,
         view,
+        publisher: None,
     };
     let (without, unwatched) = (options(None), options(Some(server.state())));
     let stop = AtomicBool::new(false);

@@ -222,8 +222,9 @@ pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Resul
 
 #[cfg(feature = "ros2")]
 type NodeSlot = Option<crate::ros2::Ros2Node>;
+/// Without ROS 2 there is never a node.
 #[cfg(not(feature = "ros2"))]
-type NodeSlot = ();
+type NodeSlot = Option<std::convert::Infallible>;
 
 #[cfg(not(feature = "ros2"))]
 const NO_ROS2: &str =
@@ -244,7 +245,7 @@ fn ros2_node(args: &RunArgs) -> anyhow::Result<NodeSlot> {
         !args.ros2.ros2 && !args.pose_source.starts_with("ros2"),
         NO_ROS2
     );
-    Ok(())
+    Ok(None)
 }
 
 #[cfg(feature = "ros2")]
