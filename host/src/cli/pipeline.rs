@@ -191,6 +191,8 @@ pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Resul
         }
         None => None,
     };
+    // A node that only serves the pose subscription lives as long as the run.
+    let (publisher, _pose_node) = ros2_output(ros2, args, detector.as_ref())?;
     let options = RunOptions {
         camera,
         poses,
@@ -201,7 +203,7 @@ pub(super) fn run_pipeline(args: &RunArgs, out: &mut dyn Write) -> anyhow::Resul
         max_frames: args.max_frames,
         threads: args.threads,
         view: view.as_ref().map(ViewServer::state),
-        publisher: ros2_output(ros2, args, detector.as_ref())?,
+        publisher,
     };
     let summary = run::run(&options, source.as_mut(), detector.as_mut(), &stop, out)?;
     let text = serde_json::to_string_pretty(&summary)?;
@@ -273,22 +275,21 @@ fn ros2_poses(_: &mut NodeSlot, _: &RunArgs) -> anyhow::Result<PoseStream> {
     anyhow::bail!(NO_ROS2)
 }
 
-/// The publisher of `--ros2`; without it, a node made for the poses alone
-/// starts its spinner and lives as long as the run (inside the stream's
-/// subscription it serves).
+/// The publisher of `--ros2`; or, without it, the started node of a ROS 2
+/// pose source.
 #[cfg(feature = "ros2")]
 fn ros2_output(
     node: NodeSlot,
     args: &RunArgs,
     detector: Option<&Detector>,
-) -> anyhow::Result<Option<Box<dyn run::FramePublisher>>> {
+) -> anyhow::Result<(Option<Box<dyn run::FramePublisher>>, NodeSlot)> {
     use crate::ros2::{OutputSettings, Qos, Ros2Output};
     let Some(mut node) = node else {
-        return Ok(None);
+        return Ok((None, None));
     };
     if !args.ros2.ros2 {
         node.start()?;
-        return Ok(Some(Box::new(NodeKeeper(node))));
+        return Ok((None, Some(node)));
     }
     let wait = args.ros2.ros2_wait_subscribers;
     anyhow::ensure!(
@@ -310,7 +311,7 @@ fn ros2_output(
     if wait > 0.0 {
         output.wait_for_subscribers(std::time::Duration::from_secs_f64(wait));
     }
-    Ok(Some(Box::new(output)))
+    Ok((Some(Box::new(output)), None))
 }
 
 #[cfg(not(feature = "ros2"))]
@@ -318,18 +319,6 @@ fn ros2_output(
     _: NodeSlot,
     _: &RunArgs,
     _: Option<&Detector>,
-) -> anyhow::Result<Option<Box<dyn run::FramePublisher>>> {
-    Ok(None)
-}
-
-/// Keeps a pose-only ROS 2 node alive for the run; publishes nothing.
-#[cfg(feature = "ros2")]
-struct NodeKeeper(crate::ros2::Ros2Node);
-
-#[cfg(feature = "ros2")]
-impl run::FramePublisher for NodeKeeper {
-    fn publish(&self, _: &run::PublishedFrame<'_>) -> anyhow::Result<()> {
-        let _ = &self.0;
-        Ok(())
-    }
+) -> anyhow::Result<(Option<Box<dyn run::FramePublisher>>, NodeSlot)> {
+    Ok((None, None))
 }
