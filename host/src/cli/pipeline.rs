@@ -235,6 +235,13 @@ const NO_ROS2: &str =
 /// The ROS 2 node, when `--ros2` or a ROS 2 pose source asks for one.
 #[cfg(feature = "ros2")]
 fn ros2_node(args: &RunArgs) -> anyhow::Result<NodeSlot> {
+    // The options are checked before DDS starts.
+    crate::ros2::Qos::parse(&args.ros2.ros2_qos)?;
+    let wait = args.ros2.ros2_wait_subscribers;
+    anyhow::ensure!(
+        wait.is_finite() && wait >= 0.0,
+        "--ros2-wait-subscribers must be a non-negative number of seconds"
+    );
     let wanted = args.ros2.ros2 || args.pose_source.starts_with("ros2");
     wanted
         .then(|| crate::ros2::Ros2Node::new(&args.ros2.ros2_node, &args.ros2.ros2_namespace))
@@ -292,10 +299,6 @@ fn ros2_output(
         return Ok((None, Some(node)));
     }
     let wait = args.ros2.ros2_wait_subscribers;
-    anyhow::ensure!(
-        wait.is_finite() && wait >= 0.0,
-        "--ros2-wait-subscribers must be a non-negative number of seconds"
-    );
     let output = Ros2Output::new(
         node,
         OutputSettings {
