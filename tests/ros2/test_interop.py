@@ -9,13 +9,26 @@ checks the Rust side's names and layouts against the definitions, and the
 values against the run's own JSON lines.
 
 Each test runs on a DDS domain of its own (ROS_DOMAIN_ID) and is bounded in
-time. The binary is the debug build with feature `ros2` (`make test`
-builds it).
+time. Cyclone DDS is confined to the loopback interface, without multicast
+(RustDDS announces itself on 127.0.0.1's well-known discovery ports as well),
+so the traffic under test crosses loopback only. The binary is the debug
+build with feature `ros2` (`make test` builds it).
 """
+
+import os
+
+# Before cyclonedds is imported: its configuration, inline.
+os.environ["CYCLONEDDS_URI"] = (
+    "<CycloneDDS><Domain Id='any'>"
+    "<General><Interfaces><NetworkInterface name='lo'/></Interfaces>"
+    "<AllowMulticast>false</AllowMulticast></General>"
+    "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
+    "<Peers><Peer address='127.0.0.1'/></Peers></Discovery>"
+    "</Domain></CycloneDDS>"
+)
 
 import json
 import math
-import os
 import random
 import struct
 import subprocess
