@@ -16,6 +16,10 @@ the real frames costs.
         --real data/real_s --rendered data/spl_test --plain data/spl_test_plain \
         --out fixtures/models/study/coco_spl_rgbs.md
 
+KidSize likewise: the renders `--seed 311` and the test split `--seed 313`
+without `--league spl`, `--epochs 12`, `--rgb
+fixtures/models/yolov3_tiny_full_rgb_kidsize_coco.onnx --league KidSize`.
+
 The RGB model is the shipped full-width one (`coco_real_study.py`'s
 recipe: the same renders without S planes, the same real frames, seed,
 epochs and settings). Scored with `pitchvision eval` at the defaults:
@@ -98,6 +102,7 @@ def main():
                         help="real_sets.py's folder, built with --hulks --nominal-pose")
     parser.add_argument("--rendered", type=pathlib.Path, default=ROOT / "data" / "spl_test")
     parser.add_argument("--plain", type=pathlib.Path, default=ROOT / "data" / "spl_test_plain")
+    parser.add_argument("--league", default="SPL", help="the rendered splits' league, for the table")
     parser.add_argument("--out", type=pathlib.Path, required=True)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -108,7 +113,7 @@ def main():
     lines = [f"# {args.model.name} against {args.rgb.name}: RGB-S and RGB at full width, from COCO", "",
              "Written by `train/studies/rgbs_real_study.py` (its docstring gives the commands and the",
              "nominal pose). mAP columns are at IoU 0.5 / 0.7 / 0.9; real frames at IoU 0.5.", "",
-             "| model | rendered SPL test, 2 distractors | same scenes, no distractors | rendered, nominal pose for S | "
+             f"| model | rendered {args.league} test, 2 distractors | same scenes, no distractors | rendered, nominal pose for S | "
              "HULKs ball / robot AP | HULKs balls / robots found at 0.25 | HULKs detections a frame on nothing | "
              "MSL held-out ball / robot / goal post AP |",
              "|---|---|---|---|---|---|---|---|", *rows]
