@@ -231,119 +231,109 @@ def camera_transform(stamp_s, pitch_deg, height_m=0.55, parent="base_footprint",
     return message, matrix
 
 
-def test_poses_from_cyclone_dds_are_matched_and_bad_ones_counted(tmp_path):
-    # Three frames without sidecars: replay times 0, 1/30 and 2/30 s.
+def three_frames(tmp_path, names):
+    """The fixture frames `names` without sidecars: replay times 0, 1/30, 2/30 s."""
     frames = tmp_path / "frames"
     frames.mkdir()
-    for k, name in enumerate(["robots_near_640x480", "ball_near_640x480", "lines_only_640x480"]):
+    for k, name in enumerate(names):
         (frames / f"{k}.png").write_bytes((FRAMES / f"{name}.png").read_bytes())
-    out = tmp_path / "out"
-    domain = domain_id()
-    participant = DomainParticipant(domain)
-    writer = DataWriter(participant, Topic(participant, "rt/camera_pose", msgs.TransformStamped), qos=reliable())
+    return frames
+
+
+def replay_with_poses(frames, out, domain, writer, extra_args, messages):
+    """Replays `frames` with poses from ROS 2: once pitchvision's
+    subscription matches `writer`, writes `messages` in order. The run's
+    stderr, summary and JSON lines."""
     process = subprocess.Popen(
         [
             str(BINARY), "run",
             "--source", f"dir:{frames}",
             "--camera", str(ROOT / "fixtures" / "cameras" / "wide_640x480.yaml"),
-            "--pose-source", "ros2:/camera_pose",
-            "--max-pose-skew-ms", "20",
             "--max-pose-wait-ms", "30000",
             "--out", str(out),
             "--overlay-every", "0",
+            *extra_args,
         ],
         env=env_for(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
         deadline = time.monotonic() + 30
         while writer.get_publication_matched_status().current_count == 0:
-            assert time.monotonic() < deadline, "pitchvision's subscription was never matched"
+            assert time.monotonic() < deadline, "pitchvision's pose subscription was never matched"
             assert process.poll() is None, process.communicate()[1][-4000:]
             time.sleep(0.05)
-        first, first_matrix = camera_transform(0.0, 30.0)
-        second, second_matrix = camera_transform(0.0383, 32.0)
-        nan, _ = camera_transform(0.01, 30.0)
-        nan.transform.translation.x = float("nan")
-        wrong, _ = camera_transform(0.02, 30.0, child="head")
-        long, _ = camera_transform(0.05, 30.0)
-        long.transform.rotation.w *= 1.1
-        stale, _ = camera_transform(-2.0, 30.0)
-        last, _ = camera_transform(0.2, 30.0)
-        # Every refusal comes before the pose that decides the last frame
-        # (0.2 s: at or after its time, beyond the skew), so all are counted
-        # when the run ends; one writer's samples arrive in order.
-        for message in [first, nan, wrong, second, long, stale, last]:
+        for message in messages:
             writer.write(message)
-        stdout, stderr = process.communicate(timeout=120)
+        _, stderr = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 0, stderr[-4000:]
     summary = json.loads((out / "summary.json").read_text())
-    assert (summary["frames"], summary["processed"], summary["skipped_no_pose"]) == (3, 2, 1), summary
-    assert summary["refused_poses"] == 4, stderr[-4000:]
-    for reason in ["not finite", "\"head\"", "unit quaternion", "stale pose"]:
-        assert reason in stderr, (reason, stderr[-4000:])
     lines = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
-    assert [line["frame"] for line in lines] == ["0", "1"]
-    for line, matrix in zip(lines, [first_matrix, second_matrix]):
+    return stderr, summary, lines
+
+
+def assert_poses(lines, matrices):
+    """Each line's pose is its matrix, to 1e-6."""
+    assert len(lines) == len(matrices)
+    for line, matrix in zip(lines, matrices):
         for got_row, want_row in zip(line["pose"], matrix):
             for got, want in zip(got_row, want_row):
                 assert abs(got - want) < 1e-6, (line["pose"], matrix)
 
 
+def test_poses_from_cyclone_dds_are_matched_and_bad_ones_counted(tmp_path):
+    frames = three_frames(tmp_path, ["robots_near_640x480", "ball_near_640x480", "lines_only_640x480"])
+    domain = domain_id()
+    participant = DomainParticipant(domain)
+    writer = DataWriter(participant, Topic(participant, "rt/camera_pose", msgs.TransformStamped), qos=reliable())
+    first, first_matrix = camera_transform(0.0, 30.0)
+    second, second_matrix = camera_transform(0.0383, 32.0)
+    nan, _ = camera_transform(0.01, 30.0)
+    nan.transform.translation.x = float("nan")
+    wrong, _ = camera_transform(0.02, 30.0, child="head")
+    long, _ = camera_transform(0.05, 30.0)
+    long.transform.rotation.w *= 1.1
+    stale, _ = camera_transform(-2.0, 30.0)
+    last, _ = camera_transform(0.2, 30.0)
+    # Every refusal comes before the pose that decides the last frame (0.2 s:
+    # at or after its time, beyond the skew), so all are counted when the
+    # run ends; one writer's samples arrive in order.
+    stderr, summary, lines = replay_with_poses(
+        frames, tmp_path / "out", domain, writer,
+        ["--pose-source", "ros2:/camera_pose", "--max-pose-skew-ms", "20"],
+        [first, nan, wrong, second, long, stale, last],
+    )
+    assert (summary["frames"], summary["processed"], summary["skipped_no_pose"]) == (3, 2, 1), summary
+    assert summary["refused_poses"] == 4, stderr[-4000:]
+    for reason in ["not finite", "\"head\"", "unit quaternion", "stale pose"]:
+        assert reason in stderr, (reason, stderr[-4000:])
+    assert [line["frame"] for line in lines] == ["0", "1"]
+    assert_poses(lines, [first_matrix, second_matrix])
+
+
 def test_tf_poses_and_empty_obstacle_arrays_without_a_model(tmp_path):
     # A frame with no obstacle first: its array goes out empty.
-    frames = tmp_path / "frames"
-    frames.mkdir()
-    for k, name in enumerate(["lines_only_640x480", "robots_near_640x480", "ball_near_640x480"]):
-        (frames / f"{k}.png").write_bytes((FRAMES / f"{name}.png").read_bytes())
-    out = tmp_path / "out"
+    frames = three_frames(tmp_path, ["lines_only_640x480", "robots_near_640x480", "ball_near_640x480"])
     domain = domain_id()
     participant = DomainParticipant(domain)
     reader = DataReader(
         participant, Topic(participant, "rt/obstacles_relative", msgs.ObstacleArray3D), qos=reliable()
     )
     writer = DataWriter(participant, Topic(participant, "rt/tf", msgs.TFMessage), qos=reliable())
-    process = subprocess.Popen(
-        [
-            str(BINARY), "run",
-            "--source", f"dir:{frames}",
-            "--camera", str(ROOT / "fixtures" / "cameras" / "wide_640x480.yaml"),
-            "--pose-source", "ros2-tf",
-            "--max-pose-wait-ms", "30000",
-            "--out", str(out),
-            "--overlay-every", "0",
-            "--ros2",
-            "--ros2-wait-subscribers", "30",
-        ],
-        env=env_for(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    odom, _ = camera_transform(0.0, 0.0, parent="odom", child="base_footprint")
+    first, first_matrix = camera_transform(0.0, 30.0)
+    second, second_matrix = camera_transform(0.0333, 34.0, parent="/base_footprint")
+    last, _ = camera_transform(0.2, 30.0)
+    _, summary, lines = replay_with_poses(
+        frames, tmp_path / "out", domain, writer,
+        ["--pose-source", "ros2-tf", "--ros2", "--ros2-wait-subscribers", "30"],
+        [msgs.TFMessage(transforms=t) for t in [[odom, first], [second, odom], [last]]],
     )
-    try:
-        deadline = time.monotonic() + 30
-        while writer.get_publication_matched_status().current_count == 0:
-            assert time.monotonic() < deadline, "pitchvision's /tf subscription was never matched"
-            assert process.poll() is None, process.communicate()[1][-4000:]
-            time.sleep(0.05)
-        odom, _ = camera_transform(0.0, 0.0, parent="odom", child="base_footprint")
-        first, first_matrix = camera_transform(0.0, 30.0)
-        second, second_matrix = camera_transform(0.0333, 34.0, parent="/base_footprint")
-        last, _ = camera_transform(0.2, 30.0)
-        for transforms in [[odom, first], [second, odom], [last]]:
-            writer.write(msgs.TFMessage(transforms=transforms))
-        stdout, stderr = process.communicate(timeout=120)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    assert process.returncode == 0, stderr[-4000:]
-    summary = json.loads((out / "summary.json").read_text())
     # Other pairs on /tf are ignored, not refused.
     assert (summary["processed"], summary["skipped_no_pose"], summary["refused_poses"]) == (2, 1, 0), summary
-    lines = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
-    for line, matrix in zip(lines, [first_matrix, second_matrix]):
-        for got_row, want_row in zip(line["pose"], matrix):
-            for got, want in zip(got_row, want_row):
-                assert abs(got - want) < 1e-6, (line["pose"], matrix)
+    assert_poses(lines, [first_matrix, second_matrix])
     arrays = take_all(reader, len(lines))
     assert len(arrays) == len(lines) == 2
     for array, line in zip(arrays, lines):

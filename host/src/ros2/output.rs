@@ -1,6 +1,7 @@
 //! The publishers: one topic per array, the names of the humanoid league's
 //! ROS 2 vision (the `*_relative` topics that `soccer_vision_3d_rviz_markers`
-//! reads, the `*_in_image` topics of the image boxes).
+//! reads, the `*_in_image` topics of the image boxes; docs/ros2.md has the
+//! table).
 
 use std::time::Duration;
 
@@ -11,45 +12,6 @@ use super::convert::{frame_messages, FrameIds};
 use super::msgs::{vision_2d, vision_3d, RosType};
 use super::node::Ros2Node;
 use crate::run::{FramePublisher, PublishedFrame};
-
-/// The topics, their types and frames, in the order they are created.
-pub const TOPICS: [(&str, &str, &str); 7] = [
-    (
-        "obstacles_relative",
-        "soccer_vision_3d_msgs/msg/ObstacleArray",
-        "ground",
-    ),
-    (
-        "balls_relative",
-        "soccer_vision_3d_msgs/msg/BallArray",
-        "ground",
-    ),
-    (
-        "goal_posts_relative",
-        "soccer_vision_3d_msgs/msg/GoalpostArray",
-        "ground",
-    ),
-    (
-        "robots_relative",
-        "soccer_vision_3d_msgs/msg/RobotArray",
-        "ground",
-    ),
-    (
-        "balls_in_image",
-        "soccer_vision_2d_msgs/msg/BallArray",
-        "camera",
-    ),
-    (
-        "goal_posts_in_image",
-        "soccer_vision_2d_msgs/msg/GoalpostArray",
-        "camera",
-    ),
-    (
-        "robots_in_image",
-        "soccer_vision_2d_msgs/msg/RobotArray",
-        "camera",
-    ),
-];
 
 /// Time left for matching once every subscription is discovered.
 const MATCH_GRACE: Duration = Duration::from_millis(300);
@@ -113,19 +75,53 @@ pub struct OutputSettings {
     pub ball_radius_m: f32,
 }
 
+/// A publisher and the topic it publishes on.
+struct Outlet<M: RosType + serde::Serialize> {
+    topic: &'static str,
+    publisher: Publisher<M>,
+}
+
+impl<M: RosType + serde::Serialize + std::fmt::Debug> Outlet<M> {
+    fn create(node: &mut Ros2Node, topic: &'static str, qos: &QosProfile) -> anyhow::Result<Self> {
+        Ok(Self {
+            topic,
+            publisher: node.publisher(topic, qos)?,
+        })
+    }
+
+    fn send(&self, message: M) -> anyhow::Result<()> {
+        self.publisher
+            .publish(message)
+            .map_err(|error| anyhow::anyhow!("ROS 2 {}: {error:?}", self.topic))
+    }
+}
+
 struct DetectorPublishers {
-    balls: Publisher<vision_3d::BallArray>,
-    goalposts: Publisher<vision_3d::GoalpostArray>,
-    robots: Publisher<vision_3d::RobotArray>,
-    balls_2d: Publisher<vision_2d::BallArray>,
-    goalposts_2d: Publisher<vision_2d::GoalpostArray>,
-    robots_2d: Publisher<vision_2d::RobotArray>,
+    balls: Outlet<vision_3d::BallArray>,
+    goalposts: Outlet<vision_3d::GoalpostArray>,
+    robots: Outlet<vision_3d::RobotArray>,
+    balls_2d: Outlet<vision_2d::BallArray>,
+    goalposts_2d: Outlet<vision_2d::GoalpostArray>,
+    robots_2d: Outlet<vision_2d::RobotArray>,
+}
+
+impl DetectorPublishers {
+    fn topics(&self) -> [&'static str; 6] {
+        [
+            self.balls.topic,
+            self.goalposts.topic,
+            self.robots.topic,
+            self.balls_2d.topic,
+            self.goalposts_2d.topic,
+            self.robots_2d.topic,
+        ]
+    }
 }
 
 /// The ROS 2 output of `pitchvision run --ros2`.
 pub struct Ros2Output {
     settings: OutputSettings,
-    obstacles: Publisher<vision_3d::ObstacleArray>,
+    obstacles: Outlet<vision_3d::ObstacleArray>,
     detector: Option<DetectorPublishers>,
     // Last: dropped after the publishers.
     node: Ros2Node,
@@ -135,15 +131,15 @@ impl Ros2Output {
     /// Creates the publishers on `node` and starts its spinner.
     pub fn new(mut node: Ros2Node, settings: OutputSettings) -> anyhow::Result<Self> {
         let qos = settings.qos.profile();
-        let obstacles = node.publisher(TOPICS[0].0, &qos)?;
+        let obstacles = Outlet::create(&mut node, "obstacles_relative", &qos)?;
         let detector = if settings.detector {
             Some(DetectorPublishers {
-                balls: node.publisher(TOPICS[1].0, &qos)?,
-                goalposts: node.publisher(TOPICS[2].0, &qos)?,
-                robots: node.publisher(TOPICS[3].0, &qos)?,
-                balls_2d: node.publisher(TOPICS[4].0, &qos)?,
-                goalposts_2d: node.publisher(TOPICS[5].0, &qos)?,
-                robots_2d: node.publisher(TOPICS[6].0, &qos)?,
+                balls: Outlet::create(&mut node, "balls_relative", &qos)?,
+                goalposts: Outlet::create(&mut node, "goal_posts_relative", &qos)?,
+                robots: Outlet::create(&mut node, "robots_relative", &qos)?,
+                balls_2d: Outlet::create(&mut node, "balls_in_image", &qos)?,
+                goalposts_2d: Outlet::create(&mut node, "goal_posts_in_image", &qos)?,
+                robots_2d: Outlet::create(&mut node, "robots_in_image", &qos)?,
             })
         } else {
             None
@@ -177,27 +173,12 @@ impl Ros2Output {
 
     /// The topics on which no subscription has been discovered.
     fn unmatched(&self, node: &Node) -> Vec<&'static str> {
-        let topics = if self.detector.is_some() {
-            &TOPICS[..]
-        } else {
-            &TOPICS[..1]
-        };
-        topics
-            .iter()
-            .map(|(topic, _, _)| *topic)
+        let detector = self.detector.as_ref().map(DetectorPublishers::topics);
+        std::iter::once(self.obstacles.topic)
+            .chain(detector.into_iter().flatten())
             .filter(|topic| node.subscription_count(&self.node.resolve(topic)) == 0)
             .collect()
     }
-}
-
-fn send<M: RosType + serde::Serialize + std::fmt::Debug>(
-    publisher: &Publisher<M>,
-    topic: &str,
-    message: M,
-) -> anyhow::Result<()> {
-    publisher
-        .publish(message)
-        .map_err(|error| anyhow::anyhow!("ROS 2 {topic}: {error:?}"))
 }
 
 impl FramePublisher for Ros2Output {
@@ -209,16 +190,16 @@ impl FramePublisher for Ros2Output {
             frame.detections,
             self.settings.ball_radius_m,
         );
-        send(&self.obstacles, TOPICS[0].0, messages.obstacles)?;
+        self.obstacles.send(messages.obstacles)?;
         // A frame whose detector failed has no detector messages: an empty
         // array would say that nothing was seen.
         if let (Some(p), Some(m)) = (&self.detector, messages.detector) {
-            send(&p.balls, TOPICS[1].0, m.balls)?;
-            send(&p.goalposts, TOPICS[2].0, m.goalposts)?;
-            send(&p.robots, TOPICS[3].0, m.robots)?;
-            send(&p.balls_2d, TOPICS[4].0, m.balls_2d)?;
-            send(&p.goalposts_2d, TOPICS[5].0, m.goalposts_2d)?;
-            send(&p.robots_2d, TOPICS[6].0, m.robots_2d)?;
+            p.balls.send(m.balls)?;
+            p.goalposts.send(m.goalposts)?;
+            p.robots.send(m.robots)?;
+            p.balls_2d.send(m.balls_2d)?;
+            p.goalposts_2d.send(m.goalposts_2d)?;
+            p.robots_2d.send(m.robots_2d)?;
         }
         Ok(())
     }

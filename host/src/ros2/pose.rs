@@ -103,13 +103,7 @@ pub fn transform_to_pose(
         return Err(TransformError::NotUnit(norm));
     }
     let rotation = Mat3::from_quat(
-        Quat::from_xyzw(
-            (q.x / norm) as f32,
-            (q.y / norm) as f32,
-            (q.z / norm) as f32,
-            (q.w / norm) as f32,
-        )
-        .normalize(),
+        Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
     );
     let translation = Vec3::new(t.x as f32, t.y as f32, t.z as f32);
     let pose = CameraPose::from_transform(rotation, translation)?;

@@ -145,8 +145,6 @@ pub struct RunOptions {
 /// What a [`FramePublisher`] gets of a processed frame: the contents of its
 /// JSON line.
 pub struct PublishedFrame<'a> {
-    /// Frame name.
-    pub name: &'a str,
     /// Capture time, seconds.
     pub timestamp_s: f64,
     /// The obstacle detector's result.
@@ -409,7 +407,6 @@ pub fn run(
         }
         if let Some(publisher) = &options.publisher {
             let published = PublishedFrame {
-                name: &frame.name,
                 timestamp_s: frame.timestamp_s,
                 obstacles: &line.obstacles,
                 detections: line.detections.as_deref(),
