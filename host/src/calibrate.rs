@@ -1,6 +1,9 @@
-//! `pitchvision calibrate`: fixed green thresholds for a venue from sample
-//! frames, for a team that wants a fixed config at set-up rather than
-//! `[green] mode = "auto"`.
+//! `pitchvision calibrate`: a venue's green thresholds from sample frames.
+//! By default they are written for the field model (`[green] mode =
+//! "auto"`), which estimates each frame's field colour itself and takes the
+//! venue's thresholds where a frame shows none; `--mode fixed` writes them
+//! as the fixed thresholds of every frame, for a team that wants the
+//! paper's filter at set-up.
 //!
 //! Each frame's field colour is estimated by the core
 //! ([`field_colour::estimate`], from the scale grid's first ground row
@@ -15,7 +18,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use pitchvision_core::obstacle::stages::colour::{green_share, GreenThresholds};
 use pitchvision_core::obstacle::stages::field_colour::{self, FieldColour, GreenSource};
-use pitchvision_core::obstacle::ObstacleConfig;
+use pitchvision_core::obstacle::{GreenMode, ObstacleConfig};
 use pitchvision_core::{CameraGeometry, ChannelOrder, MapTransform};
 
 use crate::image_file::RgbImage;
@@ -109,15 +112,28 @@ pub fn calibrate(
     Ok((venue, reports))
 }
 
-/// The `[green]` table of a DETECTOR.toml with fixed thresholds.
-pub fn config_text(thresholds: &GreenThresholds, frames: usize) -> String {
+/// The `[green]` table of a DETECTOR.toml with the venue's thresholds, in
+/// `mode`: the field model's fallback seed (auto) or every frame's
+/// thresholds (fixed).
+pub fn config_text(thresholds: &GreenThresholds, mode: GreenMode, frames: usize) -> String {
     let mut text = String::new();
     let _ = writeln!(
         text,
         "# Written by `pitchvision calibrate` from {frames} frames: the median of each\n\
          # bound of the frames' estimated field colour (OpenCV HSV units)."
     );
-    let _ = writeln!(text, "[green]\nmode = \"fixed\"");
+    let mode = match mode {
+        GreenMode::Auto => {
+            let _ = writeln!(
+                text,
+                "# The field model estimates each frame's field colour; these bounds\n\
+                 # seed a frame that shows none."
+            );
+            "auto"
+        }
+        GreenMode::Fixed => "fixed",
+    };
+    let _ = writeln!(text, "[green]\nmode = \"{mode}\"");
     let keys = ["h_min", "h_max", "s_min", "s_max", "v_min", "v_max"];
     for (key, value) in keys.iter().zip(thresholds.to_array()) {
         let _ = writeln!(text, "{key} = {value}");
@@ -129,8 +145,9 @@ pub fn config_text(thresholds: &GreenThresholds, frames: usize) -> String {
 pub fn write_config(
     path: &Path,
     thresholds: &GreenThresholds,
+    mode: GreenMode,
     frames: usize,
 ) -> anyhow::Result<()> {
-    std::fs::write(path, config_text(thresholds, frames))
+    std::fs::write(path, config_text(thresholds, mode, frames))
         .with_context(|| format!("cannot write {}", path.display()))
 }

@@ -1,10 +1,11 @@
 //! `pitchvision calibrate` on the real NAO frames of `fixtures/real/hulks/`:
-//! the DETECTOR.toml it writes is one the detector reads, its thresholds
-//! call the venue's carpet green and its robots not, and frames that show
-//! no field are refused.
+//! the DETECTOR.toml it writes is one the detector reads, in the mode asked
+//! for (the field model by default), its thresholds call the venue's carpet
+//! green and its robots not, and frames that show no field are refused.
 
 use std::path::Path;
 
+use pitchvision_core::obstacle::GreenMode;
 use pitchvision_host::cli::run_with_args;
 use pitchvision_host::image_file::save_rgb;
 use pitchvision_host::obstacle_config::parse_detector_config;
@@ -30,6 +31,14 @@ fn camera_and_pose(dir: &Path) -> (String, String) {
 }
 
 fn calibrate(frames: &[String], dir: &Path) -> anyhow::Result<(String, String)> {
+    calibrate_with(frames, dir, &[])
+}
+
+fn calibrate_with(
+    frames: &[String],
+    dir: &Path,
+    extra: &[&str],
+) -> anyhow::Result<(String, String)> {
     let (camera, pose) = camera_and_pose(dir);
     let out = dir.join("DETECTOR.toml");
     let mut args = vec!["pitchvision".to_owned(), "calibrate".to_owned()];
@@ -42,6 +51,7 @@ fn calibrate(frames: &[String], dir: &Path) -> anyhow::Result<(String, String)> 
         "--out".into(),
         out.display().to_string(),
     ]);
+    args.extend(extra.iter().map(|a| a.to_string()));
     let mut printed = Vec::new();
     run_with_args(args, &mut printed)?;
     Ok((
@@ -83,10 +93,33 @@ fn a_venue_config_the_detector_reads() {
     let dir = tempfile::tempdir().unwrap();
     let (printed, toml) = calibrate(&hulks(&["00136"]), dir.path()).unwrap();
     let config = parse_detector_config(&toml).unwrap();
+    // The field model, seeded by the venue's thresholds where a frame
+    // shows no field colour.
+    assert_eq!(config.green_mode, GreenMode::Auto, "{toml}");
     let t = config.thresholds;
     assert!(t.h_min <= 48 && t.h_max >= 61 && t.h_max < 85, "{t:?}");
     assert!(t.s_min > 60, "saturation relative to this carpet: {t:?}");
     assert!(shares(&printed, 1)[0] >= 70.0, "{printed}");
+}
+
+#[test]
+fn fixed_mode_writes_the_same_thresholds_for_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = hulks(&["00136"]);
+    let (_, auto) = calibrate(&frames, dir.path()).unwrap();
+    let (printed, fixed) = calibrate_with(&frames, dir.path(), &["--mode", "fixed"]).unwrap();
+    let (auto, fixed) = (
+        parse_detector_config(&auto).unwrap(),
+        parse_detector_config(&fixed).unwrap(),
+    );
+    assert_eq!(fixed.green_mode, GreenMode::Fixed, "{printed}");
+    assert_eq!(fixed.thresholds, auto.thresholds);
+    assert!(printed.contains("mode fixed"), "{printed}");
+    let error = calibrate_with(&frames, dir.path(), &["--mode", "adaptive"]).unwrap_err();
+    assert_eq!(
+        format!("{error:#}"),
+        "--mode must be auto or fixed, not \"adaptive\""
+    );
 }
 
 #[test]

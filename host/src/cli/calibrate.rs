@@ -1,4 +1,5 @@
-//! `calibrate`: a venue's fixed green thresholds from sample frames.
+//! `calibrate`: a venue's green thresholds from sample frames, for the
+//! field model or fixed.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -6,6 +7,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use pitchvision_core::obstacle::stages::colour::GreenThresholds;
 use pitchvision_core::obstacle::stages::field_colour::GreenSource;
+use pitchvision_core::obstacle::GreenMode;
 use pitchvision_core::ChannelOrder;
 
 use super::load_geometry;
@@ -30,6 +32,11 @@ pub(super) struct CalibrateArgs {
     /// The DETECTOR.toml to write (its `[green]` table).
     #[arg(long)]
     out: PathBuf,
+    /// The green mode written: `auto` (the field model, the venue's
+    /// thresholds seeding frames that show no field colour) or `fixed`
+    /// (the venue's thresholds on every frame).
+    #[arg(long, default_value = "auto")]
+    mode: String,
 }
 
 pub(super) fn run_calibrate(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
@@ -37,6 +44,11 @@ pub(super) fn run_calibrate(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow
         "rgb" => ChannelOrder::Rgb,
         "bgr" => ChannelOrder::Bgr,
         other => anyhow::bail!("--channel-order must be rgb or bgr, not {other:?}"),
+    };
+    let mode = match args.mode.as_str() {
+        "auto" => GreenMode::Auto,
+        "fixed" => GreenMode::Fixed,
+        other => anyhow::bail!("--mode must be auto or fixed, not {other:?}"),
     };
     let sidecar = |frame: &Path| frame.with_extension("json");
     let mut samples = Vec::new();
@@ -56,7 +68,7 @@ pub(super) fn run_calibrate(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow
         });
     }
     let (venue, reports) = calibrate::calibrate(&samples, order, &GreenThresholds::default())?;
-    calibrate::write_config(&args.out, &venue, samples.len())?;
+    calibrate::write_config(&args.out, &venue, mode, samples.len())?;
     for report in &reports {
         let estimate = match report.estimate.source {
             GreenSource::Estimated { peak_hue, .. } => format!("carpet hue {peak_hue}"),
@@ -72,7 +84,8 @@ pub(super) fn run_calibrate(args: &CalibrateArgs, out: &mut dyn Write) -> anyhow
     let t = venue;
     writeln!(
         out,
-        "[green] H {}..{}, S {}..{}, V {}..{} → {}",
+        "[green] mode {}, H {}..{}, S {}..{}, V {}..{} → {}",
+        args.mode,
         t.h_min,
         t.h_max,
         t.s_min,
