@@ -286,11 +286,9 @@ fn shadows_are_flagged_from_level_to_steep_pitch() {
 /// and 45° pitch, 640×480 and 1440×1088, with the box straight ahead (the
 /// arc across the view) and 15° round the circle (the arc at a slant under
 /// the box's face), the median distance of the foot points (not flagged as
-/// shadows, within 0.3 m) to the footprint's boundary is held to 2 cm with
-/// the fixed thresholds (0.7 to 1.1 cm measured; the arc curves away from
-/// the flat face, 1.1 cm at its corners). The field model counts the
-/// blended pixel at the line's far edge as non-green, a row higher (see the
-/// robots test): 0.9 to 2.1 cm measured, held to 2.5 cm. The nearest
+/// shadows, within 0.3 m) to the footprint's boundary is held to 2 cm in
+/// both green modes (measured: 0.3 to 1.4 cm fixed, 0.3 to 1.5 cm with the
+/// field model; the arc curves away from the flat face). The nearest
 /// point, which may come from a column at the box's edge whose walk ends on
 /// its limit inside the line, is printed.
 #[test]
@@ -334,8 +332,7 @@ fn a_robot_touching_a_line_has_its_feet_on_its_footprint() {
                         "{case}: median foot error {median:.3} m over {} points; nearest {nearest:.3} m, front {front:.3} m",
                         errors.len()
                     );
-                    let bound = if mode == "fixed" { 0.02 } else { 0.025 };
-                    assert!(median <= bound, "{case}: median foot error {median} m");
+                    assert!(median <= 0.02, "{case}: median foot error {median} m");
                 }
             }
         }

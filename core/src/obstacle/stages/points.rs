@@ -321,9 +321,17 @@ impl LineBand {
 /// non-green run that ends at the edge. Inside the object a column costs
 /// that one read beyond the edge's. The band's top and bottom in this column are
 /// interpolated between the free columns found on both sides; if the bottom
-/// is the walk's green row (within 2.5 rows), the foot becomes half a row
-/// above the band's top, never above `y` and rounded to half rows. A line
-/// found on one side only, or none, leaves the foot as it is.
+/// is the walk's green row (within 2.5 rows), the foot becomes the band's
+/// top row, never above `y` and rounded to half rows. A line found on one
+/// side only, or none, leaves the foot as it is.
+///
+/// Why the top row's centre, not its upper boundary: the line's far edge
+/// lies inside the band's top row when a pixel the line barely covers is
+/// non-green already (the field model's seed calls blended edge pixels
+/// non-green), and half a row below that row's upper boundary when half
+/// coverage makes a pixel non-green (fixed thresholds). The centre is
+/// within half a row of the edge in both cases and, where it errs, errs
+/// towards the camera, in front of the object.
 ///
 /// Reads only rows `y + 1 − start/5 ..= y + 2·(start/5) + 2` (those of the
 /// walk, and as many above it as the survivor lies inside the object), so
@@ -363,7 +371,7 @@ pub(crate) fn foot_above_line(
         return foot;
     }
     let top = lerp(left.top, right.top);
-    let half_rows = libm::roundf((top - 0.5 - y as f32) * 2.0).max(0.0);
+    let half_rows = libm::roundf((top - y as f32) * 2.0).max(0.0);
     (y as f32 + half_rows / 2.0).min(foot)
 }
 
@@ -523,14 +531,15 @@ mod tests {
     fn a_line_under_an_object_is_not_its_base() {
         let green = "..............................";
         // The walk crosses the line to its near edge (row 14, foot 14.5);
-        // the line, free on both sides, ends at the object's base.
+        // the line, free on both sides, ends at the object's base: the foot
+        // is the line's top row, 12.
         let line = "##############################";
-        assert_eq!(lifted(&object_over(line, green)), 11.5);
+        assert_eq!(lifted(&object_over(line, green)), 12.0);
         // A line at a slant: its far edge interpolated, row 12 at column 15.
         let mut slanted = object_over(line, green);
         slanted[11] = "#########.##########..........";
         slanted[14] = "..........##########.#########";
-        assert_eq!(lifted(&slanted), 11.5);
+        assert_eq!(lifted(&slanted), 12.0);
     }
 
     #[test]
