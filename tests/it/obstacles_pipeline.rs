@@ -57,15 +57,14 @@ fn bare_lines_circle_and_penalty_mark_give_no_obstacle() {
 fn robots_are_found_and_their_feet_are_where_they_stand() {
     // The median foot-point error the README states (5.2 mm at 640×480,
     // 2.3 mm at 1440×1088 with the fixed thresholds), held with a
-    // millimetre or so of room.
-    // Both green filters, held to the same bounds.
-    // The field model's bounds are its own (7.6 and 6.0 mm): blended edge
-    // pixels of hue 77 are outside its seed's hue window 56..68 and inside
-    // the fixed 35..85, and the shadow above.
-    for (camera, fixed_bound_m, model_bound_m) in [
-        (CAMERA, 0.006, 0.0085),
-        ("blackfly_wide.yaml", 0.003, 0.007),
-    ] {
+    // millimetre or so of room. Both green filters are held to every
+    // check, and to the same bound at 1440×1088 (the field model: 2.5 mm).
+    // At 640×480 the field model's bound is its own (7.2 mm measured):
+    // blended edge pixels of hue 77 are outside its seed's hue window
+    // 56..68 and inside the fixed 35..85.
+    for (camera, fixed_bound_m, model_bound_m) in
+        [(CAMERA, 0.006, 0.008), ("blackfly_wide.yaml", 0.003, 0.003)]
+    {
         for (mode, config) in configs() {
             let bound = if mode == "fixed" {
                 fixed_bound_m
@@ -148,43 +147,35 @@ fn robots_found_with(camera: &str, median_bound_m: f32, mode: &str, config: &Obs
     // The points behind a footprint lie on the outer columns of the tall
     // boxes (the image of their vertical edges): most are flagged; of those
     // on a footprint, few are (mostly edge points a few centimetres up).
-    // The field model's seed is narrower than the fixed thresholds: on the
-    // renderer's saturated carpet (S 177) a box's cast shadow (S 73, V 94)
-    // is not green, so at 1440×1088 the white box's shadow is an obstacle
-    // in front of it and the box is not an object of its own. The fixed
-    // thresholds are held to every check, the field model to those it
-    // passes, and its figures are printed.
-    let strict = mode == "fixed";
-    if strict {
-        assert_eq!(in_front, 0, "{camera}, {mode}: points in front of a box");
-        assert!(behind_flagged as f32 >= 0.8 * behind as f32);
-        assert!(on_flagged as f32 <= 0.1 * on as f32);
-    } else {
-        println!("{camera}, {mode}: {in_front} points more than 0.1 m in front of a box");
-    }
+    // The box's contact shadow (S 173, V 75 on carpet of S 177, V 133) is
+    // a band thinner than the field model's cells between the white box
+    // and the halfway line; the model keeps it green because its rows run
+    // into the field beside the box.
+    assert_eq!(in_front, 0, "{camera}, {mode}: points in front of a box");
+    assert!(behind_flagged as f32 >= 0.8 * behind as f32);
+    assert!(on_flagged as f32 <= 0.1 * on as f32);
     // Every block is an object whose nearest point is its near face.
     for (index, block) in blocks.iter().enumerate() {
         let front = block.x_min.hypot(block.y_min.abs().min(block.y_max.abs()));
         let object = found
             .objects
             .iter()
-            .find(|o| block.distance_to_footprint(o.nearest.x(), o.nearest.y()) <= 0.1);
-        match object {
-            Some(object) if strict => assert!(
-                (object.nearest_m - front).abs() <= 0.1,
-                "block {index}: nearest {} m, front {front} m",
-                object.nearest_m
-            ),
-            None if strict => panic!("block {index}: no object, {:?}", found.objects),
-            _ => println!(
-                "{camera}, {mode}: block {index}: nearest {:?} m, front {front} m",
-                object.map(|o| o.nearest_m)
-            ),
-        }
+            .find(|o| block.distance_to_footprint(o.nearest.x(), o.nearest.y()) <= 0.1)
+            .unwrap_or_else(|| {
+                panic!(
+                    "{camera}, {mode}: block {index}: no object, {:?}",
+                    found.objects
+                )
+            });
+        assert!(
+            (object.nearest_m - front).abs() <= 0.1,
+            "{camera}, {mode}: block {index}: nearest {} m, front {front} m",
+            object.nearest_m
+        );
     }
     let share = on_footprint as f32 / found.points.len() as f32;
     assert!(
-        share >= if strict { 0.85 } else { 0.7 },
+        share >= 0.85,
         "{camera}, {mode}: {share} of the points on a footprint"
     );
     errors.sort_by(f32::total_cmp);
@@ -200,9 +191,7 @@ fn robots_found_with(camera: &str, median_bound_m: f32, mode: &str, config: &Obs
     );
     // Free space: the nearest obstacle straight ahead is the dark robot's front face.
     let ahead = found.free_space.nearest_m[HostObstacles::default().free_space.nearest_m.len() / 2];
-    if strict {
-        assert!((ahead - 0.95).abs() < 0.1, "{ahead}");
-    }
+    assert!((ahead - 0.95).abs() < 0.1, "{camera}, {mode}: {ahead}");
 }
 
 /// The shadow flag against the truth over the camera's range of pitch, 0°

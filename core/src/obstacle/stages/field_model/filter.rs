@@ -1,16 +1,17 @@
 //! The one-pass filter of the field model ([`FieldModel::filter`]): the
 //! seed's colour test and the model's colours over rows of the frame.
 
-use super::{FieldModel, FIELD, SEED};
+use super::{keep_joined, FieldModel, FIELD, SEED};
 use crate::image::{ChannelOrder, Image};
 use crate::obstacle::stages::colour::{colour_span, ColourTest, GREEN, NOT_GREEN};
 
 impl FieldModel<'_> {
     /// Stage 1 with the model in one pass over rows of the frame from
     /// `first_y` down: the mask [`Self::apply`] makes of `seed`'s mask.
-    /// A row's squares between the cells come in runs: a square with no
-    /// seed or field corner is not green without a test; a run of the
-    /// others goes through the seed's test as one span, the loop of the
+    /// A row's squares between the cells come in runs: a run of squares
+    /// with no seed or field corner is not green without a test unless a
+    /// pixel beside it is green (then its seed pixels joined to that one
+    /// are); a run of the others goes through the seed's test as one span, the loop of the
     /// lookup-table path. The run's mask, still in cache, is then read in
     /// blocks of 32 bytes: a block with a non-green pixel within squares
     /// with a field corner has every pixel looked up in the field's colours
@@ -141,6 +142,28 @@ impl FieldModel<'_> {
                         }
                     }
                     block = block_end;
+                }
+                column = end_column;
+            }
+            // Runs of squares with neither corner: their seed pixels joined
+            // to the green of the squares on either side, tested only where
+            // one side is green.
+            let bare = |column: usize| square(column) & (FIELD | SEED) == 0;
+            let mut column = 0;
+            while column < squares {
+                if !bare(column) {
+                    column += 1;
+                    continue;
+                }
+                let mut end_column = column + 1;
+                while end_column < squares && bare(end_column) {
+                    end_column += 1;
+                }
+                let span = column * step..(end_column * step).min(out.len());
+                let left = span.start.checked_sub(1).and_then(|x| out.get(x));
+                if left == Some(&GREEN) || out.get(span.end) == Some(&GREEN) {
+                    test_span(source, out, span.clone(), order, seed);
+                    keep_joined(out, span);
                 }
                 column = end_column;
             }

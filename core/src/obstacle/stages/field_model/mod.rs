@@ -29,9 +29,12 @@
 //!    channel, widened by one step where a colour was seen twice.
 //! 4. **The mask** ([`FieldModel::apply`]): a pixel green by the seed
 //!    thresholds stays green where one of the four cells around it is seed
-//!    or field (a green speck on a robot does not); another pixel becomes
-//!    green where one of them is field and its colour is one of the
-//!    field's. Above the first ground row nothing is green.
+//!    or field (a green speck on a robot does not), or where its row joins
+//!    it through such pixels to a green pixel of a square that has one (a
+//!    band of carpet thinner than the cells, between a body and a line);
+//!    another pixel becomes green where one of them is field and its
+//!    colour is one of the field's. Above the first ground row nothing is
+//!    green.
 //!
 //! So carpet of any colour joins the field only where it touches field and
 //! lies flat on the ground, and a field colour counts only next to field: a
@@ -337,6 +340,13 @@ impl<'a> FieldModel<'a> {
     /// ([`Self::near_field`]); above the first row nothing is green. The
     /// frame must be the model's size.
     ///
+    /// A seed pixel in a square with no seed or field corner is green where
+    /// its row joins it, through seed pixels only, to a green pixel of a
+    /// square with one ([`keep_joined`]): a band of carpet thinner than the
+    /// cell step between a body and a line (a contact shadow under a box)
+    /// has no cell of its own, but runs along its rows into the field
+    /// beside the body. A green speck on a robot joins nothing.
+    ///
     /// ```
     /// use pitchvision_core::obstacle::stages::colour::{GreenThresholds, GREEN, NOT_GREEN};
     /// use pitchvision_core::obstacle::stages::field_model::FieldModelStorage;
@@ -400,7 +410,7 @@ impl<'a> FieldModel<'a> {
                     break;
                 };
                 if square & (FIELD | SEED) == 0 {
-                    span.fill(NOT_GREEN);
+                    // Decided once the squares around it are (below).
                     continue;
                 }
                 // Most of the field's squares are green throughout: one
@@ -418,7 +428,59 @@ impl<'a> FieldModel<'a> {
                     }
                 }
             }
+            // Runs of squares with neither corner: their seed pixels joined
+            // to the green of the squares on either side.
+            let bare = |column: u32| {
+                (corners(column) | corners((column + 1).min(layout.columns - 1))) & (FIELD | SEED)
+                    == 0
+            };
+            let mut column = 0;
+            while column < layout.columns {
+                if !bare(column) {
+                    column += 1;
+                    continue;
+                }
+                let mut end = column + 1;
+                while end < layout.columns && bare(end) {
+                    end += 1;
+                }
+                keep_joined(
+                    out,
+                    column as usize * step..(end as usize * step).min(out.len()),
+                );
+                column = end;
+            }
         }
+    }
+}
+
+/// Of the seed's mask in `span` of a row, keeps green the run of seed
+/// pixels that starts at the span's first pixel if the pixel before the
+/// span is green, and the run that ends at its last pixel if the pixel
+/// after it is green; every other pixel of the span becomes non-green.
+pub(super) fn keep_joined(out: &mut [u8], span: core::ops::Range<usize>) {
+    let left = span
+        .start
+        .checked_sub(1)
+        .and_then(|x| out.get(x))
+        .is_some_and(|&m| m == GREEN);
+    let right = out.get(span.end).is_some_and(|&m| m == GREEN);
+    let Some(part) = out.get_mut(span) else {
+        return;
+    };
+    let len = part.len();
+    let head = if left {
+        part.iter().position(|&m| m != GREEN).unwrap_or(len)
+    } else {
+        0
+    };
+    let tail = if right {
+        part.iter().rev().position(|&m| m != GREEN).unwrap_or(len)
+    } else {
+        0
+    };
+    if let Some(middle) = part.get_mut(head..len.saturating_sub(tail).max(head)) {
+        middle.fill(NOT_GREEN);
     }
 }
 

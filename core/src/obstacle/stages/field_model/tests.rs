@@ -367,3 +367,31 @@ fn the_one_pass_filter_equals_the_seed_mask_and_the_model_for_every_test() {
     let through_hs = run(|out| model.filter(&image, 0, order, &hs_test, out));
     assert!(direct == reference && looked_up == reference && through_hs == reference);
 }
+
+/// `#` non-green, `.` green: the row after [`keep_joined`] on `span`.
+fn joined(row: &str, span: core::ops::Range<usize>) -> std::string::String {
+    let mut out: Vec<u8> = row
+        .bytes()
+        .map(|b| if b == b'.' { GREEN } else { NOT_GREEN })
+        .collect();
+    keep_joined(&mut out, span);
+    out.iter()
+        .map(|&m| if m == GREEN { '.' } else { '#' })
+        .collect()
+}
+
+#[test]
+fn seed_runs_join_the_green_beside_them_along_the_row() {
+    // Span 4..12: the run touching green pixel 12 is kept, the specks
+    // joined to nothing are not (pixel 4 next to green 3 is non-green).
+    assert_eq!(joined("....##..#.#.....", 4..12), "....#######.....");
+    // The run from the span's start joined to green pixel 3.
+    assert_eq!(joined("......##..#.....", 4..10), "......#####.....");
+    // No green on either side: nothing in the span is green.
+    assert_eq!(joined("#..#", 1..3), "####");
+    // Green through: unchanged.
+    assert_eq!(joined("......", 1..5), "......");
+    // At the row's ends: nothing beside the span there.
+    assert_eq!(joined("..#..", 0..5), "#####");
+    assert_eq!(joined("..#..", 0..4), "###..");
+}
