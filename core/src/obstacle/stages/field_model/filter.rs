@@ -1,7 +1,7 @@
 //! The one-pass filter of the field model ([`FieldModel::filter`]): the
 //! seed's colour test and the model's colours over rows of the frame.
 
-use super::{keep_joined, FieldModel, FIELD, SEED};
+use super::{FieldModel, FIELD, SEED};
 use crate::image::{ChannelOrder, Image};
 use crate::obstacle::stages::colour::{colour_span, ColourTest, GREEN, NOT_GREEN};
 
@@ -146,8 +146,8 @@ impl FieldModel<'_> {
                 column = end_column;
             }
             // Runs of squares with neither corner: their seed pixels joined
-            // to the green of the squares on either side, tested only where
-            // one side is green.
+            // to the green of the squares on either side, tested pixel by
+            // pixel from a green side until one is not green.
             let bare = |column: usize| square(column) & (FIELD | SEED) == 0;
             let mut column = 0;
             while column < squares {
@@ -159,12 +159,13 @@ impl FieldModel<'_> {
                 while end_column < squares && bare(end_column) {
                     end_column += 1;
                 }
-                let span = column * step..(end_column * step).min(out.len());
-                let left = span.start.checked_sub(1).and_then(|x| out.get(x));
-                if left == Some(&GREEN) || out.get(span.end) == Some(&GREEN) {
-                    test_span(source, out, span.clone(), order, seed);
-                    keep_joined(out, span);
-                }
+                join_ends(
+                    source,
+                    out,
+                    column * step..(end_column * step).min(out.len()),
+                    order,
+                    seed,
+                );
                 column = end_column;
             }
         }
@@ -188,6 +189,45 @@ fn all_green(span: &[u8]) -> bool {
         .chunks_exact(8)
         .fold(u64::MAX, |all, bytes| all & word(bytes));
     words & word(span.get(last..).unwrap_or_default()) == u64::MAX
+}
+
+/// [`super::keep_joined`] on the seed's mask of `span`, a span of a row that is
+/// not green yet: the seed's run at each end, where the pixel beside that
+/// end is green, tested from that end until a pixel is not green.
+#[inline(always)]
+fn join_ends<T: ColourTest>(
+    source: &[u8],
+    out: &mut [u8],
+    span: core::ops::Range<usize>,
+    order: ChannelOrder,
+    seed: &T,
+) {
+    let is_seed = |x: usize| {
+        source.get(3 * x..3 * x + 3).is_some_and(|pixel| {
+            let (r, g, b) = order.split(pixel);
+            seed.test(r as u32 | (g as u32) << 8 | (b as u32) << 16) == GREEN
+        })
+    };
+    let left = span.start.checked_sub(1).and_then(|x| out.get(x)) == Some(&GREEN);
+    let right = out.get(span.end) == Some(&GREEN);
+    let mut head = span.start;
+    if left {
+        while head < span.end && is_seed(head) {
+            if let Some(mask) = out.get_mut(head) {
+                *mask = GREEN;
+            }
+            head += 1;
+        }
+    }
+    if right {
+        let mut tail = span.end;
+        while tail > head && is_seed(tail - 1) {
+            tail -= 1;
+            if let Some(mask) = out.get_mut(tail) {
+                *mask = GREEN;
+            }
+        }
+    }
 }
 
 /// The seed's test on pixels `span` of a row (`source`: its RGB bytes,
