@@ -11,8 +11,8 @@ impl FieldModel<'_> {
     /// A row's squares between the cells come in runs: a run of squares
     /// with no seed or field corner is not green without a test unless a
     /// pixel beside it is green (then its seed pixels joined to that one
-    /// are); a run of the others goes through the seed's test as one span, the loop of the
-    /// lookup-table path. The run's mask, still in cache, is then read in
+    /// are); a run of the others goes through the seed's test as one span,
+    /// the loop of the lookup-table path. The run's mask, still in cache, is then read in
     /// blocks of 32 bytes: a block with a non-green pixel within squares
     /// with a field corner has every pixel looked up in the field's colours
     /// (without a branch a pixel, which lines and robots would mispredict),
@@ -191,9 +191,10 @@ fn all_green(span: &[u8]) -> bool {
     words & word(span.get(last..).unwrap_or_default()) == u64::MAX
 }
 
-/// [`super::keep_joined`] on the seed's mask of `span`, a span of a row that is
-/// not green yet: the seed's run at each end, where the pixel beside that
-/// end is green, tested from that end until a pixel is not green.
+/// [`super::keep_joined`] on the seed's mask of `span`, a span of a row
+/// that is not green yet: the seed's run at each end, where the pixel
+/// beside that end is green, tested from that end until a pixel is not
+/// green.
 #[inline(always)]
 fn join_ends<T: ColourTest>(
     source: &[u8],
