@@ -3,8 +3,9 @@
 //! renderer (box obstacles on the marked field, wide-angle lens); at
 //! 320×240 also row by row, as the co-processor runs it. The colour stage
 //! both ways: the lookup table of fixed thresholds (`green_filter_lut`) and
-//! the field model of the tools' default (`green_filter_model`), and the
-//! whole pipeline with each.
+//! the field model of the tools' default (`green_filter_model`, with the
+//! field's lookup table as on the host; `green_filter_model_seed_table`
+//! without it), and the whole pipeline with each.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pitchvision_core::obstacle::drivers::rows::{ImageRows, RowsWorkspace320x240};
@@ -12,7 +13,9 @@ use pitchvision_core::obstacle::stages::colour::{
     green_mask, green_mask_lut, GreenLut, GreenThresholds, LutTest, LUT_WORDS,
 };
 use pitchvision_core::obstacle::stages::distance::distance_transform;
-use pitchvision_core::obstacle::stages::field_model::{FieldModelStorage, HOST_CELLS};
+use pitchvision_core::obstacle::stages::field_model::{
+    FieldLutStorage, FieldModelStorage, HOST_CELLS,
+};
 use pitchvision_core::obstacle::stages::opening::{open, Element, MorphologyScratch};
 use pitchvision_core::obstacle::{Grid320x240, ObstacleConfig};
 use pitchvision_core::{CameraGeometry, Image, MapTransform};
@@ -135,19 +138,37 @@ fn obstacles(c: &mut Criterion) {
         )
         .unwrap();
         let first_row = grid.first_ground_row();
-        group.bench_function("green_filter_model", |b| {
-            b.iter(|| {
-                let mut parts = storage.parts();
-                parts.start(width, height, first_row);
-                parts.sample_frame(&view, config.channel_order);
-                parts.build(&geometry, &config.thresholds, |seed| seed);
-                let mut out = Image::new(&mut mask[..], width, height).unwrap();
-                let seed = LutTest::of(&seed_lut).unwrap();
-                if let Some(model) = parts.model() {
-                    model.filter(&view, 0, config.channel_order, &seed, &mut out);
-                }
-            })
-        });
+        // The host's steady state: the seed's lookup table, and the field
+        // lookup table (the seed's with the frame's field colours set)
+        // brought up to date for each frame; and the same without the
+        // field table (the seed's table on every pixel, then the field's
+        // colours where a pixel is not green).
+        let mut field_lut = FieldLutStorage::new(vec![0u32; LUT_WORDS]).unwrap();
+        for (name, with_table) in [
+            ("green_filter_model", true),
+            ("green_filter_model_seed_table", false),
+        ] {
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    let mut parts = storage.parts();
+                    parts.start(width, height, first_row);
+                    parts.sample_frame(&view, config.channel_order);
+                    parts.build(&geometry, &config.thresholds, |seed| seed);
+                    let mut out = Image::new(&mut mask[..], width, height).unwrap();
+                    let (seed, order) = (LutTest::of(&seed_lut).unwrap(), config.channel_order);
+                    let Some(model) = parts.model() else {
+                        return;
+                    };
+                    if with_table {
+                        let mut table = field_lut.table();
+                        let field = table.update(&seed_lut, model.colours()).unwrap();
+                        model.filter_with_table(&view, 0, order, &seed, &field, &mut out);
+                    } else {
+                        model.filter(&view, 0, order, &seed, &mut out);
+                    }
+                })
+            });
+        }
         group.finish();
     }
 }

@@ -13,7 +13,9 @@ use pitchvision_core::obstacle::stages::colour::{
     GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
 };
 use pitchvision_core::obstacle::stages::field_colour::FieldColourTracker;
-use pitchvision_core::obstacle::stages::field_model::{FieldModel, FieldModelStorage, HOST_CELLS};
+use pitchvision_core::obstacle::stages::field_model::{
+    FieldLutStorage, FieldModel, FieldModelStorage, HOST_CELLS,
+};
 use pitchvision_core::obstacle::{
     detect_in_strips, detect_observed, workspace_bytes, workspace_words, GreenMode, ObstacleConfig,
     ObstacleError, ObstacleWorkspace, Obstacles, Stage, Strips,
@@ -63,6 +65,9 @@ pub struct ObstacleRunner {
     /// The field model's storage (`[green] mode = "auto"`), holding the
     /// last frame's model.
     field_model: Box<FieldModelStorage<HOST_CELLS>>,
+    /// The field model's lookup table (2 MiB), made on the first frame in
+    /// `[green] mode = "auto"` that has a green table.
+    field_lut: Option<FieldLutStorage<Vec<u32>>>,
     /// One scratch per strip when the pixel stages run on several threads.
     strips: Vec<StripStorage>,
     /// A green table being built for estimated thresholds.
@@ -136,6 +141,7 @@ impl ObstacleRunner {
             rays: RayTableCache::new(2),
             field_colour: FieldColourTracker::new(),
             field_model: Box::default(),
+            field_lut: None,
             strips: Vec::new(),
             building: None,
             steady: None,
@@ -308,6 +314,10 @@ impl ObstacleRunner {
         buffers.rays = Some(rays.view());
         buffers.field_colour = Some(&mut self.field_colour);
         buffers.field_model = Some(self.field_model.parts());
+        if config.green_mode == GreenMode::Auto && self.lut.is_some() && self.field_lut.is_none() {
+            self.field_lut = FieldLutStorage::new(vec![0u32; LUT_WORDS]);
+        }
+        buffers.field_lut = self.field_lut.as_mut().map(FieldLutStorage::table);
         if self.strips.is_empty() {
             detect_observed(
                 frame,

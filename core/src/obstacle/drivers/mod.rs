@@ -26,7 +26,7 @@ use glam::Vec2;
 
 use super::stages::colour::{GreenLut, HsTable};
 use super::stages::field_colour::FieldColourTracker;
-use super::stages::field_model::FieldModelParts;
+use super::stages::field_model::{FieldLut, FieldModelParts};
 use super::{Buffer, ObstacleError};
 use crate::scale_map::RayTable;
 
@@ -85,6 +85,11 @@ pub struct Buffers<'a> {
     pub field_colour: Option<&'a mut FieldColourTracker>,
     /// The field model's storage, which [`super::GreenMode::Auto`] needs.
     pub field_model: Option<FieldModelParts<'a>>,
+    /// With `green_lut` in [`super::GreenMode::Auto`]: the table that
+    /// decides a pixel beside field in one lookup (the seed's table with
+    /// the frame's field colours set, kept in step by each frame; the same
+    /// mask as without it, 2 MiB).
+    pub field_lut: Option<FieldLut<'a>>,
 }
 
 impl<'a> Buffers<'a> {
@@ -135,6 +140,7 @@ impl<'a> Buffers<'a> {
             rays: None,
             field_colour: None,
             field_model: None,
+            field_lut: None,
         })
     }
 

@@ -140,6 +140,7 @@ where
         rays,
         field_colour,
         mut field_model,
+        field_lut,
     } = buffers;
     let mut labels = Image::new(labels, width, height)?;
 
@@ -177,6 +178,14 @@ where
         GreenMode::Fixed => None,
         GreenMode::Auto => field_model.as_ref().and_then(|parts| parts.model()),
     };
+    // The model's lookup table, where the seed's table serves this frame.
+    let mut field_lut = field_lut;
+    let field_test = match (model, &green_lut, field_lut.as_mut()) {
+        (Some(model), Some(lut), Some(table)) if *lut.thresholds() == green.thresholds => {
+            table.update(lut, model.colours())
+        }
+        _ => None,
+    };
     out.green = green;
     out.field_model = model.map(|model| model.summary());
     let field_model_summary = out.field_model;
@@ -188,6 +197,7 @@ where
             green_lut: green_lut.as_ref(),
             hs_table: hs_table.as_ref(),
             model,
+            field_lut: field_test,
         },
     };
     let test = SurvivorTest::new(config);

@@ -51,6 +51,9 @@ pub(crate) struct GreenFilter<'a> {
     pub(crate) green_lut: Option<&'a GreenLut<&'a [u32]>>,
     pub(crate) hs_table: Option<&'a HsTable<&'a [u16]>>,
     pub(crate) model: Option<FieldModel<'a>>,
+    /// The model's lookup table ([`field_model::FieldLut::update`]) for
+    /// `green_lut` and `model`: with both, one lookup a pixel.
+    pub(crate) field_lut: Option<LutTest<'a>>,
 }
 
 /// Stage 1 on rows of the frame from `first_y` down. The lookup table
@@ -73,6 +76,7 @@ pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
         green_lut,
         hs_table,
         model,
+        field_lut,
     } = *filter;
     let thresholds = green.thresholds;
     let order = config.channel_order;
@@ -90,7 +94,12 @@ pub(crate) fn green_filter<CF: AsRef<[u8]>, CM: AsRef<[u8]> + AsMut<[u8]>>(
     };
     colour::check_sizes(frame, mask)?;
     match (lut, hs_table) {
-        (Some(lut), _) => model.filter(frame, first_y, order, &LutTest::of(lut)?, mask),
+        (Some(lut), _) => match field_lut {
+            Some(field) => {
+                model.filter_with_table(frame, first_y, order, &LutTest::of(lut)?, &field, mask)
+            }
+            None => model.filter(frame, first_y, order, &LutTest::of(lut)?, mask),
+        },
         (_, Some(table)) => model.filter(
             frame,
             first_y,

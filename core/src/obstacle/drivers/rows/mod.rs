@@ -275,6 +275,7 @@ pub fn detect_rows<
             green_lut,
             hs_table: None,
             model,
+            field_lut: None,
         },
         sampler,
     };

@@ -333,6 +333,16 @@ impl<'a> LutTest<'a> {
     }
 }
 
+impl<'a> LutTest<'a> {
+    /// The test of a table's words (`None`: fewer than [`LUT_WORDS`]).
+    pub(crate) fn of_words(words: &'a [u32]) -> Option<Self> {
+        words
+            .get(..LUT_WORDS)
+            .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
+            .map(|table| Self { table })
+    }
+}
+
 impl ColourTest for LutTest<'_> {
     #[inline(always)]
     fn test(&self, colour: u32) -> u8 {

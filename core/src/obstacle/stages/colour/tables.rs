@@ -46,7 +46,7 @@ impl<C: AsRef<[u32]>> GreenLut<C> {
     }
 
     /// The table's words.
-    pub(super) fn words(&self) -> &[u32] {
+    pub(crate) fn words(&self) -> &[u32] {
         self.bits.as_ref()
     }
 

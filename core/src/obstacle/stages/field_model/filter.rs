@@ -3,7 +3,7 @@
 
 use super::{FieldModel, FIELD, SEED};
 use crate::image::{ChannelOrder, Image};
-use crate::obstacle::stages::colour::{colour_span, ColourTest, GREEN, NOT_GREEN};
+use crate::obstacle::stages::colour::{colour_span, ColourTest, LutTest, GREEN, NOT_GREEN};
 
 impl FieldModel<'_> {
     /// Stage 1 with the model in one pass over rows of the frame from
@@ -24,6 +24,42 @@ impl FieldModel<'_> {
         first_y: u32,
         order: ChannelOrder,
         seed: &T,
+        mask: &mut Image<CM, u8>,
+    ) where
+        CF: AsRef<[u8]>,
+        CM: AsRef<[u8]> + AsMut<[u8]>,
+        T: ColourTest,
+    {
+        self.filter_rows(frame, first_y, order, seed, None, mask);
+    }
+
+    /// [`Self::filter`] with `field`, the seed's table with this model's
+    /// colours set ([`super::FieldLut::update`]): a run of squares with a
+    /// field corner goes through it as one span, and no pixel is looked up
+    /// twice. The same mask.
+    pub fn filter_with_table<CF, CM>(
+        &self,
+        frame: &Image<CF, u8>,
+        first_y: u32,
+        order: ChannelOrder,
+        seed: &LutTest<'_>,
+        field: &LutTest<'_>,
+        mask: &mut Image<CM, u8>,
+    ) where
+        CF: AsRef<[u8]>,
+        CM: AsRef<[u8]> + AsMut<[u8]>,
+    {
+        self.filter_rows(frame, first_y, order, seed, Some(field), mask);
+    }
+
+    #[inline(always)]
+    fn filter_rows<CF, CM, T>(
+        &self,
+        frame: &Image<CF, u8>,
+        first_y: u32,
+        order: ChannelOrder,
+        seed: &T,
+        field: Option<&LutTest<'_>>,
         mask: &mut Image<CM, u8>,
     ) where
         CF: AsRef<[u8]>,
@@ -83,6 +119,24 @@ impl FieldModel<'_> {
                 let mut end_column = column + 1;
                 while end_column < squares && square(end_column) & (FIELD | SEED) != 0 {
                     end_column += 1;
+                }
+                if let Some(field) = field {
+                    // Runs of squares with a field corner through the
+                    // field's table, the others through the seed's.
+                    while column < end_column {
+                        let with_field = square(column) & FIELD != 0;
+                        let mut to = column + 1;
+                        while to < end_column && (square(to) & FIELD != 0) == with_field {
+                            to += 1;
+                        }
+                        let span = column * step..(to * step).min(out.len());
+                        match with_field {
+                            true => test_span(source, out, span, order, field),
+                            false => test_span(source, out, span, order, seed),
+                        }
+                        column = to;
+                    }
+                    continue;
                 }
                 test_span(
                     source,

@@ -48,9 +48,13 @@
 //!
 //! Memory: [`FieldModelStorage`], 8 bytes a cell plus 8 KiB, a `static` on a
 //! board. No heap, no panic: every index is bounded by the layout, which
-//! never holds more cells than the storage.
+//! never holds more cells than the storage. Where the seed has a lookup
+//! table (the host), a [`FieldLutStorage`] of 2 MiB more holds the seed's
+//! table with the field's colours set, so that the filter looks a pixel up
+//! once ([`FieldModel::filter_with_table`]).
 
 mod filter;
+mod lut;
 mod regions;
 mod storage;
 mod table;
@@ -60,6 +64,7 @@ use super::field_colour::{self, FieldColour};
 use crate::image::{ChannelOrder, Image};
 use crate::obstacle::ObstacleError;
 
+pub use lut::{FieldLut, FieldLutStorage};
 pub use storage::{FieldModelParts, FieldModelStorage, Sampler};
 pub use table::TABLE_WORDS;
 
@@ -257,6 +262,11 @@ impl<'a> FieldModel<'a> {
     /// table).
     pub fn is_field_colour(&self, r: u8, g: u8, b: u8) -> bool {
         table::contains(self.colours, r, g, b)
+    }
+
+    /// The field's colours ([`FieldLut::update`] sets them in a table).
+    pub fn colours(&self) -> &'a [u32; TABLE_WORDS] {
+        self.colours
     }
 
     /// A cell's flags (none outside).

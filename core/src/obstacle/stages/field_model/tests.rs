@@ -365,7 +365,14 @@ fn the_one_pass_filter_equals_the_seed_mask_and_the_model_for_every_test() {
     let looked_up = run(|out| model.filter(&image, 0, order, &LutTest::of(&lut).unwrap(), out));
     let hs_test = HsTest::of(&hs_view, &seed.thresholds).unwrap();
     let through_hs = run(|out| model.filter(&image, 0, order, &hs_test, out));
+    let mut field = FieldLutStorage::new(std::vec![0u32; LUT_WORDS]).unwrap();
+    let mut table = field.table();
+    let field_test = table.update(&lut, model.colours()).unwrap();
+    let seed_test = LutTest::of(&lut).unwrap();
+    let with_table =
+        run(|out| model.filter_with_table(&image, 0, order, &seed_test, &field_test, out));
     assert!(direct == reference && looked_up == reference && through_hs == reference);
+    assert!(with_table == reference);
 }
 
 /// `#` non-green, `.` green: the row after [`keep_joined`] on `span`.
