@@ -48,15 +48,20 @@ STAGES = {
     "opening": ["obstacle::stages::opening::open"],
     "distance transform": ["obstacle::stages::distance::distance_transform"],
     "scale grid": ["scale_map::grid::ScaleGrid<_>::compute"],
-    "line removal spans": ["ScaleGrid<_>>::visit_line_width"],
+    "line removal spans": ["ScaleGrid<_>>::visit_line_width_rows"],
+    # With --threads above 1 the strips remove the lines of their rows
+    # (counted in "pixel stages in strips"); the rows above the band here.
+    "line removal above the band": ["obstacle::drivers::pass::lines_above_band"],
     "clusters": ["obstacle::stages::clusters::label_clusters"],
     "boundary scan": ["obstacle::stages::points::scan_boundaries"],
     "objects": ["obstacle::stages::objects::find_objects"],
-    # With --threads above 1: the green filter, opening and distance
-    # transform of every strip, summed over the threads.
+    # With --threads above 1: the green filter, opening, distance
+    # transform and line removal of every strip, summed over the threads.
     "pixel stages in strips": ["obstacle::drivers::strips::strip_pixel_stages::{{closure}}"],
 }
-PIXEL_STAGES = ("green filter", "opening", "distance transform")
+PIXEL_STAGES = ("green filter", "opening", "distance transform", "line removal spans")
+# Counted only with --threads above 1.
+SERIAL_ONLY = ("pixel stages in strips", "line removal above the band")
 
 subprocess.run(["cargo", "build", "--release", "-q"], cwd=ROOT, check=True)
 binary = ROOT / "target/release/pitchvision"
@@ -85,7 +90,7 @@ print(f"{FRAME}: {width}x{height}, {'HSV direct' if NO_LUT else 'lookup tables'}
 total = 0.0
 in_strips = counts.get("pixel stages in strips", 0) > 0
 for stage in STAGES:
-    if in_strips and stage in PIXEL_STAGES or not in_strips and stage == "pixel stages in strips":
+    if in_strips and stage in PIXEL_STAGES or not in_strips and stage in SERIAL_ONLY:
         continue
     per_pixel = counts.get(stage, 0) / pixels
     total += per_pixel
@@ -93,8 +98,8 @@ for stage in STAGES:
 print(f"  {'total (sum)':20} {total:6.1f}")
 # A stage the compiler inlined into its caller has no frame of its own and
 # would read 0, leaving the sum short without a word: refuse the figure.
-required = ["scale grid", "line removal spans", "clusters", "boundary scan"]
-required += ["pixel stages in strips"] if in_strips else list(PIXEL_STAGES)
+required = ["scale grid", "clusters", "boundary scan"]
+required += list(SERIAL_ONLY) if in_strips else list(PIXEL_STAGES)
 if counts.get("field model filter", 0) > 0 and "green filter" in required:
     # The field model's one pass holds the green filter.
     required.remove("green filter")

@@ -23,7 +23,10 @@ use crate::obstacle::stages::threshold::{take_green_cell, SurvivorTest};
 use crate::obstacle::stages::{clusters::label_clusters, green_filter, objects, open, GreenFilter};
 use crate::obstacle::{Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles, Stage};
 use crate::projection::CameraGeometry;
-use crate::scale_map::{MapTransform, ScaleGrid};
+use crate::scale_map::{MapTransform, RayTable, ScaleGrid};
+
+use core::ops::Range;
+use glam::Vec2;
 
 /// Where a pass runs the pixel stages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -77,22 +80,32 @@ pub(super) struct PixelInputs<'a, CF> {
     pub(super) filter: GreenFilter<'a>,
 }
 
+/// The line removal of rows `rows` of the frame, `distance` and `labels`
+/// holding those rows: whether every span was decided as on the whole
+/// frame ([`remove_lines`] with the pass's grid, test and band).
+pub(super) type LineJob<'j> =
+    dyn Fn(Range<u32>, &[u16], &mut [u16]) -> Result<bool, ObstacleError> + Sync + 'j;
+
 /// Pixel stages that a driver schedules itself (the strips): the green
 /// filter, the opening and the distance over the band, into the frame's
-/// mask and distance buffers, the distance saturated at [`Self::saturation`].
+/// mask and distance buffers, the distance saturated at [`Self::saturation`],
+/// then the line removal of the rows whose distance it computed.
 pub(super) trait BandStages<CF> {
     /// Where the distance saturates, 1/5 px.
     fn saturation(&self) -> u16;
 
-    /// Runs the stages over `band`: above it the mask is [`NOT_GREEN`] and
-    /// the distance `u16::MAX`.
+    /// Runs the stages over `band` into `buffers` (the mask, the distance,
+    /// and the label buffer from the band's distance start on): above the
+    /// band the mask is [`NOT_GREEN`] and the distance `u16::MAX`. `lines`
+    /// runs on the rows from the band's distance start; returns whether
+    /// every span was decided.
     fn run(
         &mut self,
         inputs: &PixelInputs<'_, CF>,
         band: Band,
-        mask: &mut [u8],
-        distance: &mut [u16],
-    ) -> Result<(), ObstacleError>;
+        buffers: (&mut [u8], &mut [u16], &mut [u16]),
+        lines: &LineJob<'_>,
+    ) -> Result<bool, ObstacleError>;
 }
 
 /// Runs the whole pipeline on one frame, with the pixel stages first in
@@ -142,7 +155,13 @@ where
         mut field_model,
         field_lut,
     } = buffers;
-    let mut labels = Image::new(labels, width, height)?;
+    let pixels = (width as usize) * (height as usize);
+    let labels = labels
+        .get_mut(..pixels)
+        .ok_or(ObstacleError::BuffersTooSmall {
+            buffer: Buffer::Labels,
+            needed: pixels,
+        })?;
 
     // The scale grid: where the ground starts, and the line-width map.
     grid.compute(
@@ -205,16 +224,41 @@ where
         Some(_) => Schedule::Strips(first_band),
         None => Schedule::Serial(first_band),
     };
+    let grid: &ScaleGrid<NODES> = grid;
     loop {
         let band = schedule.band();
-        // 1 to 3. The pixel stages.
-        let saturation = match (schedule, band_stages.as_deref_mut()) {
+        // 1 to 4. The pixel stages, then the line removal: the survivor
+        // test against the line-width map span by span, into the label
+        // buffer (survivors 1, the rest 0). Plain spans are never stored:
+        // the test needs only two distance thresholds per span.
+        let (saturation, proved) = match (schedule, band_stages.as_deref_mut()) {
             (Schedule::Strips(_), Some(stages)) => {
-                stages.run(&inputs, band, mask, distance)?;
+                let saturation = Some(stages.saturation());
+                let lines = LineRemoval {
+                    grid,
+                    rays: rays.as_ref(),
+                    test: &test,
+                    band,
+                    saturation,
+                    width,
+                };
+                let lines = |rows: Range<u32>, distance: &[u16], labels: &mut [u16]| {
+                    lines.run(rows, distance, labels)
+                };
+                // The strips remove the lines of their distance rows; the
+                // rows above the band's distance start (distance
+                // `u16::MAX`) are removed here, after them.
+                let split = (band.distance_start.min(height) as usize) * width as usize;
+                let (labels_above, labels_band) = labels.split_at_mut(split.min(pixels));
+                let buffers = (&mut *mask, &mut *distance, labels_band);
+                let in_strips = stages.run(&inputs, band, buffers, &lines)?;
+                let distance_above = distance.get(..split).unwrap_or_default();
+                let rows_above = 0..band.distance_start.min(height);
+                let above = lines_above_band(&lines, rows_above, distance_above, labels_above)?;
                 stage_done(Stage::GreenFilter);
                 stage_done(Stage::Opening);
                 stage_done(Stage::DistanceTransform);
-                Some(stages.saturation())
+                (saturation, in_strips & above)
             }
             _ => {
                 let scratch = MorphologyScratch {
@@ -223,38 +267,20 @@ where
                 };
                 let buffers = (&mut *mask, &mut *temp, &mut *distance);
                 serial_pixel_stages(&inputs, band, buffers, scratch, &mut stage_done)?;
-                None
+                let lines = LineRemoval {
+                    grid,
+                    rays: rays.as_ref(),
+                    test: &test,
+                    band,
+                    saturation: None,
+                    width,
+                };
+                (None, lines.run(0..height, distance, labels)?)
             }
         };
-        // 4. Line removal: the survivor test against the line-width map span
-        // by span, into the label buffer (survivors 1, the rest 0). Plain
-        // spans are never stored: the test needs only two distance
-        // thresholds per span.
-        let distance = Image::new(&*distance, width, height)?;
-        let mut proved = true;
-        // A cell with no distance above 0 (all green, most of the field)
-        // has no survivors whatever L: it is written without its L.
-        let take_green_cell = |labels: &mut Image<&mut [u16], u16>,
-                               columns: core::ops::Range<u32>,
-                               rows: core::ops::Range<u32>| {
-            take_green_cell(&distance, labels, 0, columns, rows)
-        };
-        grid.visit_line_width(
-            &mut labels,
-            rays.as_ref(),
-            take_green_cell,
-            |span, y, x_start, line| {
-                let x_start = x_start as usize;
-                let Some(distances) = distance.row(y).get(x_start..x_start + span.len()) else {
-                    span.fill(0);
-                    return;
-                };
-                let largest_dead = test.apply(span, distances, line);
-                proved &= band.decides(y, largest_dead)
-                    & saturation.is_none_or(|bound| largest_dead.is_none_or(|d| d < bound as u32));
-            },
-        )?;
         stage_done(Stage::LineRemoval);
+        let mut labels = Image::new(&mut *labels, width, height)?;
+        let distance = Image::new(&*distance, width, height)?;
         let outcome = if proved {
             Outcome::Exact
         } else {
@@ -298,6 +324,78 @@ where
         stage_done(Stage::BoundaryScan);
         return Ok(());
     }
+}
+
+/// Stage 4 as a pass runs it: the grid's line-width map, the survivor
+/// test, and what proves a span decided (the band, the distance's
+/// saturation).
+struct LineRemoval<'a, const NODES: usize> {
+    grid: &'a ScaleGrid<NODES>,
+    rays: Option<&'a RayTable<&'a [Vec2]>>,
+    test: &'a SurvivorTest,
+    band: Band,
+    saturation: Option<u16>,
+    width: u32,
+}
+
+impl<const NODES: usize> LineRemoval<'_, NODES> {
+    /// The line removal of the frame's rows `rows`, `distance` and `labels`
+    /// holding those rows: whether every span was decided as on the whole
+    /// frame. A cell with no distance above 0 (all green, most of the
+    /// field) has no survivors whatever L: it is written without its L.
+    #[inline(always)]
+    fn run(
+        &self,
+        rows: Range<u32>,
+        distance: &[u16],
+        labels: &mut [u16],
+    ) -> Result<bool, ObstacleError> {
+        if rows.is_empty() {
+            return Ok(true);
+        }
+        let width = self.width;
+        let (first, count) = (rows.start, rows.end - rows.start);
+        let distance = Image::new(distance, width, count)?;
+        let mut labels = Image::new(labels, width, count)?;
+        let Self {
+            test,
+            band,
+            saturation,
+            ..
+        } = *self;
+        let mut proved = true;
+        self.grid.visit_line_width_rows(
+            rows,
+            &mut labels,
+            self.rays,
+            |labels, columns, rows| take_green_cell(&distance, labels, first, columns, rows),
+            |span, y, x_start, line| {
+                let x_start = x_start as usize;
+                let Some(distances) = distance.row(y - first).get(x_start..x_start + span.len())
+                else {
+                    span.fill(0);
+                    return;
+                };
+                let largest_dead = test.apply(span, distances, line);
+                proved &= band.decides(y, largest_dead)
+                    & saturation.is_none_or(|bound| largest_dead.is_none_or(|d| d < bound as u32));
+            },
+        )?;
+        Ok(proved)
+    }
+}
+
+/// The line removal of the rows above the band's distance start, which
+/// no strip holds (distance `u16::MAX`, sky). Its own function, so that a
+/// profile counts it apart from the strips (`benches/callgrind_obstacles.py`).
+#[inline(never)]
+fn lines_above_band(
+    lines: &LineJob<'_>,
+    rows: Range<u32>,
+    distance: &[u16],
+    labels: &mut [u16],
+) -> Result<bool, ObstacleError> {
+    lines(rows, distance, labels)
 }
 
 /// Stages 1 to 3 over the band on one thread: green filter, opening,

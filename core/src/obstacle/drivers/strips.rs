@@ -1,7 +1,7 @@
 //! The strips driver: the pixel stages (green filter, opening, bounded
-//! distance) on strips of the band's rows that a [`StripRunner`] may run at
-//! the same time (the host's threads), then the shared back half
-//! (`super::pass`). The distance saturates at [`STRIP_BOUND`]
+//! distance) and the line removal on strips of the band's rows that a
+//! [`StripRunner`] may run at the same time (the host's threads), then the
+//! shared back half (`super::pass`). The distance saturates at [`STRIP_BOUND`]
 //! ([`crate::obstacle::stages::distance::bounded_distance`]); a frame whose
 //! line removal or foot walk could see the saturation runs again serially
 //! (`super::pass::next_schedule`), so the result is always the frame driver's.
@@ -9,7 +9,7 @@
 use core::ops::Range;
 
 use super::band::Band;
-use super::pass::{self, BandStages, PixelInputs};
+use super::pass::{self, BandStages, LineJob, PixelInputs};
 use super::Buffers;
 use crate::image::Image;
 use crate::obstacle::stages::colour::NOT_GREEN;
@@ -63,15 +63,19 @@ pub const fn strip_scratch_words(width: u32, strip_rows: u32) -> usize {
     window_len(width, strip_rows, STRIP_BOUND)
 }
 
-/// One strip of the pixel stages: its rows of the opened mask and of the
-/// distance, and its scratch.
+/// One strip of the pixel stages and the line removal: its rows of the
+/// opened mask, of the distance and of the survivors, and its scratch.
 pub struct StripTask<'t, 's> {
     /// Rows of the opened mask this strip writes.
     pub(crate) rows: Range<u32>,
-    /// Rows of the distance it writes (those of `rows` the distance covers).
+    /// Rows of the distance and the survivors it writes (those of `rows`
+    /// the distance covers).
     pub(crate) distance_rows: Range<u32>,
     pub(crate) mask: &'t mut [u8],
     pub(crate) distance: &'t mut [u16],
+    pub(crate) labels: &'t mut [u16],
+    /// Whether its line removal decided every span as on the whole frame.
+    pub(crate) decided: bool,
     pub(crate) scratch: &'t mut StripScratch<'s>,
 }
 
@@ -131,15 +135,15 @@ impl<CF: AsRef<[u8]> + Sync> BandStages<CF> for Strips<'_, '_> {
         &mut self,
         inputs: &PixelInputs<'_, CF>,
         band: Band,
-        mask: &mut [u8],
-        distance: &mut [u16],
-    ) -> Result<(), ObstacleError> {
-        strip_pixel_stages(inputs, band, mask, distance, self)
+        buffers: (&mut [u8], &mut [u16], &mut [u16]),
+        lines: &LineJob<'_>,
+    ) -> Result<bool, ObstacleError> {
+        strip_pixel_stages(inputs, band, buffers, lines, self)
     }
 }
 
-/// [`super::frame::detect_observed`] with the green filter, the opening and the distance
-/// transform run in strips of rows, which the runner may run at
+/// [`super::frame::detect_observed`] with the green filter, the opening, the distance
+/// transform and the line removal run in strips of rows, which the runner may run at
 /// the same time; the distance is saturated at [`STRIP_BOUND`].
 /// The result is the frame driver's: a frame whose line removal or boundary scan
 /// would see the saturation (a line wider than the bound allows, or a
@@ -176,10 +180,12 @@ where
 /// strip's rows and the reach of its guards, the distance transform
 /// saturated at [`STRIP_BOUND`] over its distance rows and their guard,
 /// clipped where the band's whole-frame stages start, so that its rows
-/// equal those of the serial pixel stages (the distance saturated).
+/// equal those of the serial pixel stages (the distance saturated); then
+/// stage 4, `lines`, on its distance rows.
 fn strip_stages<CF: AsRef<[u8]>>(
     inputs: &PixelInputs<'_, CF>,
     band: Band,
+    lines: &LineJob<'_>,
     task: &mut StripTask<'_, '_>,
 ) -> Result<(), ObstacleError> {
     let PixelInputs { frame, filter } = inputs;
@@ -248,19 +254,23 @@ fn strip_stages<CF: AsRef<[u8]>>(
         .ok_or(ObstacleError::FrameMismatch { width, height })?;
     let local = distance_rows.start - window_start..distance_rows.end - window_start;
     let mut out = Image::new(&mut *task.distance, width, local.end - local.start)?;
-    bounded_distance(&opened, local, STRIP_BOUND, distance, &mut out)
+    bounded_distance(&opened, local, STRIP_BOUND, distance, &mut out)?;
+    task.decided = lines(distance_rows, task.distance, task.labels)?;
+    Ok(())
 }
 
-/// Stages 1 to 3 over the band in strips ([`strip_stages`]), run by the
+/// Stages 1 to 4 over the band in strips ([`strip_stages`]), run by the
 /// caller's [`StripRunner`]: the band's rows split into one strip per
-/// scratch (at most [`MAX_STRIPS`]).
+/// scratch (at most [`MAX_STRIPS`]). `labels` holds the frame's rows from
+/// the band's distance start; returns whether every strip's line removal
+/// decided every span.
 fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
     inputs: &PixelInputs<'_, CF>,
     band: Band,
-    mask: &mut [u8],
-    distance: &mut [u16],
+    (mask, distance, labels): (&mut [u8], &mut [u16], &mut [u16]),
+    lines: &LineJob<'_>,
     strips: &mut Strips<'_, '_>,
-) -> Result<(), ObstacleError> {
+) -> Result<bool, ObstacleError> {
     let (width, height) = (inputs.frame.width(), inputs.frame.height());
     let row_len = width as usize;
     let pixels = mask.len().min(distance.len());
@@ -269,8 +279,9 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
     mask_above.fill(NOT_GREEN);
     let (distance_above, mut distance_rest) = distance.split_at_mut(row_start(band.distance_start));
     distance_above.fill(u16::MAX);
+    let mut labels_rest = labels;
     if band.mask_start >= height {
-        return Ok(());
+        return Ok(true);
     }
     // Every band row must belong to a strip: no scratch, no strips.
     if strips.scratch.is_empty() {
@@ -292,16 +303,22 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
         let distance_len = ((end - distance_start) as usize * row_len).min(distance_rest.len());
         let (distance, rest) = core::mem::take(&mut distance_rest).split_at_mut(distance_len);
         distance_rest = rest;
+        let labels_len = distance_len.min(labels_rest.len());
+        let (labels, rest) = core::mem::take(&mut labels_rest).split_at_mut(labels_len);
+        labels_rest = rest;
         let task = StripTask {
             rows: start..end,
             distance_rows: distance_start..end,
             mask,
             distance,
+            labels,
+            decided: true,
             scratch,
         };
         // At most `MAX_STRIPS` tasks (`count`): never full.
         let _ = tasks.push(task);
     }
-    let job = |task: &mut StripTask<'_, '_>| strip_stages(inputs, band, task);
-    strips.runner.run(&mut tasks, &job)
+    let job = |task: &mut StripTask<'_, '_>| strip_stages(inputs, band, lines, task);
+    strips.runner.run(&mut tasks, &job)?;
+    Ok(tasks.iter().all(|task| task.decided))
 }

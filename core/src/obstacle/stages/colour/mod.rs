@@ -168,6 +168,9 @@ impl GreenThresholds {
 
 /// [`green_mask`] through an [`HsTable`], for any thresholds ([`HsTest`]).
 /// The same mask as the direct filter.
+// Out of line: one call a frame, and a profile counts the stage by it
+// (`benches/callgrind_obstacles.py`).
+#[inline(never)]
 pub fn green_mask_hs<CF, CM, CT>(
     frame: &Image<CF, u8>,
     table: &HsTable<CT>,
@@ -204,6 +207,9 @@ pub const NOT_GREEN: u8 = 0;
 ///            ChannelOrder::Rgb, &mut Image::new(&mut mask[..], 2, 1).unwrap()).unwrap();
 /// assert_eq!(mask, [GREEN, NOT_GREEN]);
 /// ```
+// Out of line: one call a frame, and a profile counts the stage by it
+// (`benches/callgrind_obstacles.py`).
+#[inline(never)]
 pub fn green_mask<CF, CM>(
     frame: &Image<CF, u8>,
     thresholds: &GreenThresholds,
@@ -254,6 +260,9 @@ pub fn green_share<C: AsRef<[u8]>>(
 /// row loop with the table's size known, so no per-pixel bounds check or
 /// call remains. The same mask as the direct filter for the table's
 /// thresholds.
+// Out of line: one call a frame, and a profile counts the stage by it
+// (`benches/callgrind_obstacles.py`).
+#[inline(never)]
 pub fn green_mask_lut<CF, CM, CL>(
     frame: &Image<CF, u8>,
     lut: &GreenLut<CL>,
