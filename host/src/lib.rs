@@ -19,6 +19,8 @@
 //! - [`obstacle_config`]: the `DETECTOR.toml` settings file (obstacle detector and `[capture]`);
 //! - [`eval`]: `pitchvision eval`, darknet and COCO mAP of a detector;
 //! - [`report`]: JSON of the results;
+//! - [`strip_threads`]: the obstacle detector's strips on threads, their
+//!   rows balanced by how long each took;
 //! - [`overlay`]: the debug overlay;
 //! - [`capture`]: live cameras (V4L2, Aravis) and the `--source` string;
 //! - [`run`]: `pitchvision run`, frames in and JSON lines out;
@@ -48,5 +50,6 @@ pub mod report;
 pub mod ros2;
 pub mod run;
 pub mod stage_images;
+pub mod strip_threads;
 pub mod synth;
 pub mod view;

@@ -6,8 +6,7 @@
 use std::sync::OnceLock;
 
 use pitchvision_core::obstacle::drivers::strips::{
-    strip_scratch_bytes, strip_scratch_words, StripJob, StripRunner, StripScratch, StripTask,
-    MAX_STRIPS,
+    strip_scratch_bytes, strip_scratch_words, StripScratch, MAX_STRIPS,
 };
 use pitchvision_core::obstacle::stages::colour::{
     GreenLut, GreenThresholds, HsTable, HS_TABLE_ENTRIES, LUT_WORDS,
@@ -23,6 +22,7 @@ use pitchvision_core::obstacle::{
 use pitchvision_core::{CameraGeometry, Image, MapTransform};
 
 use crate::maps::{HostScaleGrid, RayTableCache};
+use crate::strip_threads::{most_strip_rows, StripBalance, TimedThreads};
 
 /// Obstacle points kept per frame on the host.
 pub const HOST_MAX_POINTS: usize = 4096;
@@ -70,6 +70,10 @@ pub struct ObstacleRunner {
     field_lut: Option<FieldLutStorage<Vec<u32>>>,
     /// One scratch per strip when the pixel stages run on several threads.
     strips: Vec<StripStorage>,
+    /// The strips' threads, with the times of the last frame's strips.
+    threads: TimedThreads,
+    /// The strips' shares of the band, balanced by those times.
+    balance: StripBalance,
     /// A green table being built for estimated thresholds.
     building: Option<TableBuild>,
     /// The estimated thresholds of the last frames, and for how many frames
@@ -95,36 +99,6 @@ struct StripStorage {
     row: Vec<u8>,
 }
 
-/// Runs the strips on scoped threads, the first on the calling thread.
-struct ScopedThreads;
-
-impl StripRunner for ScopedThreads {
-    fn run(
-        &mut self,
-        tasks: &mut [StripTask<'_, '_>],
-        job: &StripJob<'_>,
-    ) -> Result<(), ObstacleError> {
-        let Some((first, rest)) = tasks.split_first_mut() else {
-            return Ok(());
-        };
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = rest
-                .iter_mut()
-                .map(|task| scope.spawn(move || job(task)))
-                .collect();
-            let mut result = job(first);
-            for handle in handles {
-                // The core does not panic; a panic is a bug, passed on.
-                let outcome = handle
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                result = result.and(outcome);
-            }
-            result
-        })
-    }
-}
-
 impl ObstacleRunner {
     /// Buffers for `width × height` frames.
     pub fn new(width: u32, height: u32) -> Self {
@@ -143,6 +117,8 @@ impl ObstacleRunner {
             field_model: Box::default(),
             field_lut: None,
             strips: Vec::new(),
+            threads: TimedThreads::default(),
+            balance: StripBalance::new(1),
             building: None,
             steady: None,
         }
@@ -208,6 +184,7 @@ impl ObstacleRunner {
     pub fn set_threads(&mut self, threads: usize) {
         let threads = threads.clamp(1, MAX_STRIPS);
         self.strips.clear();
+        self.balance = StripBalance::new(threads);
         if threads == 1 {
             return;
         }
@@ -224,9 +201,9 @@ impl ObstacleRunner {
     }
 
     /// Grows the strips' scratch to what `config` needs (once, unless the
-    /// opening radius grows).
+    /// opening radius grows): for the largest strip the balance can give.
     fn ensure_strips(&mut self, config: &ObstacleConfig) {
-        let strip_rows = self.height.div_ceil(self.strips.len().max(1) as u32);
+        let strip_rows = most_strip_rows(self.height, self.strips.len());
         let bytes = strip_scratch_bytes(self.width, strip_rows, config.opening_radius);
         let words = strip_scratch_words(self.width, strip_rows);
         for storage in &mut self.strips {
@@ -341,9 +318,11 @@ impl ObstacleRunner {
                 row: &mut s.row,
             })
             .collect();
+        self.threads.times.clear();
         let strips = Strips {
             scratch: &mut scratch,
-            runner: &mut ScopedThreads,
+            runner: &mut self.threads,
+            shares: Some(self.balance.shares()),
         };
         detect_in_strips(
             frame,
@@ -355,6 +334,7 @@ impl ObstacleRunner {
             &mut out,
             stage_done,
         )?;
+        self.balance.update(&self.threads.times);
         Ok(out)
     }
 

@@ -253,6 +253,7 @@ pub fn run(data: &[u8]) -> Result<(), Violation> {
         let strips = Strips {
             scratch: &mut scratch,
             runner: &mut Sequential,
+            shares: None,
         };
         detect_in_strips(
             &frame,

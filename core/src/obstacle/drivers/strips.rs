@@ -117,13 +117,51 @@ impl StripRunner for Sequential {
 /// The strip driver's part of [`detect_in_strips`]: one scratch per strip
 /// (sized by [`strip_scratch_bytes`] and
 /// [`strip_scratch_words`] for the strip height
-/// `(height − band start) / strips`, at most the frame's height), and the
-/// runner that runs the strips, one after the other or on threads.
+/// `(height − band start) / strips`, at most the frame's height, or for the
+/// largest strip `shares` can give), the runner that runs the strips, one
+/// after the other or on threads, and how the band's rows are shared.
 pub struct Strips<'a, 's> {
     /// One scratch per strip.
     pub scratch: &'a mut [StripScratch<'s>],
     /// Runs the strips.
     pub runner: &'a mut dyn StripRunner,
+    /// Each strip's share of the band's rows, in any unit ([`strip_rows`]):
+    /// a runner on threads gives the strips that cost more a row (near the
+    /// horizon) fewer rows. `None`, or shares that would give a strip more
+    /// rows than its scratch holds: equal strips. Any shares give the same
+    /// result.
+    pub shares: Option<&'a [u32]>,
+}
+
+/// The rows of strip `k` of `count` over `rows` with `shares`
+/// ([`Strips::shares`]): strip `k` ends at the row `rows.start +
+/// rows.len() · (shares[0] + … + shares[k]) / total`, rounded down, the last
+/// at `rows.end`; equal strips (`len.div_ceil(count)` rows each, the last
+/// shorter) where the shares are `None`, fewer than `count`, or all zero.
+pub fn strip_rows(rows: Range<u32>, count: u32, k: u32, shares: Option<&[u32]>) -> Range<u32> {
+    let len = rows.end.saturating_sub(rows.start) as u64;
+    let shares = shares
+        .and_then(|shares| shares.get(..count as usize))
+        .filter(|shares| shares.iter().any(|&share| share > 0));
+    let end_of = |k: u32| -> u32 {
+        if k + 1 >= count {
+            return rows.end;
+        }
+        let offset = match shares {
+            Some(shares) => {
+                let total: u64 = shares.iter().map(|&share| share as u64).sum();
+                let before: u64 = shares.iter().take(k as usize + 1).map(|&s| s as u64).sum();
+                len * before / total
+            }
+            None => (len.div_ceil(count.max(1) as u64) * (k as u64 + 1)).min(len),
+        };
+        rows.start + offset as u32
+    };
+    let start = match k {
+        0 => rows.start,
+        _ => end_of(k - 1),
+    };
+    start..end_of(k).max(start)
 }
 
 impl<CF: AsRef<[u8]> + Sync> BandStages<CF> for Strips<'_, '_> {
@@ -288,14 +326,29 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
         return Err(ObstacleError::NoStrips);
     }
     let count = strips.scratch.len().min(MAX_STRIPS) as u32;
-    let per_strip = (height - band.mask_start).div_ceil(count);
+    let radius = inputs.filter.config.opening_radius;
+    let band_rows = band.mask_start..height;
+    // Shares whose strips would not fit their scratch give way to equal
+    // strips (the scratch's sizes are the caller's promise for those).
+    let fits = |scratch: &StripScratch<'_>, rows: Range<u32>| {
+        let rows = rows.end - rows.start;
+        scratch.mask.len().min(scratch.temp.len()) >= strip_scratch_bytes(width, rows, radius)
+            && scratch.distance.len() >= strip_scratch_words(width, rows)
+    };
+    let shares = strips.shares.filter(|&shares| {
+        (0..count).zip(strips.scratch.iter()).all(|(k, scratch)| {
+            fits(
+                scratch,
+                strip_rows(band_rows.clone(), count, k, Some(shares)),
+            )
+        })
+    });
     let mut tasks: heapless::Vec<StripTask<'_, '_>, { MAX_STRIPS }> = heapless::Vec::new();
     for (k, scratch) in (0..count).zip(strips.scratch.iter_mut()) {
-        let start = band.mask_start + k * per_strip;
-        if start >= height {
-            break;
+        let Range { start, end } = strip_rows(band_rows.clone(), count, k, shares);
+        if start >= end {
+            continue;
         }
-        let end = (start + per_strip).min(height);
         let distance_start = start.max(band.distance_start).min(end);
         let mask_len = ((end - start) as usize * row_len).min(mask_rest.len());
         let (mask, rest) = core::mem::take(&mut mask_rest).split_at_mut(mask_len);
@@ -321,4 +374,29 @@ fn strip_pixel_stages<CF: AsRef<[u8]> + Sync>(
     let job = |task: &mut StripTask<'_, '_>| strip_stages(inputs, band, lines, task);
     strips.runner.run(&mut tasks, &job)?;
     Ok(tasks.iter().all(|task| task.decided))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_cover_the_rows_in_order_by_their_shares() {
+        let all = |count: u32, shares: Option<&[u32]>| {
+            (0..count)
+                .map(|k| strip_rows(10..110, count, k, shares))
+                .collect::<std::vec::Vec<_>>()
+        };
+        // Equal strips, the last shorter, as without shares.
+        assert_eq!(all(3, None), [10..44, 44..78, 78..110]);
+        assert_eq!(all(3, Some(&[0, 0, 0])), all(3, None));
+        assert_eq!(all(3, Some(&[1, 1])), all(3, None));
+        // By share: a quarter, then three quarters.
+        assert_eq!(all(2, Some(&[1, 3])), [10..35, 35..110]);
+        // A zero share is an empty strip; the rows stay covered in order.
+        assert_eq!(all(3, Some(&[2, 0, 2])), [10..60, 60..60, 60..110]);
+        // More strips than rows.
+        assert_eq!(all(4, None)[3], 85..110);
+        assert_eq!(strip_rows(5..7, 4, 3, None), 7..7);
+    }
 }

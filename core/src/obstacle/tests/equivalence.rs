@@ -162,7 +162,7 @@ fn detect_both_ways(
     frame: &Image<&[u8], u8>,
     geometry: &CameraGeometry,
     config: &ObstacleConfig,
-    strips: usize,
+    (strips, shares): (usize, Option<&[u32]>),
 ) -> Result<[(Vec<u16>, Vec<u8>, Obstacles<256, 8>); 2], ObstacleError> {
     let (width, height) = (64u32, 96u32);
     let mut results = Vec::new();
@@ -173,7 +173,11 @@ fn detect_both_ways(
         >::new();
         let mut grid = ScaleGrid::<{ ScaleGrid::<1>::nodes_needed(64, 96) }>::new();
         let mut out = Obstacles::<256, 8>::default();
-        let strip_rows = height.div_ceil(strips as u32);
+        // Scratch for any shares: each strip may get the whole frame.
+        let strip_rows = match shares {
+            Some(_) => height,
+            None => height.div_ceil(strips as u32),
+        };
         let bytes = strips::strip_scratch_bytes(width, strip_rows, config.opening_radius);
         let words = strips::strip_scratch_words(width, strip_rows);
         let mut storage: Vec<(Vec<u8>, Vec<u8>, Vec<u16>, Vec<u16>, Vec<u8>)> = (0..strips)
@@ -203,6 +207,7 @@ fn detect_both_ways(
             let strips = Strips {
                 scratch: &mut scratch,
                 runner: &mut runner,
+                shares,
             };
             detect_in_strips(
                 frame,
@@ -223,21 +228,24 @@ fn detect_both_ways(
     Ok([serial, results.remove(0)])
 }
 
-/// In any number of strips the detector finds what it finds in one pass:
+/// In any number of strips, of equal or any other shares of the rows, the
+/// detector finds what it finds in one pass:
 /// the same survivors and cluster labels, the same opened mask, the same
 /// points in the same order, clusters and objects.
 #[test]
 fn strips_give_the_serial_result() {
-    let strategy = (scene(), 0.01f32..1.0, 0u32..3, 1usize..7);
+    let shares = proptest::option::of(proptest::collection::vec(0u32..4, 6));
+    let strategy = (scene(), 0.01f32..1.0, 0u32..3, 1usize..7, shares);
     crate::testing::run_counting(CASES, MIN_COMPARED, strategy, |case| {
-        let ((frame, geometry), line_width_m, opening_radius, strips) = case;
+        let ((frame, geometry), line_width_m, opening_radius, strips, shares) = case;
         let frame = Image::with_layout(&frame[..], 64, 96, 3, 192).unwrap();
         let config = ObstacleConfig {
             line_width_m,
             opening_radius,
             ..ObstacleConfig::default()
         };
-        let Ok([serial, in_strips]) = detect_both_ways(&frame, &geometry, &config, strips) else {
+        let split = (strips, shares.as_deref());
+        let Ok([serial, in_strips]) = detect_both_ways(&frame, &geometry, &config, split) else {
             return Ok(false);
         };
         proptest::prop_assert!(serial.0 == in_strips.0, "labels");
@@ -268,6 +276,7 @@ fn strips_without_scratch_are_refused() {
     let strips = Strips {
         scratch: &mut [],
         runner: &mut strips::Sequential,
+        shares: None,
     };
     let config = ObstacleConfig::default();
     let result = detect_in_strips(
@@ -340,7 +349,7 @@ fn rows_give_the_whole_frames_result() {
             column_step,
             ..ObstacleConfig::default()
         };
-        let Ok([whole, _]) = detect_both_ways(&frame, &geometry, &config, 1) else {
+        let Ok([whole, _]) = detect_both_ways(&frame, &geometry, &config, (1, None)) else {
             return Ok(false);
         };
         let mut layout = rows::RowsLayout { strip_rows, bound };
