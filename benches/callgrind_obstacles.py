@@ -43,7 +43,8 @@ STAGES = {
     # than the type's, `<impl crate::path::Type>::method`.
     "field model samples": ["FieldModelParts::sample_frame", "FieldModelParts>::sample_frame"],
     "field model build": ["FieldModelParts::build", "FieldModelParts>::build"],
-    "field model filter": ["FieldModel::filter", "FieldModel>::filter"],
+    "field model filter": ["FieldModel::filter", "FieldModel>::filter",
+                           "FieldModel::filter_with_table", "FieldModel>::filter_with_table"],
     "green filter": ["obstacle::stages::colour::green_mask"],
     "opening": ["obstacle::stages::opening::open"],
     "distance transform": ["obstacle::stages::distance::distance_transform"],

@@ -17,7 +17,9 @@ impl FieldModel<'_> {
     /// with a field corner has every pixel looked up in the field's colours
     /// (without a branch a pixel, which lines and robots would mispredict),
     /// a block across other squares pixel by pixel. The frame must be the
-    /// model's size.
+    /// model's size. Out of line (one call a frame or strip), so that a
+    /// profile counts the stage by it (`benches/callgrind_obstacles.py`).
+    #[inline(never)]
     pub fn filter<CF, CM, T>(
         &self,
         frame: &Image<CF, u8>,
@@ -36,7 +38,8 @@ impl FieldModel<'_> {
     /// [`Self::filter`] with `field`, the seed's table with this model's
     /// colours set ([`super::FieldLut::update`]): a run of squares with a
     /// field corner goes through it as one span, and no pixel is looked up
-    /// twice. The same mask.
+    /// twice. The same mask. Out of line, as [`Self::filter`].
+    #[inline(never)]
     pub fn filter_with_table<CF, CM>(
         &self,
         frame: &Image<CF, u8>,
