@@ -11,6 +11,10 @@
 //! frame, whose result always stands, so the result is always the whole
 //! frame's.
 
+use core::ops::Range;
+
+use glam::Vec2;
+
 use super::band::Band;
 use super::Buffers;
 use crate::image::Image;
@@ -24,9 +28,6 @@ use crate::obstacle::stages::{clusters::label_clusters, green_filter, objects, o
 use crate::obstacle::{Buffer, GreenMode, ObstacleConfig, ObstacleError, Obstacles, Stage};
 use crate::projection::CameraGeometry;
 use crate::scale_map::{MapTransform, RayTable, ScaleGrid};
-
-use core::ops::Range;
-use glam::Vec2;
 
 /// Where a pass runs the pixel stages.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,7 +83,7 @@ pub(super) struct PixelInputs<'a, CF> {
 
 /// The line removal of rows `rows` of the frame, `distance` and `labels`
 /// holding those rows: whether every span was decided as on the whole
-/// frame ([`remove_lines`] with the pass's grid, test and band).
+/// frame ([`LineRemoval::run`] with the pass's grid, test and band).
 pub(super) type LineJob<'j> =
     dyn Fn(Range<u32>, &[u16], &mut [u16]) -> Result<bool, ObstacleError> + Sync + 'j;
 

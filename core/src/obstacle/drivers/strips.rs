@@ -149,9 +149,10 @@ pub fn strip_rows(rows: Range<u32>, count: u32, k: u32, shares: Option<&[u32]>) 
         }
         let offset = match shares {
             Some(shares) => {
-                let total: u64 = shares.iter().map(|&share| share as u64).sum();
-                let before: u64 = shares.iter().take(k as usize + 1).map(|&s| s as u64).sum();
-                len * before / total
+                // In u128: rows times a sum of up to 16 shares of 32 bits.
+                let total: u128 = shares.iter().map(|&share| share as u128).sum();
+                let before: u128 = shares.iter().take(k as usize + 1).map(|&s| s as u128).sum();
+                (len as u128 * before / total) as u64
             }
             None => (len.div_ceil(count.max(1) as u64) * (k as u64 + 1)).min(len),
         };
