@@ -36,6 +36,7 @@ pub(crate) fn fill_zero(values: &mut [u16]) {
 /// without its L; returns whether it was taken. `distance` and `survivors`
 /// hold the map's rows from `first_row` on; `columns` and `rows` are map
 /// pixels ([`crate::ScaleGrid::visit_line_width_rows`]'s `take_cell`).
+#[inline(never)]
 pub(crate) fn take_green_cell<CD, CS>(
     distance: &Image<CD, u16>,
     survivors: &mut Image<CS, u16>,
