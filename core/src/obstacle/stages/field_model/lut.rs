@@ -8,9 +8,9 @@
 //! `b << 16 | g << 8 | r`) are 8 neighbouring bits of 64 words. The table
 //! is kept in step frame by frame: the cells the last frame set and this
 //! one does not get the seed's bits back, the new ones are set, and the
-//! rest is not touched (a frame's field holds a few hundred cells, so an
-//! update writes about 20 000 words of the 524 288). A seed table of other
-//! thresholds is copied whole first.
+//! rest is not touched (the fixture frames' fields hold 94 to 212 cells,
+//! so an update writes some 10 000 to 30 000 words of the 524 288). A seed
+//! table of other thresholds is copied whole first.
 
 use super::table::TABLE_WORDS;
 use crate::obstacle::stages::colour::{GreenLut, GreenThresholds, LutTest, LUT_WORDS};
