@@ -232,17 +232,22 @@ where
         // test against the line-width map span by span, into the label
         // buffer (survivors 1, the rest 0). Plain spans are never stored:
         // the test needs only two distance thresholds per span.
-        let (saturation, proved) = match (schedule, band_stages.as_deref_mut()) {
-            (Schedule::Strips(_), Some(stages)) => {
-                let saturation = Some(stages.saturation());
-                let lines = LineRemoval {
-                    grid,
-                    rays: rays.as_ref(),
-                    test: &test,
-                    band,
-                    saturation,
-                    width,
-                };
+        let strips = match schedule {
+            Schedule::Strips(_) => band_stages.as_deref_mut(),
+            Schedule::Serial(_) => None,
+        };
+        // The strips' distance saturates; the serial one does not.
+        let saturation = strips.as_ref().map(|stages| stages.saturation());
+        let lines = LineRemoval {
+            grid,
+            rays: rays.as_ref(),
+            test: &test,
+            band,
+            saturation,
+            width,
+        };
+        let proved = match strips {
+            Some(stages) => {
                 let lines = |rows: Range<u32>, distance: &[u16], labels: &mut [u16]| {
                     lines.run(rows, distance, labels)
                 };
@@ -259,24 +264,16 @@ where
                 stage_done(Stage::GreenFilter);
                 stage_done(Stage::Opening);
                 stage_done(Stage::DistanceTransform);
-                (saturation, in_strips & above)
+                in_strips & above
             }
-            _ => {
+            None => {
                 let scratch = MorphologyScratch {
                     counts: &mut *counts,
                     row: &mut *row,
                 };
                 let buffers = (&mut *mask, &mut *temp, &mut *distance);
                 serial_pixel_stages(&inputs, band, buffers, scratch, &mut stage_done)?;
-                let lines = LineRemoval {
-                    grid,
-                    rays: rays.as_ref(),
-                    test: &test,
-                    band,
-                    saturation: None,
-                    width,
-                };
-                (None, lines.run(0..height, distance, labels)?)
+                lines.run(0..height, distance, labels)?
             }
         };
         stage_done(Stage::LineRemoval);

@@ -332,8 +332,6 @@ impl<'a> LutTest<'a> {
     /// [`GreenLut::build`] (which refuses short storage) is an error.
     pub fn of<C: AsRef<[u32]>>(lut: &'a GreenLut<C>) -> Result<Self, ObstacleError> {
         lut.words()
-            .get(..LUT_WORDS)
-            .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
             .map(|table| Self { table })
             .ok_or(ObstacleError::BuffersTooSmall {
                 buffer: Buffer::GreenLut,
@@ -345,10 +343,7 @@ impl<'a> LutTest<'a> {
 impl<'a> LutTest<'a> {
     /// The test of a table's words (`None`: fewer than [`LUT_WORDS`]).
     pub(crate) fn of_words(words: &'a [u32]) -> Option<Self> {
-        words
-            .get(..LUT_WORDS)
-            .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())
-            .map(|table| Self { table })
+        tables::lut_words(words).map(|table| Self { table })
     }
 }
 

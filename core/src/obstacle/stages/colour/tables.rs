@@ -45,9 +45,10 @@ impl<C: AsRef<[u32]>> GreenLut<C> {
         &self.thresholds
     }
 
-    /// The table's words.
-    pub(crate) fn words(&self) -> &[u32] {
-        self.bits.as_ref()
+    /// The table's words, its size known (`None`: storage short of
+    /// [`LUT_WORDS`], which [`Self::build`] refuses).
+    pub(crate) fn words(&self) -> Option<&[u32; LUT_WORDS]> {
+        lut_words(self.bits.as_ref())
     }
 
     /// A borrowed view of the table.
@@ -67,6 +68,13 @@ impl<C: AsRef<[u32]>> GreenLut<C> {
             .get(colour >> 5)
             .is_some_and(|word| word >> (colour & 31) & 1 == 1)
     }
+}
+
+/// The first [`LUT_WORDS`] of `words` as the table's array (`None`: fewer).
+pub(crate) fn lut_words(words: &[u32]) -> Option<&[u32; LUT_WORDS]> {
+    words
+        .get(..LUT_WORDS)
+        .and_then(|words| words.try_into().ok())
 }
 
 /// Entries of an [`HsTable`]: one per 24-bit colour, 32 MiB of `u16`s.

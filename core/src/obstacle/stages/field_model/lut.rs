@@ -69,10 +69,7 @@ impl FieldLut<'_> {
             .words
             .get_mut(..LUT_WORDS)
             .and_then(|words| <&mut [u32; LUT_WORDS]>::try_from(words).ok())?;
-        let seed_words = seed
-            .words()
-            .get(..LUT_WORDS)
-            .and_then(|words| <&[u32; LUT_WORDS]>::try_from(words).ok())?;
+        let seed_words = seed.words()?;
         if *self.seed != Some(*seed.thresholds()) {
             words.copy_from_slice(seed_words);
             self.applied.fill(0);
@@ -82,11 +79,17 @@ impl FieldLut<'_> {
             let (gone, new) = (*applied & !wanted, wanted & !*applied);
             for_each_bit(gone, |blue| {
                 for_cell(cube_word, blue, |word, bits| {
-                    words[word] = (words[word] & !bits) | (seed_words[word] & bits);
+                    if let (Some(out), Some(&seed)) = (words.get_mut(word), seed_words.get(word)) {
+                        *out = (*out & !bits) | (seed & bits);
+                    }
                 })
             });
             for_each_bit(new, |blue| {
-                for_cell(cube_word, blue, |word, bits| words[word] |= bits)
+                for_cell(cube_word, blue, |word, bits| {
+                    if let Some(out) = words.get_mut(word) {
+                        *out |= bits;
+                    }
+                })
             });
             *applied = wanted;
         }
@@ -114,9 +117,8 @@ fn for_cell(cube_word: usize, blue: u32, mut visit: impl FnMut(usize, u32)) {
     let bits = 0xffu32 << (8 * (r5 & 3));
     for b in 8 * b5..8 * b5 + 8 {
         for g in 8 * g5..8 * g5 + 8 {
-            // Below LUT_WORDS for every cell; the mask says so to the
-            // compiler (no bounds check, no panic path).
-            visit(((r5 >> 2) | g << 3 | b << 11) & (LUT_WORDS - 1), bits);
+            // Below LUT_WORDS for every cell (at most 7 | 255 << 3 | 255 << 11).
+            visit((r5 >> 2) | g << 3 | b << 11, bits);
         }
     }
 }
